@@ -1,0 +1,40 @@
+"""`textop` command: one parser, subcommands registered by one small module per area."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import sys
+
+# Each module defines register(subparsers); its commands set `func(args) -> int`.
+AREAS = ("textop.cli.motion",)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="textop", description="Real-time text-driven control of the Unitree G1.")
+    parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name in AREAS:
+        importlib.import_module(name).register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    from textop.motion.render import default_gl
+
+    default_gl()  # before anything imports mujoco
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(
+        level=logging.DEBUG if args.verbose else logging.INFO,
+        format="%(levelname)s %(name)s: %(message)s",
+    )
+    try:
+        return int(args.func(args) or 0)
+    except KeyboardInterrupt:
+        logging.getLogger("textop").warning("interrupted")
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

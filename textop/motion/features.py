@@ -1,0 +1,144 @@
+"""The 69-d robot motion feature of TextOp (paper Algorithms 1-2) and its exact inverse.
+
+f_t = [sin roll, cos roll - 1, sin pitch, cos pitch - 1, dyaw, contacts(2), dp_local(3), height,
+       q(29), dq(29)]; roll/pitch/yaw intrinsic z-y'-x'', yaw unwrapped, deltas to the next frame,
+dp expressed in the yaw-only frame of frame t. T frames give T-1 features; the inverse gives
+those T-1 frames back from the features and the initial pose.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from textop.geometry import array_namespace, quat_from_euler, quat_to_euler, rotate_z
+from textop.robot.g1 import NUM_DOF
+
+ROLL_PITCH = slice(0, 4)
+DYAW = slice(4, 5)
+CONTACTS = slice(5, 7)
+DPOS = slice(7, 10)
+HEIGHT = slice(10, 11)
+DOF = slice(11, 11 + NUM_DOF)
+DDOF = slice(11 + NUM_DOF, 11 + 2 * NUM_DOF)
+FEATURE_DIM = 11 + 2 * NUM_DOF
+SLICES = {
+    "roll_pitch": ROLL_PITCH, "dyaw": DYAW, "contacts": CONTACTS, "dpos": DPOS,
+    "height": HEIGHT, "dof": DOF, "ddof": DDOF,
+}  # fmt: skip
+
+
+@dataclass
+class InitPose:
+    """Absolute root pose at the first feature frame: position (3,) and wxyz quaternion (4,)."""
+
+    pos: np.ndarray
+    quat: np.ndarray
+
+
+def encode(root_pos, root_quat, dof_pos, contacts):
+    """Arrays (T, .) -> features (T-1, 69), numpy or torch.
+
+    Yaw differences are wrapped to [-pi, pi): the same as unwrapping yaw first, so dyaw never jumps.
+    """
+    xp = array_namespace(root_pos)
+    roll, pitch, yaw = quat_to_euler(root_quat)
+    dyaw = (yaw[1:] - yaw[:-1] + np.pi) % (2 * np.pi) - np.pi
+    dp = rotate_z(-yaw[:-1], root_pos[1:] - root_pos[:-1])
+    parts = [
+        xp.sin(roll[:-1])[..., None], (xp.cos(roll[:-1]) - 1)[..., None],
+        xp.sin(pitch[:-1])[..., None], (xp.cos(pitch[:-1]) - 1)[..., None],
+        dyaw[..., None], contacts[:-1], dp, root_pos[:-1, 2:3], dof_pos[:-1], dof_pos[1:] - dof_pos[:-1],
+    ]  # fmt: skip
+    return xp.concatenate(parts, axis=-1)
+
+
+def decode(features, init_pos, init_yaw):
+    """features (..., T, 69), init_pos (..., 3), init_yaw (...) -> root_pos, root_quat, dof_pos, contacts.
+
+    Vectorised Algorithm 2 (cumulative sums instead of the loop); works on numpy and torch.
+    """
+    xp = array_namespace(features)
+    f = features
+    roll = xp.atan2(f[..., 0], f[..., 1] + 1)
+    pitch = xp.atan2(f[..., 2], f[..., 3] + 1)
+    dyaw = f[..., 4]
+    zero = xp.zeros_like(dyaw[..., :1])
+    yaw = init_yaw[..., None] + xp.cumsum(xp.concatenate([zero, dyaw[..., :-1]], axis=-1), axis=-1)
+    dp_world = rotate_z(yaw, f[..., DPOS])
+    zero3 = xp.zeros_like(dp_world[..., :1, :])
+    xy = init_pos[..., None, :2] + xp.cumsum(xp.concatenate([zero3, dp_world[..., :-1, :]], axis=-2), axis=-2)[
+        ..., :2
+    ]
+    root_pos = xp.concatenate([xy, f[..., HEIGHT]], axis=-1)
+    root_quat = quat_from_euler(roll, pitch, yaw)
+    return root_pos, root_quat, f[..., DOF], f[..., CONTACTS]
+
+
+def motion_to_features(motion) -> tuple[np.ndarray, InitPose]:
+    """Motion (T frames) -> features (T-1, 69) and the initial pose (Algorithm 1)."""
+    feats = encode(motion.root_pos, motion.root_quat, motion.dof_pos, motion.contacts)
+    return feats, InitPose(motion.root_pos[0].copy(), motion.root_quat[0].copy())
+
+
+def features_to_motion(features, init_pose: InitPose, fps: float = 50.0, labels=(), source: str = ""):
+    """Features (T, 69) + initial pose -> Motion of T frames (Algorithm 2); contacts rounded to {0, 1}."""
+    from textop.motion.motion import Motion
+
+    features = np.asarray(features, dtype=np.float64)
+    if features.ndim != 2 or features.shape[1] != FEATURE_DIM:
+        raise ValueError(f"features must have shape (T, {FEATURE_DIM}), got {features.shape}")
+    init_yaw = np.asarray(quat_to_euler(np.asarray(init_pose.quat, dtype=np.float64))[2])
+    pos, quat, dof, contacts = decode(features, np.asarray(init_pose.pos, dtype=np.float64), init_yaw)
+    return Motion(
+        fps=fps,
+        root_pos=pos,
+        root_quat=quat,
+        dof_pos=dof,
+        contacts=(np.asarray(contacts) > 0.5).astype(np.float64),
+        labels=list(labels),
+        source=source,
+    )
+
+
+@dataclass
+class FeatureStats:
+    """Per-dimension mean/std for normalisation; std floored so constant dims do not blow up."""
+
+    mean: np.ndarray
+    std: np.ndarray
+
+    STD_FLOOR = 1e-2
+
+    @classmethod
+    def compute(cls, features: np.ndarray, std_floor: float | None = None) -> FeatureStats:
+        x = np.asarray(features, dtype=np.float64).reshape(-1, FEATURE_DIM)
+        floor = cls.STD_FLOOR if std_floor is None else std_floor
+        return cls(x.mean(axis=0), np.maximum(x.std(axis=0), floor))
+
+    def normalize(self, x):
+        return (x - self._as(x, self.mean)) / self._as(x, self.std)
+
+    def denormalize(self, x):
+        return x * self._as(x, self.std) + self._as(x, self.mean)
+
+    @staticmethod
+    def _as(x, a):
+        xp = array_namespace(x)
+        return a if xp is np else xp.as_tensor(a, dtype=x.dtype, device=x.device)
+
+    def save(self, path: str | os.PathLike) -> None:
+        from textop.motion.motion import atomic_write
+
+        def write(tmp):
+            with open(tmp, "wb") as f:
+                np.savez(f, mean=self.mean, std=self.std)
+
+        atomic_write(path, write)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> FeatureStats:
+        with np.load(path) as d:
+            return cls(d["mean"], d["std"])
