@@ -1,0 +1,27 @@
+"""Shared fixtures: the real data beside the project (../shared/data), skipped cleanly when absent."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+SHARED_DATA = Path(os.environ.get("TEXTOP_SHARED_DATA", Path(__file__).resolve().parents[1].parent / "shared" / "data"))
+
+
+@pytest.fixture(scope="session")
+def shared_data() -> Path:
+    if not (SHARED_DATA / "g1_lafan1_unitree").is_dir():
+        pytest.skip(f"real motion data not found at {SHARED_DATA} (set TEXTOP_SHARED_DATA)")
+    return SHARED_DATA
+
+
+@pytest.fixture(scope="session")
+def lafan_walk(shared_data):
+    """walk2_subject1 from LAFAN1-G1, imported to 50 Hz (a real walking clip)."""
+    from textop.motion.io import read_motions
+
+    return read_motions(shared_data / "g1_lafan1_unitree" / "walk2_subject1.csv.gz")[0][1]

@@ -1,0 +1,1 @@
+"""Datasets: primitive windows for the generator, labels, corpus building, normalisation stats."""
