@@ -83,7 +83,9 @@ class Motion:
                 f"root_quat is not unit norm (|q| = {norms[worst]:.4f} at frame {worst}); "
                 "check the quaternion order/columns"
             )
-        self.root_quat = quat_continuous(self.root_quat / norms[:, None])
+        if np.abs(norms - 1).max() > 1e-12:  # leave exact data bit-identical (save/load round trips)
+            self.root_quat = self.root_quat / norms[:, None]
+        self.root_quat = quat_continuous(self.root_quat)
         if self.contacts is None:
             from textop.motion.contacts import compute_contacts
 

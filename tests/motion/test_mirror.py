@@ -1,0 +1,52 @@
+import numpy as np
+import pytest
+
+from helpers import synthetic_motion
+from textop.motion import mirror_motion, mirror_text
+from textop.robot import BODY_MIRROR_PERM, fk_mujoco
+
+
+def test_mirror_twice_is_identity():
+    m = synthetic_motion(80, labels=[(0, 40, "wave left hand"), (40, 80, "turn right")])
+    mm = mirror_motion(mirror_motion(m))
+    for key in ("root_pos", "root_quat", "dof_pos", "contacts"):
+        assert np.allclose(getattr(mm, key), getattr(m, key))
+    assert mm.labels == m.labels
+    assert mirror_motion(m).labels == [(0, 40, "wave right hand"), (40, 80, "turn left")]
+
+
+def _assert_fk_reflected(m, tol=0.01):
+    pos, _ = fk_mujoco(m.root_pos, m.root_quat, m.dof_pos)
+    mm = mirror_motion(m)
+    mpos, _ = fk_mujoco(mm.root_pos, mm.root_quat, mm.dof_pos)
+    reflected = pos[:, BODY_MIRROR_PERM] * np.array([1, -1, 1])
+    assert np.abs(mpos - reflected).max() < tol
+
+
+def test_fk_of_mirror_is_reflected_fk():
+    _assert_fk_reflected(synthetic_motion(100))
+
+
+def test_fk_of_mirror_is_reflected_fk_real(lafan_walk):
+    _assert_fk_reflected(lafan_walk.slice(0, 1000))
+
+
+def test_contacts_swap():
+    m = synthetic_motion(30)
+    assert np.array_equal(mirror_motion(m).contacts, m.contacts[:, ::-1])
+
+
+@pytest.mark.parametrize(
+    "text,expected",
+    [
+        ("wave left hand", "wave right hand"),
+        ("Turn LEFT then right", "Turn RIGHT then left"),
+        ("step leftward", "step rightward"),
+        ("Left-handed counterclockwise spin", "Right-handed clockwise spin"),
+        ("bright upright stance", "bright upright stance"),  # 'right' inside a word is not a side
+        ("walk forward", "walk forward"),
+    ],
+)
+def test_mirror_text(text, expected):
+    assert mirror_text(text) == expected
+    assert mirror_text(mirror_text(text)) == text
