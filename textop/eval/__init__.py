@@ -1,0 +1,1 @@
+"""Evaluation: evaluator models, metrics, protocols and reports. Nothing else imports this layer."""
