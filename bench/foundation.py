@@ -63,7 +63,13 @@ def main() -> None:
             args_t = [torch.tensor(a, dtype=dtype) for a in (rp, rq, q)]
             with torch.no_grad():
                 dt, _ = timed(lambda fk=fk, a=args_t: fk(*a))
-            rows.append((f"FK torch {str(dtype)[6:]} ({threads} thread)", f"{n / dt:,.0f} frames/s", "batched, no grad"))
+            rows.append(
+                (
+                    f"FK torch {str(dtype)[6:]} ({threads} thread)",
+                    f"{n / dt:,.0f} frames/s",
+                    "batched, no grad",
+                )
+            )
     fk = TorchFK()
     a = [torch.tensor(x, dtype=torch.float32) for x in (rp, rq, q)]
     a[2].requires_grad_(True)

@@ -3,8 +3,8 @@ import subprocess
 import sys
 
 import numpy as np
-
 from helpers import synthetic_motion
+
 from textop.cli.main import main
 from textop.geometry import wxyz_to_xyzw
 from textop.motion import load_motion, save_motion
@@ -42,8 +42,8 @@ def test_render_gif(tmp_path):
     path = save_motion(synthetic_motion(20), tmp_path / "m.npz")
     out = tmp_path / "clip.gif"
     # A subprocess, so the GL backend is chosen before mujoco is imported.
-    r = subprocess.run([sys.executable, "-m", "textop.cli.main", "motion", "render", str(path), "--out", str(out),
-                        "--width", "160", "--height", "120", "--fps", "10"], capture_output=True, text=True)  # fmt: skip
+    cmd = [sys.executable, "-m", "textop.cli.main", "motion", "render", str(path), "--out", str(out)]
+    r = subprocess.run(cmd + ["--width", "160", "--height", "120", "--fps", "10"], capture_output=True, text=True)
     if "no OpenGL backend" in r.stderr:
         import pytest
 

@@ -1,9 +1,17 @@
+import json
+
 import numpy as np
 import pytest
-
 from helpers import synthetic_motion
-from textop.data.primitives import PrimitiveConfig, PrimitiveDataset, build_datasets, primitive_text, split_by_source
-from textop.motion import MotionError, motion_to_features
+
+from textop.data.primitives import (
+    PrimitiveConfig,
+    PrimitiveDataset,
+    build_datasets,
+    primitive_text,
+    split_by_source,
+)
+from textop.motion import FeatureStats, MotionError, motion_to_features
 
 
 def test_window_layout_and_counts():
@@ -45,9 +53,13 @@ def test_split_by_source_has_no_leak_and_is_deterministic():
     assert {m.source for m in val2} == {m.source for m in val}
 
 
-def test_build_datasets_stats_and_summary():
+def test_build_datasets_stats_and_summary(tmp_path):
     motions = [synthetic_motion(120, seed=i, labels=[(0, 60, "walk")]) for i in range(5)]
-    train, val, stats = build_datasets(motions, PrimitiveConfig(val_fraction=0.2))
+    train, val, stats = build_datasets(motions, PrimitiveConfig(val_fraction=0.2), save_to=tmp_path)
+    saved = FeatureStats.load(tmp_path / "feature_stats.npz")
+    assert np.array_equal(saved.mean, stats.mean)
+    summary = json.loads((tmp_path / "dataset_summary.json").read_text())
+    assert summary["train"]["samples"] == len(train) and len(summary["val_sources"]) == 1
     assert len(train) > 0 and len(val) > 0
     assert stats.mean.shape == (69,) and np.all(stats.std > 0)
     s = train.summary()

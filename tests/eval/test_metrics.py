@@ -2,7 +2,15 @@ import numpy as np
 import pytest
 
 from textop.eval.metrics import (
-    area_under_jerk, dataset_jerk_level, diversity, fid, jerk_curve, mean_ci, mm_dist, peak_jerk, r_precision,
+    area_under_jerk,
+    dataset_jerk_level,
+    diversity,
+    fid,
+    jerk_curve,
+    mean_ci,
+    mm_dist,
+    peak_jerk,
+    r_precision,
 )  # fmt: skip
 
 rng = np.random.default_rng(0)

@@ -3,9 +3,23 @@ import pytest
 import torch
 
 from textop.geometry import (
-    matrix_to_quat, quat_angle, quat_conj, quat_continuous, quat_from_axis_angle, quat_from_euler, quat_mul,
-    quat_normalize, quat_rotate, quat_to_6d, quat_to_axis_angle, quat_to_euler, quat_to_matrix, rotate_z, slerp,
-    wxyz_to_xyzw, xyzw_to_wxyz,
+    matrix_to_quat,
+    quat_angle,
+    quat_conj,
+    quat_continuous,
+    quat_from_axis_angle,
+    quat_from_euler,
+    quat_mul,
+    quat_normalize,
+    quat_rotate,
+    quat_to_6d,
+    quat_to_axis_angle,
+    quat_to_euler,
+    quat_to_matrix,
+    rotate_z,
+    slerp,
+    wxyz_to_xyzw,
+    xyzw_to_wxyz,
 )  # fmt: skip
 
 rng = np.random.default_rng(0)

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 import torch
-
 from helpers import synthetic_motion
+
 from textop.geometry import quat_from_euler, quat_mul, quat_rotate, yaw_quat
 from textop.motion import FEATURE_DIM, FeatureStats, Motion, features_to_motion, motion_to_features
 from textop.motion import features as F

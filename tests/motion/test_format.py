@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
-
 from helpers import synthetic_motion
+
 from textop.motion import Motion, MotionError, load_motion, save_motion
 
 
@@ -42,8 +42,15 @@ def _arrays(n=10):
         (lambda a: a["root_quat"].__setitem__(2, [2.0, 0, 0, 0]), "not unit norm .* frame 2"),
         (lambda a: a.update(fps=0), "fps must be > 0"),
         (lambda a: a.update(fps=-30), "fps must be > 0"),
-        (lambda a: a.update(root_pos=a["root_pos"][:1], root_quat=a["root_quat"][:1], dof_pos=a["dof_pos"][:1],
-                            contacts=a["contacts"][:1]), "too short"),  # fmt: skip
+        (
+            lambda a: a.update(
+                root_pos=a["root_pos"][:1],
+                root_quat=a["root_quat"][:1],
+                dof_pos=a["dof_pos"][:1],
+                contacts=a["contacts"][:1],
+            ),
+            "too short",
+        ),  # fmt: skip
         (lambda a: a.update(contacts=a["contacts"] * 0.5 + 0.25), "contacts must be 0 or 1"),
         (lambda a: a.update(root_quat=a["root_quat"][:-1]), "frame counts differ"),
     ],

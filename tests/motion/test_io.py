@@ -1,10 +1,11 @@
 import gzip
+import re
 
 import joblib
 import numpy as np
 import pytest
-
 from helpers import synthetic_motion
+
 from textop.geometry import wxyz_to_xyzw
 from textop.motion import MotionError, load_motion
 from textop.motion.io import export_motion, import_motions, read_motions
@@ -105,9 +106,16 @@ def test_bad_inputs_report_and_write_nothing(tmp_path):
     assert [p.name for p in report.written] == ["good.npz"]
     assert sorted(p.name for p in out.iterdir()) == ["good.npz"]
     messages = "\n".join(report.errors)
-    for expected in ["cols.csv: row 1 has 35 columns, expected 36", "nan.csv: .*NaN", "quat.csv: .*not unit norm",
-                     "short.csv: too short", "garbage.pkl: cannot unpickle", "missing.pkl: .*missing root_rot"]:  # fmt: skip
-        assert any(__import__("re").search(expected, e) for e in report.errors), (expected, messages)
+    expected_errors = [
+        "cols.csv: row 1 has 35 columns, expected 36",
+        "nan.csv: .*NaN",
+        "quat.csv: .*not unit norm",
+        "short.csv: too short",
+        "garbage.pkl: cannot unpickle",
+        "missing.pkl: .*missing root_rot",
+    ]
+    for expected in expected_errors:
+        assert any(re.search(expected, e) for e in report.errors), (expected, messages)
     assert len(report.errors) == 6
 
 

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
-
 from helpers import synthetic_motion
+
 from textop.motion import mirror_motion, mirror_text
 from textop.robot import BODY_MIRROR_PERM, fk_mujoco
 

@@ -2,12 +2,27 @@ import numpy as np
 import pytest
 import torch
 
-from textop.robot import (
-    ACTION_SCALE, BODY_MIRROR_PERM, BODY_NAMES, DAMPING, DEFAULT_DOF_POS, DEFAULT_ROOT_HEIGHT, EFFORT_LIMIT,
-    FEET_BODIES, JOINT_NAMES, KEY_BODIES, MIRROR_PERM, MIRROR_SIGN, STIFFNESS, TorchFK, body_index, fk_mujoco,
-    joint_limits, load_model,
-)  # fmt: skip
 from textop.geometry import quat_normalize
+from textop.robot import (
+    ACTION_SCALE,
+    BODY_MIRROR_PERM,
+    BODY_NAMES,
+    DAMPING,
+    DEFAULT_DOF_POS,
+    DEFAULT_ROOT_HEIGHT,
+    EFFORT_LIMIT,
+    FEET_BODIES,
+    JOINT_NAMES,
+    KEY_BODIES,
+    MIRROR_PERM,
+    MIRROR_SIGN,
+    STIFFNESS,
+    TorchFK,
+    body_index,
+    fk_mujoco,
+    joint_limits,
+    load_model,
+)  # fmt: skip
 
 
 def test_model_tables_match_the_mjcf():
@@ -15,8 +30,8 @@ def test_model_tables_match_the_mjcf():
     assert model.nq == 7 + 29 and model.nu == 0
     assert [model.joint(i).name for i in range(1, model.njnt)] == list(JOINT_NAMES)
     assert [model.body(i).name for i in range(1, model.nbody)] == list(BODY_NAMES)
-    assert JOINT_NAMES[:6] == tuple(f"left_{n}_joint" for n in
-                                    ("hip_pitch", "hip_roll", "hip_yaw", "knee", "ankle_pitch", "ankle_roll"))  # fmt: skip
+    leg = ("hip_pitch", "hip_roll", "hip_yaw", "knee", "ankle_pitch", "ankle_roll")
+    assert JOINT_NAMES[:12] == tuple(f"{side}_{n}_joint" for side in ("left", "right") for n in leg)
     assert JOINT_NAMES[12:15] == ("waist_yaw_joint", "waist_roll_joint", "waist_pitch_joint")
     assert len(KEY_BODIES) == 14 and set(KEY_BODIES) <= set(BODY_NAMES)
     assert set(FEET_BODIES) <= set(BODY_NAMES)
@@ -57,7 +72,11 @@ def test_mirror_map_is_an_involution():
 def _random_states(n=64, seed=0):
     rng = np.random.default_rng(seed)
     lim = joint_limits()
-    return rng.normal(size=(n, 3)), quat_normalize(rng.normal(size=(n, 4))), rng.uniform(lim[:, 0], lim[:, 1], (n, 29))
+    return (
+        rng.normal(size=(n, 3)),
+        quat_normalize(rng.normal(size=(n, 4))),
+        rng.uniform(lim[:, 0], lim[:, 1], (n, 29)),
+    )
 
 
 @pytest.mark.parametrize("dtype,tol", [(torch.float64, 1e-9), (torch.float32, 1e-5)])

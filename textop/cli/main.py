@@ -8,7 +8,7 @@ import logging
 import sys
 
 # Each module defines register(subparsers); its commands set `func(args) -> int`.
-AREAS = ("textop.cli.motion",)
+AREAS = ("textop.cli.motion", "textop.cli.gen")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -29,6 +29,7 @@ def main(argv: list[str] | None = None) -> int:
         level=logging.DEBUG if args.verbose else logging.INFO,
         format="%(levelname)s %(name)s: %(message)s",
     )
+    logging.getLogger("OpenGL").setLevel(logging.WARNING)
     try:
         return int(args.func(args) or 0)
     except KeyboardInterrupt:

@@ -83,10 +83,14 @@ def motion_info(motion) -> dict:
         "duration_s": round(motion.duration, 3),
         "distance_m": round(float(step.sum()), 3),
         "net_displacement_m": round(float(np.linalg.norm(motion.root_pos[-1, :2] - motion.root_pos[0, :2])), 3),
-        "root_height_m": {"min": round(float(motion.root_pos[:, 2].min()), 3),
-                          "max": round(float(motion.root_pos[:, 2].max()), 3)},  # fmt: skip
-        "contact_ratio": {"left": round(float(motion.contacts[:, 0].mean()), 3),
-                          "right": round(float(motion.contacts[:, 1].mean()), 3)},  # fmt: skip
+        "root_height_m": {
+            "min": round(float(motion.root_pos[:, 2].min()), 3),
+            "max": round(float(motion.root_pos[:, 2].max()), 3),
+        },  # fmt: skip
+        "contact_ratio": {
+            "left": round(float(motion.contacts[:, 0].mean()), 3),
+            "right": round(float(motion.contacts[:, 1].mean()), 3),
+        },  # fmt: skip
         "labels": [{"start": s, "end": e, "text": t} for s, e, t in motion.labels],
     }
 

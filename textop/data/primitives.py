@@ -9,6 +9,7 @@ frames ('' where none: the null condition of classifier-free guidance).
 from __future__ import annotations
 
 import hashlib
+import json
 import logging
 from collections import Counter
 from collections.abc import Sequence
@@ -19,7 +20,7 @@ import numpy as np
 
 from textop.motion.features import FEATURE_DIM, FeatureStats, motion_to_features
 from textop.motion.mirror import mirror_motion
-from textop.motion.motion import Motion, MotionError, load_motion
+from textop.motion.motion import Motion, MotionError, atomic_write, load_motion
 
 log = logging.getLogger(__name__)
 
@@ -141,16 +142,28 @@ class PrimitiveDataset:
         }
 
 
-def build_datasets(motions_or_folder, config: PrimitiveConfig | None = None):
-    """(train, val, stats): split by source before mirroring; stats from the train split."""
+def build_datasets(motions_or_folder, config: PrimitiveConfig | None = None, save_to=None):
+    """(train, val, stats): split by source before mirroring; stats from the train split.
+
+    ``save_to`` (a folder) receives ``feature_stats.npz`` and ``dataset_summary.json`` beside the run.
+    """
     config = config or PrimitiveConfig()
     motions = (
-        load_motion_folder(motions_or_folder)
-        if isinstance(motions_or_folder, (str, Path))
-        else list(motions_or_folder)
+        load_motion_folder(motions_or_folder) if isinstance(motions_or_folder, (str, Path)) else list(motions_or_folder)
     )
     train_m, val_m = split_by_source(motions, config.val_fraction)
     train, val = PrimitiveDataset(train_m, config), PrimitiveDataset(val_m, config)
     if len(train) == 0:
         raise MotionError(f"no training samples: every clip is shorter than {config.window + 1} frames")
-    return train, val, train.stats()
+    stats = train.stats()
+    if save_to is not None:
+        save_to = Path(save_to)
+        stats.save(save_to / "feature_stats.npz")
+        summary = {
+            "train": train.summary(),
+            "val": val.summary(),
+            "val_sources": sorted(set(val.clip_sources)),
+        }
+        text = json.dumps(summary, indent=2)
+        atomic_write(save_to / "dataset_summary.json", lambda tmp: Path(tmp).write_text(text))
+    return train, val, stats

@@ -69,9 +69,7 @@ def decode(features, init_pos, init_yaw):
     yaw = init_yaw[..., None] + xp.cumsum(xp.concatenate([zero, dyaw[..., :-1]], axis=-1), axis=-1)
     dp_world = rotate_z(yaw, f[..., DPOS])
     zero3 = xp.zeros_like(dp_world[..., :1, :])
-    xy = init_pos[..., None, :2] + xp.cumsum(xp.concatenate([zero3, dp_world[..., :-1, :]], axis=-2), axis=-2)[
-        ..., :2
-    ]
+    xy = init_pos[..., None, :2] + xp.cumsum(xp.concatenate([zero3, dp_world[..., :-1, :]], axis=-2), axis=-2)[..., :2]
     root_pos = xp.concatenate([xy, f[..., HEIGHT]], axis=-1)
     root_quat = quat_from_euler(roll, pitch, yaw)
     return root_pos, root_quat, f[..., DOF], f[..., CONTACTS]

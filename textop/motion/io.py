@@ -16,7 +16,14 @@ from pathlib import Path
 
 import numpy as np
 
-from textop.geometry import quat_to_axis_angle, quat_conj, quat_mul, quat_to_matrix, wxyz_to_xyzw, xyzw_to_wxyz
+from textop.geometry import (
+    quat_conj,
+    quat_mul,
+    quat_to_axis_angle,
+    quat_to_matrix,
+    wxyz_to_xyzw,
+    xyzw_to_wxyz,
+)
 from textop.motion.motion import Motion, MotionError, motion_from_arrays, save_motion
 from textop.motion.resample import TARGET_FPS, resample
 from textop.robot.g1 import BODY_NAMES, DOF23_INDEX, JOINT_NAMES, NUM_DOF

@@ -112,9 +112,7 @@ class Motion:
 
     def slice(self, start: int, end: int) -> Motion:
         """Frames [start, end), labels clipped to the span and shifted."""
-        labels = [
-            (max(s, start) - start, min(e, end) - start, t) for s, e, t in self.labels if s < end and e > start
-        ]
+        labels = [(max(s, start) - start, min(e, end) - start, t) for s, e, t in self.labels if s < end and e > start]
         return replace(
             self,
             root_pos=self.root_pos[start:end],

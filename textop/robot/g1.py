@@ -85,10 +85,7 @@ def _mirror_tables() -> tuple[np.ndarray, np.ndarray]:
 
 MIRROR_PERM, MIRROR_SIGN = _mirror_tables()
 BODY_MIRROR_PERM = np.array(
-    [
-        BODY_NAMES.index(n.replace("left_", "@").replace("right_", "left_").replace("@", "right_"))
-        for n in BODY_NAMES
-    ]
+    [BODY_NAMES.index(n.replace("left_", "@").replace("right_", "left_").replace("@", "right_")) for n in BODY_NAMES]
 )
 
 

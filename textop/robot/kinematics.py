@@ -41,8 +41,7 @@ class TorchFK:
         self.parent = [int(p) - 1 for p in model.body_parentid[1:]]  # -1 = world
         jnt_of_body = {int(model.jnt_bodyid[j]): j for j in range(1, model.njnt)}
         self.dof_index = [
-            int(model.jnt_qposadr[jnt_of_body[b]]) - 7 if b in jnt_of_body else -1
-            for b in range(1, model.nbody)
+            int(model.jnt_qposadr[jnt_of_body[b]]) - 7 if b in jnt_of_body else -1 for b in range(1, model.nbody)
         ]
         kw = {"device": device, "dtype": dtype or torch.float32}
         from textop.geometry import quat_to_matrix
