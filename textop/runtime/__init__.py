@@ -1,0 +1,1 @@
+"""Runtime: text stream -> generator -> motion buffer -> tracker -> robot backend (sim or real G1)."""
