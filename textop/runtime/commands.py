@@ -1,0 +1,62 @@
+"""Text commands from people and programs: validation with clear errors, and the current command."""
+
+from __future__ import annotations
+
+import threading
+import time
+import unicodedata
+from dataclasses import dataclass, field
+
+MAX_TEXT_CHARS = 200
+
+
+class CommandError(ValueError):
+    """A command we refuse; the message says why. The run continues with the previous text."""
+
+
+def validate_text(text) -> str:
+    """Normalise a command text or raise CommandError (empty, too long, control characters)."""
+    if not isinstance(text, str):
+        raise CommandError(f"command text must be a string, got {type(text).__name__}")
+    text = " ".join(unicodedata.normalize("NFKC", text).split())  # tabs/newlines are just spaces
+    if not text:
+        raise CommandError("empty command: type what the robot should do, e.g. 'walk forward'")
+    if len(text) > MAX_TEXT_CHARS:
+        raise CommandError(f"command too long ({len(text)} characters, at most {MAX_TEXT_CHARS})")
+    if any(unicodedata.category(c)[0] == "C" for c in text):
+        raise CommandError("command contains control characters")
+    return text
+
+
+@dataclass
+class Command:
+    text: str
+    submitted: float  # time.monotonic() when accepted
+    seq: int
+    source: str = "api"
+
+
+@dataclass
+class CommandBoard:
+    """The current command; producers poll ``seq`` to see a change. Thread-safe."""
+
+    text: str = "stand"
+    history: list[Command] = field(default_factory=list)
+
+    def __post_init__(self):
+        self._lock = threading.Lock()
+        self.seq = 0
+        self.history.append(Command(self.text, time.monotonic(), 0, "initial"))
+
+    def submit(self, text, source: str = "api") -> Command:
+        clean = validate_text(text)
+        with self._lock:
+            self.seq += 1
+            cmd = Command(clean, time.monotonic(), self.seq, source)
+            self.text = clean
+            self.history.append(cmd)
+            return cmd
+
+    def current(self) -> Command:
+        with self._lock:
+            return self.history[-1]
