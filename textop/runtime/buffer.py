@@ -38,6 +38,7 @@ class RefWindow:
     dof_pos: np.ndarray  # (n, 29)
     dof_vel: np.ndarray  # (n, 29) rad/s, forward differences
     texts: list[str]
+    seqs: list[int]  # command sequence number each frame was generated under (-1: none)
     synthetic: np.ndarray  # (n,) bool: made by the buffer on underrun
 
 
@@ -59,6 +60,7 @@ class MotionBuffer:
             self._quat = [q for q in motion.root_quat]
             self._dof = [d for d in motion.dof_pos]
             self._text = [text] * motion.num_frames
+            self._seq = [-1] * motion.num_frames
             self._synth = [False] * motion.num_frames
             self.current = motion.num_frames - 1
             self._underrun_len = 0
@@ -87,7 +89,7 @@ class MotionBuffer:
                 source="buffer",
             )
 
-    def append(self, motion: Motion, text: str, epoch: int) -> bool:
+    def append(self, motion: Motion, text: str, epoch: int, seq: int = -1) -> bool:
         """Queue frames made from the tail seen at ``epoch``; refused (False) if the tail changed since."""
         with self._lock:
             if epoch != self.epoch:
@@ -96,6 +98,7 @@ class MotionBuffer:
             self._quat.extend(motion.root_quat)
             self._dof.extend(motion.dof_pos)
             self._text.extend([text] * motion.num_frames)
+            self._seq.extend([seq] * motion.num_frames)
             self._synth.extend([False] * motion.num_frames)
             return True
 
@@ -106,7 +109,7 @@ class MotionBuffer:
             cut = self.current + 1 + keep - self._start
             n = max(0, len(self._pos) - cut)
             if n:
-                for lst in (self._pos, self._quat, self._dof, self._text, self._synth):
+                for lst in (self._pos, self._quat, self._dof, self._text, self._seq, self._synth):
                     del lst[cut:]
                 self.dropped_frames += n
             self.epoch += 1
@@ -136,6 +139,7 @@ class MotionBuffer:
                 dof_pos=dof,
                 dof_vel=(dof_next - dof) * self.config.fps,
                 texts=list(self._text[sl]),
+                seqs=list(self._seq[sl]),
                 synthetic=np.array(self._synth[sl]),
             )
 
@@ -172,6 +176,7 @@ class MotionBuffer:
         self._quat.append(slerp(quat[None], stand_quat[None], np.array([s]))[0])
         self._dof.append((1 - s) * dof + s * DEFAULT_DOF_POS)
         self._text.append(self._text[-1])
+        self._seq.append(self._seq[-1])
         self._synth.append(True)
         self._underrun_len += 1
         self.synthetic_frames += 1
@@ -179,7 +184,7 @@ class MotionBuffer:
     def _trim(self) -> None:
         excess = (self.current - self._start) - self.config.max_past
         if excess > 0:
-            for lst in (self._pos, self._quat, self._dof, self._text, self._synth):
+            for lst in (self._pos, self._quat, self._dof, self._text, self._seq, self._synth):
                 del lst[:excess]
             self._start += excess
 

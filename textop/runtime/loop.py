@@ -1,0 +1,224 @@
+"""The control loop: generator worker -> motion buffer -> controller (tracker) at 50 Hz -> robot backend.
+
+The generator is anything with ``reset(motion)`` and ``step(text) -> primitive with .motion`` — the
+in-process StreamingGenerator or a network client. The controller maps (robot state, reference
+window) to joint commands. In real-time mode the worker runs in its own thread and the loop keeps
+a wall clock; otherwise everything runs in lock-step (reproducible, as fast as the CPU allows).
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from textop.runtime.backend import JointCommand, RobotBackend, RobotState
+from textop.runtime.buffer import MotionBuffer, RefWindow
+from textop.runtime.commands import CommandBoard
+
+log = logging.getLogger(__name__)
+
+
+class Generator(Protocol):
+    def reset(self, initial=None, seed=None) -> None: ...
+
+    def step(self, text: str): ...
+
+
+class Controller(Protocol):
+    window: int  # reference frames it observes
+
+    def reset(self, state: RobotState, ref: RefWindow) -> None: ...
+
+    def act(self, state: RobotState, ref: RefWindow) -> JointCommand: ...
+
+
+@dataclass
+class LoopConfig:
+    fps: float = 50.0
+    realtime: bool = True
+    lead_frames: int = 16  # the generator keeps this many frames queued (2 primitives)
+    seed: int = 0
+
+
+class GeneratorWorker:
+    """Keeps the buffer ``lead_frames`` ahead under the current command; restarts on text or tail change."""
+
+    def __init__(self, generator: Generator, buffer: MotionBuffer, board: CommandBoard, lead_frames: int = 16,
+                 seed: int = 0):  # fmt: skip
+        self.generator, self.buffer, self.board = generator, buffer, board
+        self.lead_frames = lead_frames
+        self.seed = seed
+        self._seq = board.current().seq
+        self._epoch = None
+        self.step_ms: list[float] = []
+        self.errors = 0
+        self.alive = True
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    def produce(self) -> bool:
+        """Generate one primitive if the buffer needs it; False if nothing was needed or it failed."""
+        cmd = self.board.current()
+        if cmd.seq != self._seq:  # new text: drop what was queued under the old one
+            self._seq = cmd.seq
+            self.buffer.drop_queued()
+        if self.buffer.ahead() >= self.lead_frames and self._epoch == self.buffer.epoch:
+            return False
+        try:
+            if self._epoch != self.buffer.epoch:
+                epoch = self.buffer.epoch
+                self.generator.reset(self.buffer.tail(3), seed=self.seed + epoch)
+                self._epoch = epoch
+            t0 = time.perf_counter()
+            prim = self.generator.step(cmd.text)
+            self.step_ms.append((time.perf_counter() - t0) * 1e3)
+        except Exception as e:  # link loss, server error: the buffer covers with its underrun frames
+            self.errors += 1
+            self._epoch = None
+            if self.errors == 1 or self.errors % 50 == 0:
+                log.error("generator failed (%s: %s); holding/standing until it recovers", type(e).__name__, e)
+            return False
+        if not self.buffer.append(prim.motion, cmd.text, self._epoch, seq=cmd.seq):
+            self._epoch = None  # the tail changed meanwhile (text change/underrun): regenerate
+            return False
+        if self.errors:
+            log.info("generator recovered after %d failed call(s)", self.errors)
+            self.errors = 0
+        return True
+
+    def start(self) -> None:
+        self._thread = threading.Thread(target=self._run, name="generator-worker", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            if not self.produce():
+                self._stop.wait(0.004 if not self.errors else 0.1)
+        self.alive = False
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+
+
+@dataclass
+class LoopStats:
+    ticks: int = 0
+    tracker_ms: list[float] = field(default_factory=list)
+    tick_ms: list[float] = field(default_factory=list)
+    overruns: int = 0
+    onsets_s: list[float] = field(default_factory=list)
+
+    def summary(self) -> dict:
+        def pct(x, q):
+            return float(np.percentile(x, q)) if len(x) else float("nan")
+
+        return {
+            "ticks": self.ticks,
+            "tracker_ms_mean": float(np.mean(self.tracker_ms)) if self.tracker_ms else float("nan"),
+            "tracker_ms_p99": pct(self.tracker_ms, 99),
+            "tick_ms_p99": pct(self.tick_ms, 99),
+            "overruns": self.overruns,
+            "onset_s": self.onsets_s,
+        }
+
+
+class ControlLoop:
+    """Runs the 50 Hz loop; ``on_tick(info)`` hooks (recorder, UI) see every tick."""
+
+    def __init__(self, worker: GeneratorWorker, controller: Controller, backend: RobotBackend,
+                 config: LoopConfig | None = None):  # fmt: skip
+        self.worker, self.controller, self.backend = worker, controller, backend
+        self.buffer, self.board = worker.buffer, worker.board
+        self.config = config or LoopConfig()
+        self.stats = LoopStats()
+        self.hooks: list = []
+        self._stop = threading.Event()
+        self._onset_seq = 0  # the last command whose onset was measured
+
+    def stop(self) -> None:
+        self._stop.set()
+
+    def run(self, duration_s: float | None = None, until=None) -> LoopStats:
+        """Run for ``duration_s`` (None: until stop()) ; ``until(t)`` may end it early too."""
+        cfg = self.config
+        dt = 1.0 / cfg.fps
+        self.backend.start()
+        state = self._wait_state()
+        if cfg.realtime:
+            self.worker.start()
+        else:
+            self._fill()
+        self.controller.reset(state, self.buffer.window(self.controller.window))
+        t_start = time.perf_counter()
+        next_tick = t_start
+        n_ticks = None if duration_s is None else int(round(duration_s * cfg.fps))
+        try:
+            while not self._stop.is_set() and (n_ticks is None or self.stats.ticks < n_ticks):
+                t0 = time.perf_counter()
+                if not cfg.realtime:
+                    self._fill()
+                state = self.backend.read_state() or state
+                ref = self.buffer.window(self.controller.window)
+                t1 = time.perf_counter()
+                command = self.controller.act(state, ref)
+                tracker_ms = (time.perf_counter() - t1) * 1e3
+                self.backend.send(command)
+                self._advance_backend(dt)
+                self._track_onset(ref)
+                info = {"tick": self.stats.ticks, "time": self.stats.ticks * dt, "state": state, "ref": ref,
+                        "command": command, "tracker_ms": tracker_ms, "buffer": self.buffer.stats()}  # fmt: skip
+                for hook in self.hooks:
+                    hook(info)
+                self.buffer.advance()
+                self.stats.ticks += 1
+                self.stats.tracker_ms.append(tracker_ms)
+                self.stats.tick_ms.append((time.perf_counter() - t0) * 1e3)
+                if until is not None and until(self.stats.ticks * dt):
+                    break
+                if cfg.realtime:
+                    next_tick += dt
+                    delay = next_tick - time.perf_counter()
+                    if delay > 0:
+                        time.sleep(delay)
+                    else:
+                        self.stats.overruns += 1
+                        if delay < -0.1:  # far behind: re-anchor instead of bursting
+                            next_tick = time.perf_counter()
+        finally:
+            self.worker.stop()
+        return self.stats
+
+    def _fill(self) -> None:
+        """Lock-step mode: generate until the buffer covers the lead."""
+        for _ in range(8):
+            if not self.worker.produce():
+                break
+
+    def _wait_state(self, timeout: float = 2.0) -> RobotState:
+        t_end = time.monotonic() + timeout
+        while True:
+            state = self.backend.read_state()
+            if state is not None:
+                return state
+            if time.monotonic() > t_end:
+                raise TimeoutError("no robot state received within 2 s")
+            time.sleep(0.005)
+
+    def _advance_backend(self, dt: float) -> None:
+        step = getattr(self.backend, "advance", None)
+        if step is not None:  # in-process simulators advance with the loop; real robots run on their own
+            step(dt)
+
+    def _track_onset(self, ref: RefWindow) -> None:
+        """Command -> motion onset: submit time to the first executed frame generated under the new text."""
+        cmd = self.board.current()
+        if cmd.seq > self._onset_seq and ref.seqs[0] == cmd.seq and not ref.synthetic[0]:
+            self.stats.onsets_s.append(time.monotonic() - cmd.submitted)
+            self._onset_seq = cmd.seq
