@@ -1,8 +1,8 @@
 import numpy as np
-
 from helpers import synthetic_motion
-from textop.runtime.buffer import BufferConfig, MotionBuffer
+
 from textop.robot import DEFAULT_DOF_POS, DEFAULT_ROOT_HEIGHT
+from textop.runtime.buffer import BufferConfig, MotionBuffer
 
 
 def _buffer(frames=10, **kw):

@@ -3,8 +3,8 @@
 from types import SimpleNamespace
 
 import numpy as np
-
 from helpers import synthetic_motion
+
 from textop.runtime.backend import JointCommand, RobotState
 from textop.runtime.buffer import MotionBuffer
 from textop.runtime.commands import CommandBoard
