@@ -73,7 +73,8 @@ def _loop(realtime=False):
     board = CommandBoard()
     gen = ClipGenerator(clip)
     worker = GeneratorWorker(gen, buf, board, lead_frames=16)
-    return ControlLoop(worker, Follow(), KinematicRobot(), LoopConfig(realtime=realtime)), gen, board
+    robot = KinematicRobot()
+    return ControlLoop(worker, Follow(), robot, LoopConfig(realtime=realtime), advance=robot.advance), gen, board
 
 
 def test_lockstep_run_follows_the_generated_reference():

@@ -133,8 +133,11 @@ class ControlLoop:
     """Runs the 50 Hz loop; ``on_tick(info)`` hooks (recorder, UI) see every tick."""
 
     def __init__(self, worker: GeneratorWorker, controller: Controller, backend: RobotBackend,
-                 config: LoopConfig | None = None):  # fmt: skip
+                 config: LoopConfig | None = None, advance=None):  # fmt: skip
+        """``advance(dt)`` steps an in-process simulator in lock-step with the loop; leave it None for
+        backends on their own clock (a real robot, a simulator thread)."""
         self.worker, self.controller, self.backend = worker, controller, backend
+        self.advance = advance
         self.buffer, self.board = worker.buffer, worker.board
         self.config = config or LoopConfig()
         self.stats = LoopStats()
@@ -170,7 +173,8 @@ class ControlLoop:
                 command = self.controller.act(state, ref)
                 tracker_ms = (time.perf_counter() - t1) * 1e3
                 self.backend.send(command)
-                self._advance_backend(dt)
+                if self.advance is not None:
+                    self.advance(dt)
                 self._track_onset(ref)
                 info = {"tick": self.stats.ticks, "time": self.stats.ticks * dt, "state": state, "ref": ref,
                         "command": command, "tracker_ms": tracker_ms, "buffer": self.buffer.stats()}  # fmt: skip
@@ -210,11 +214,6 @@ class ControlLoop:
             if time.monotonic() > t_end:
                 raise TimeoutError("no robot state received within 2 s")
             time.sleep(0.005)
-
-    def _advance_backend(self, dt: float) -> None:
-        step = getattr(self.backend, "advance", None)
-        if step is not None:  # in-process simulators advance with the loop; real robots run on their own
-            step(dt)
 
     def _track_onset(self, ref: RefWindow) -> None:
         """Command -> motion onset: submit time to the first executed frame generated under the new text."""

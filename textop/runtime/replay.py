@@ -1,0 +1,60 @@
+"""Replay a recorded run: the robot and its reference as Motions, a video with the reference as a ghost."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from textop.motion.motion import Motion
+from textop.runtime.recorder import load_recording
+
+RECORD_KEYS = ("t", "ref_root_pos", "ref_root_quat", "ref_dof_pos", "robot_root_pos", "robot_root_quat",
+               "robot_dof_pos", "robot_dof_vel", "target_q", "tracker_ms", "ahead", "synthetic", "seq")  # fmt: skip
+
+
+def recording_row(info: dict) -> dict:
+    """One recorder row from a ControlLoop tick (see ControlLoop.run)."""
+    state, ref, cmd = info["state"], info["ref"], info["command"]
+    root = state.root_pos if state.root_pos is not None else np.full(3, np.nan)
+    return {
+        "t": info["time"], "ref_root_pos": ref.root_pos[0], "ref_root_quat": ref.root_quat[0],
+        "ref_dof_pos": ref.dof_pos[0], "robot_root_pos": root, "robot_root_quat": state.base_quat,
+        "robot_dof_pos": state.dof_pos, "robot_dof_vel": state.dof_vel, "target_q": cmd.q,
+        "tracker_ms": info["tracker_ms"], "ahead": info["buffer"]["ahead"], "synthetic": bool(ref.synthetic[0]),
+        "seq": ref.seqs[0],
+    }  # fmt: skip
+
+
+def _labels(data: dict, events: list[dict]) -> list[tuple[int, int, str]]:
+    """Frame spans of each command, from the per-tick command sequence numbers."""
+    texts = {e["seq"]: e["text"] for e in events if e.get("kind") == "command" and "seq" in e}
+    seq = data["seq"]
+    labels, start = [], 0
+    for i in range(1, len(seq) + 1):
+        if i == len(seq) or seq[i] != seq[start]:
+            text = texts.get(int(seq[start]), "")
+            if text:
+                labels.append((start, i, text))
+            start = i
+    return labels
+
+
+def recorded_motions(run_dir) -> tuple[Motion, Motion]:
+    """(robot, reference) Motions of a recorded simulated run (robot root position must be known)."""
+    data, events, _ = load_recording(run_dir)
+    if np.isnan(data["robot_root_pos"]).any():
+        raise ValueError(f"{run_dir}: the robot's root position was not recorded (real robot): no replay video")
+    labels = _labels(data, events)
+    robot = Motion(fps=50.0, root_pos=data["robot_root_pos"], root_quat=data["robot_root_quat"],
+                   dof_pos=data["robot_dof_pos"], labels=labels, source=f"{run_dir} (robot)")  # fmt: skip
+    ref = Motion(fps=50.0, root_pos=data["ref_root_pos"], root_quat=data["ref_root_quat"],
+                 dof_pos=data["ref_dof_pos"], labels=labels, source=f"{run_dir} (reference)")  # fmt: skip
+    return robot, ref
+
+
+def replay_video(run_dir, out, width: int = 640, height: int = 480, fps: float = 25.0) -> Path:
+    from textop.motion.render import render_motion
+
+    robot, ref = recorded_motions(run_dir)
+    return render_motion(robot, out, width, height, fps=fps, ghost=ref)
