@@ -1,0 +1,118 @@
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from textop.data import labels as L
+from textop.motion.motion import Motion
+from textop.robot.g1 import DEFAULT_DOF_POS
+
+FIX = Path(__file__).parent / "fixtures"
+
+
+def test_bandai_phrases():
+    assert L.bandai_text("walk", "happy") == "walk happily"
+    assert L.bandai_text("wave-left-hand", "normal") == "wave left hand"
+    assert L.bandai_text("raise-up-both-hands", "normal") == "raise up both hands"
+    assert L.parse_bandai_name("dataset-1_walk-back_not-confident_001.bvh.gz") == ("walk-back", "not-confident")
+    with pytest.raises(L.LabelError, match="content"):
+        L.bandai_text("moonwalk", "normal")
+    with pytest.raises(L.LabelError):
+        L.parse_bandai_name("walk.bvh")
+
+
+def test_bandai_table_covers_real_manifest(shared_data):
+    import json
+
+    for e in json.loads((shared_data / "manifest.json").read_text()):
+        if "content" in e:
+            assert L.bandai_text(e["content"], e["style"])
+
+
+def test_cmu_and_name_tables():
+    assert L.cmu_text("playground - forward jumps, turn around") == "forward jumps, turn around"
+    assert L.cmu_text("Walk on uneven terrain ") == "walk on uneven terrain"
+    assert L.source_text("lafan1", "fallAndGetUp2_subject3.csv.gz") == "fall down and get up"
+    assert L.source_text("lafan1", "walk4_subject1.csv.gz") == "walk"
+    assert (
+        L.source_text("asap", "0-motions_raw_tairantestbed_smpl_video_jump_forward_level2_filter_amass.pkl")
+        == "jump forward"
+    )
+    assert L.source_text("pbhc", "Side_kick.pkl") == "do a side kick"
+    with pytest.raises(L.LabelError):
+        L.source_text("lafan1", "unknowntake1_subject1.csv")
+    assert L.coarse("hiphop 1") == "\u27e8hiphop 1\u27e9"
+
+
+def test_babel_frame_and_seq_ann():
+    spans = L.read_babel(FIX / "babel_sample.json")
+    walk = spans["CMU/CMU/01/01_01_poses.npz"]
+    assert [(s.start, s.end, s.text) for s in walk] == [(0.0, 2.0, "stand"), (2.0, 7.5, "walk forward"),
+                                                         (6.0, 10.0, "wave left hand")]  # fmt: skip
+    kick = spans["KIT/KIT/3/kick_high_left02_poses.npz"]  # frame_ann null -> seq_ann over the duration
+    assert [(s.start, s.end, s.text) for s in kick] == [(0.0, 3.9, "kick")]
+    frames = L.spans_to_frames(walk, 50.0, 400)
+    assert frames == [(0, 100, "stand"), (100, 375, "walk forward"), (300, 400, "wave left hand")]
+
+
+def test_babel_bad_entry(tmp_path):
+    p = tmp_path / "bad.json"
+    p.write_text('{"1": {"feat_p": "x.npz"}}')
+    with pytest.raises(L.LabelError, match="'1'"):
+        L.read_babel(p)
+
+
+def test_kitml_and_humanml3d():
+    kit = L.read_kitml(FIX / "kitml_annotations.json")
+    assert len(kit["KIT/4/WalkingStraightForward01_poses"]) == 2
+    (wave,) = kit["KIT/425/wave_left02_poses"]
+    assert (wave.start, wave.end, wave.text) == (0.5, 4.2, "a person waves with the left hand")
+    hml = L.read_humanml3d(FIX / "humanml3d_index.csv", FIX / "humanml3d_texts")
+    assert set(hml) == {"000000", "000002"}  # 000001 has no text file
+    a, b = hml["000000"]["spans"]
+    assert a.text == "a person kicks high with the left leg" and (a.start, a.end) == (0.0, 117 / 20)
+    assert (b.start, b.end) == (0.0, 2.5)
+
+
+def test_kitml_real_subset(shared_data):
+    kit = L.read_kitml(shared_data / "text_kitml" / "annotations_subset.json")
+    assert len(kit) > 1000 and all(isinstance(s.text, str) for v in list(kit.values())[:50] for s in v)
+
+
+def _motion(segments, fps=50.0, height=0.76):
+    """Root x trajectory made of (seconds, speed m/s) pieces, joints at the standing pose."""
+    xs = [0.0]
+    for dur, speed in segments:
+        for _ in range(int(dur * fps)):
+            xs.append(xs[-1] + speed / fps)
+    n = len(xs)
+    pos = np.stack([np.array(xs), np.zeros(n), np.full(n, height)], axis=1)
+    quat = np.tile([1.0, 0, 0, 0], (n, 1))
+    return Motion(fps, pos, quat, np.tile(DEFAULT_DOF_POS, (n, 1)), contacts=np.ones((n, 2)))
+
+
+def test_stand_spans_thresholds():
+    m = _motion([(2.0, 0.0), (2.0, 1.0), (0.8, 0.0), (1.0, 1.0)])
+    spans = L.stand_spans(m)
+    assert len(spans) == 1  # the 0.8 s pause is shorter than 1 s
+    s, e = spans[0]
+    assert s == 0 and abs(e - 100) <= 5
+    labels = L.label_clip(m, "walk")
+    assert labels[0][2] == "stand" and labels[1][2] == "walk" and labels[-1][1] == m.num_frames
+    # just above the root-speed threshold: not still
+    assert L.stand_spans(_motion([(2.0, 0.2), (1.0, 1.0)])) == []
+    # still but low (lying on the ground): no "stand"
+    assert L.stand_spans(_motion([(2.0, 0.0), (1.0, 1.0)], height=0.3)) == []
+
+
+def test_held_pose_keeps_label():
+    m = _motion([(3.0, 0.0)])
+    assert L.label_clip(m, "hold a horse stance") == [(0, m.num_frames, "hold a horse stance")]
+
+
+def test_joint_motion_is_not_still():
+    m = _motion([(3.0, 0.0)])
+    t = np.arange(m.num_frames) / m.fps
+    m.dof_pos[:, 18] += 0.5 * np.sin(2 * np.pi * 1.0 * t)  # elbow waving at ~3 rad/s peak
+    assert L.stand_spans(m) == []  # momentary pauses at the turning points are far below 1 s
+    assert L.still_mask(m).mean() < 0.5

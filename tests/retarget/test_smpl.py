@@ -1,0 +1,47 @@
+import numpy as np
+import pytest
+
+from textop.retarget.skeleton import SkeletonError
+from textop.retarget.smpl import model_file, read_amass_npz, read_phc_pkl
+
+
+def test_missing_smpl_model_names_the_file(tmp_path, monkeypatch):
+    monkeypatch.delenv("TEXTOP_SMPL_DIR", raising=False)
+    with pytest.raises(SkeletonError, match="SMPL_NEUTRAL.pkl"):
+        model_file(None, "neutral")
+    with pytest.raises(SkeletonError, match=r"smpl/SMPL_MALE\.pkl"):
+        model_file(tmp_path, "male")
+    (tmp_path / "smpl").mkdir()
+    (tmp_path / "smpl" / "SMPL_FEMALE.npz").write_bytes(b"x")
+    assert model_file(tmp_path, "female").name == "SMPL_FEMALE.npz"
+
+
+def test_amass_npz_without_model(shared_data, monkeypatch):
+    monkeypatch.delenv("TEXTOP_SMPL_DIR", raising=False)
+    npz = next((shared_data / "g1_asap_23dof" / "smpl_source_npz").glob("*.npz"))
+    with pytest.raises(SkeletonError, match="SMPL_"):
+        read_amass_npz(npz)
+
+
+def test_not_amass(tmp_path):
+    p = tmp_path / "x.npz"
+    np.savez(p, a=np.zeros(3))
+    with pytest.raises(SkeletonError, match="missing trans, poses"):
+        read_amass_npz(p)
+
+
+def test_phc_pickles(shared_data):
+    f = shared_data / "g1_asap_23dof" / "0-motions_raw_tairantestbed_smpl_video_walk_level1_filter_amass.pkl"
+    (h,) = read_phc_pkl(f)
+    assert h.skeleton == "smpl" and h.positions.shape[1:] == (24, 3) and h.fps == 30
+    assert h.joint("Head")[:, 2].mean() > h.joint("L_Ankle")[:, 2].mean() + 1.0  # z-up
+    with pytest.raises(SkeletonError, match="all zero"):
+        read_phc_pkl(shared_data / "g1_pbhc_23dof" / "Hooks_punch.pkl")
+
+
+def test_phc_retarget(shared_data):
+    from textop.retarget.pipeline import retarget_file
+
+    f = shared_data / "g1_asap_23dof" / "0-motions_raw_tairantestbed_smpl_video_walk_level1_filter_amass.pkl"
+    (r,) = retarget_file(f)
+    assert r.quality.limit_violations == 0 and r.quality.penetration_cm < 1.0 and r.quality.ee_error_cm < 5

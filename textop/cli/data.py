@@ -1,0 +1,64 @@
+"""`textop data build|report`: the text-labelled G1 corpus and its HTML report."""
+
+from __future__ import annotations
+
+import json
+import logging
+
+log = logging.getLogger("textop.data")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("data", help="build the labelled G1 corpus and report on it")
+    dsub = p.add_subparsers(dest="data_command", metavar="ACTION", required=True)
+
+    b = dsub.add_parser("build", help="import + retarget + label + mirror + segment everything usable")
+    b.add_argument("--from", dest="src", required=True, help="shared data folder (e.g. ../shared/data)")
+    b.add_argument("--out", required=True, help="corpus folder (e.g. data/corpus)")
+    b.add_argument("--no-mirror", action="store_true", help="skip mirrored copies")
+    b.add_argument("--force", action="store_true", help="ignore the cache and redo everything")
+    b.add_argument("--groups", default=None, help="comma list of source groups (bandai,cmu,lafan1,asap,pbhc,holosoma)")
+    b.add_argument("--limit", type=int, default=0, help="at most N files per group (quick tries)")
+    b.set_defaults(func=cmd_build)
+
+    r = dsub.add_parser("report", help="HTML report: label histogram, lengths, quality table, thumbnails")
+    r.add_argument("corpus")
+    r.add_argument("--out", required=True, help="report.html")
+    r.add_argument("--gifs", type=int, default=4, help="number of side-by-side human/G1 animations")
+    r.set_defaults(func=cmd_report)
+
+
+def cmd_build(args) -> int:
+    from textop.data.corpus import BuildConfig, build_corpus
+
+    cfg = BuildConfig(mirror=not args.no_mirror, limit=args.limit)
+    if args.groups:
+        cfg.groups = tuple(g.strip() for g in args.groups.split(",") if g.strip())
+    try:
+        summary = build_corpus(args.src, args.out, cfg, force=args.force)
+    except FileNotFoundError as e:
+        log.error("%s", e)
+        return 1
+    log.info(
+        "%d clips, %.2f h (%.2f h with mirror), %d tracker segments, %d labels; %d/%d files rebuilt in %.1f s",
+        summary["clips"], summary["hours"], summary["hours_with_mirror"], summary["tracker_segments"],
+        summary["labels"], summary["files_rebuilt"], summary["files"], summary["build_seconds"],
+    )  # fmt: skip
+    for text, hours in list(summary["label_hours"].items())[:15]:
+        log.info("  %7.3f h  %s", hours, text)
+    if summary["errors"]:
+        log.error("%d file(s) failed: %s", len(summary["errors"]), json.dumps(summary["errors"])[:500])
+        return 1
+    return 0
+
+
+def cmd_report(args) -> int:
+    from textop.data.report import write_report
+
+    try:
+        path = write_report(args.corpus, args.out, gifs=args.gifs)
+    except FileNotFoundError as e:
+        log.error("%s", e)
+        return 1
+    log.info("wrote %s", path)
+    return 0

@@ -1,0 +1,252 @@
+"""Labels -> text spans on motions: dataset label readers, phrase tables and 'stand' detection.
+
+Readers follow the released schemas exactly:
+- BABEL (babel_v1.0_release/{train,val,...}.json): {babel_sid: {"feat_p", "dur", "seq_ann": {"labels": [{"proc_label",
+  "raw_label", "seg_id", "act_cat"}]}, "frame_ann": {"labels": [... plus "start_t", "end_t" (s)]} or null}}.
+  frame_ann spans are used when present, else seq_ann labels cover the whole sequence.
+- KIT-ML as packaged by TMR (annotations.json): {id: {"path", "duration", "annotations": [{"seg_id", "text", "start",
+  "end"}]}}.
+- HumanML3D: index.csv (source_path, start_frame, end_frame, new_name) + texts/<id>.txt lines
+  "caption#tokens#start#end" (start = end = 0 means the whole clip).
+
+Still spans: the whole body counts as still where root speed < 0.15 m/s, root angular speed < 0.5 rad/s and
+every joint moves slower than 0.6 rad/s (after 0.1 s smoothing). Runs of >= 1 s of still frames with the
+pelvis above 0.55 m are labelled "stand" (lower ones keep the clip label: lying still is not standing);
+a clip with less than 1 s of active frames is a held pose and keeps its label throughout.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import re
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+from scipy.ndimage import gaussian_filter1d
+
+from textop.geometry import quat_conj, quat_mul, quat_to_axis_angle
+
+TABLE_DIR = Path(__file__).resolve().parent / "tables"
+STAND = "stand"
+
+
+class LabelError(ValueError):
+    """Label data in an unexpected shape; the message names the file and the entry."""
+
+
+@cache
+def _table(name: str) -> dict:
+    return json.loads((TABLE_DIR / f"{name}.json").read_text())
+
+
+# ---------------------------------------------------------------- phrases from names
+def bandai_text(content: str, style: str) -> str:
+    """('walk', 'happy') -> 'walk happily'; unknown content or style raises (extend the table)."""
+    table = _table("bandai_labels")
+    if content not in table["content"]:
+        raise LabelError(f"Bandai content {content!r} not in tables/bandai_labels.json")
+    if style not in table["style"]:
+        raise LabelError(f"Bandai style {style!r} not in tables/bandai_labels.json")
+    return " ".join(p for p in (table["content"][content], table["style"][style]) if p)
+
+
+def parse_bandai_name(name: str) -> tuple[str, str]:
+    """'dataset-1_walk-back_not-confident_001.bvh.gz' -> ('walk-back', 'not-confident')."""
+    stem = Path(name).name.split(".")[0]
+    parts = stem.split("_")
+    if len(parts) != 4 or not parts[0].startswith("dataset-"):
+        raise LabelError(f"not a Bandai-Namco clip name (dataset-N_content_style_id): {name}")
+    return parts[1], parts[2]
+
+
+def cmu_text(description: str) -> str:
+    """CMU trial description -> text: lower case, a leading '<place> - ' context dropped, whitespace tidied."""
+    text = " ".join(description.strip().split()).lower()
+    if " - " in text:
+        head, tail = text.split(" - ", 1)
+        if tail and len(head.split()) <= 2:
+            text = tail
+    return text.strip(" .")
+
+
+def source_text(source: str, name: str) -> str:
+    """Text for a clip named by its take/file name in ``source`` ('lafan1', 'asap', 'pbhc', 'holosoma')."""
+    table = _table("source_labels").get(source)
+    if table is None:
+        raise LabelError(f"no name table for source {source!r}")
+    stem = Path(name).name.split(".")[0]
+    if source == "lafan1":
+        stem = re.sub(r"\d*_subject\d+$", "", stem)
+    if source == "asap":
+        stem = re.sub(r"^\d+-", "", stem)
+        stem = re.sub(r"^(TairanTestbed_TairanTestbed_|motions_raw_tairantestbed_smpl_)", "", stem)
+        stem = re.sub(r"^video_", "", stem)
+    for key in sorted(table, key=len, reverse=True):  # longest prefix first ('walk' vs 'walk_back')
+        if stem.startswith(key):
+            return table[key]
+    raise LabelError(f"{source} clip {name!r} matches no entry of tables/source_labels.json")
+
+
+def coarse(text: str) -> str:
+    """The paper's marker for long-horizon clip labels: <text> with angle brackets."""
+    return f"\u27e8{text}\u27e9"
+
+
+# ---------------------------------------------------------------- annotation readers
+@dataclass
+class TextSpan:
+    start: float  # seconds
+    end: float  # seconds, exclusive
+    text: str
+
+
+def read_babel(path) -> dict[str, list[TextSpan]]:
+    """BABEL json -> {feat_p: spans}; frame_ann when present, else seq_ann over [0, dur)."""
+    path = Path(path)
+    try:
+        data = json.loads(Path(path).read_text())
+    except (OSError, ValueError) as e:
+        raise LabelError(f"{path}: cannot read BABEL json ({e})") from None
+    out: dict[str, list[TextSpan]] = {}
+    for sid, entry in data.items():
+        try:
+            feat_p, dur = entry["feat_p"], float(entry["dur"])
+            ann = entry.get("frame_ann") or None
+            spans = []
+            if ann and ann.get("labels"):
+                for lab in ann["labels"]:
+                    text = (lab.get("proc_label") or lab.get("raw_label") or "").strip()
+                    if text:
+                        spans.append(TextSpan(float(lab["start_t"]), float(lab["end_t"]), text))
+            else:
+                for lab in (entry.get("seq_ann") or {}).get("labels") or []:
+                    text = (lab.get("proc_label") or lab.get("raw_label") or "").strip()
+                    if text:
+                        spans.append(TextSpan(0.0, dur, text))
+        except (KeyError, TypeError, ValueError) as e:
+            raise LabelError(f"{path}: BABEL entry {sid!r} lacks {e}") from None
+        out[feat_p] = spans
+    return out
+
+
+def read_kitml(path) -> dict[str, list[TextSpan]]:
+    """TMR-packaged KIT-ML annotations.json -> {AMASS path: spans}."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError) as e:
+        raise LabelError(f"{path}: cannot read annotations json ({e})") from None
+    out: dict[str, list[TextSpan]] = {}
+    for key, entry in data.items():
+        try:
+            out[entry["path"]] = [
+                TextSpan(float(a["start"]), float(a["end"]), a["text"].strip())
+                for a in entry["annotations"]
+                if a["text"].strip()
+            ]
+        except (KeyError, TypeError, ValueError) as e:
+            raise LabelError(f"{path}: KIT-ML entry {key!r} lacks {e}") from None
+    return out
+
+
+def read_humanml3d(index_csv, texts_dir, fps: float = 20.0) -> dict[str, dict]:
+    """HumanML3D index + texts -> {new_id: {source_path, start_frame, end_frame, spans (s, relative)}}.
+
+    ``fps`` is the frame rate of index.csv's frame numbers (HumanML3D poses: 20 fps); captions without
+    timing cover the clip.
+    """
+    index_csv, texts_dir = Path(index_csv), Path(texts_dir)
+    out: dict[str, dict] = {}
+    with open(index_csv, newline="") as f:
+        rows = list(csv.DictReader(f))
+    need = {"source_path", "start_frame", "end_frame", "new_name"}
+    if rows and not need <= set(rows[0]):
+        raise LabelError(f"{index_csv}: columns {sorted(rows[0])}, expected {sorted(need)}")
+    for row in rows:
+        hid = Path(row["new_name"]).stem
+        start, end = int(row["start_frame"]), int(row["end_frame"])
+        txt = texts_dir / f"{hid}.txt"
+        if not txt.is_file():
+            continue
+        dur = (end - start) / fps if end > start else float("inf")
+        spans = []
+        for line in txt.read_text().splitlines():
+            parts = line.strip().split("#")
+            if len(parts) < 4 or not parts[0].strip():
+                continue
+            s, e = float(parts[2] or 0), float(parts[3] or 0)
+            if s == 0 and e == 0:
+                s, e = 0.0, dur
+            spans.append(TextSpan(s, e, parts[0].strip()))
+        out[hid] = {"source_path": row["source_path"], "start_frame": start, "end_frame": end, "spans": spans}
+    return out
+
+
+def spans_to_frames(spans: list[TextSpan], fps: float, num_frames: int) -> list[tuple[int, int, str]]:
+    """Second spans -> frame labels [start, end) clipped to the motion; empty spans dropped."""
+    out = []
+    for sp in spans:
+        s = max(0, int(round(sp.start * fps)))
+        e = num_frames if not np.isfinite(sp.end) else min(num_frames, int(round(sp.end * fps)))
+        if e > s:
+            out.append((s, e, sp.text))
+    return out
+
+
+# ---------------------------------------------------------------- still spans -> "stand"
+@dataclass
+class StillConfig:
+    root_speed: float = 0.15  # m/s
+    root_angular_speed: float = 0.5  # rad/s
+    joint_speed: float = 0.6  # rad/s, max over joints
+    min_duration: float = 1.0  # s
+    min_height: float = 0.55  # m, pelvis; below this a still body is not standing
+    smooth_s: float = 0.1
+
+
+def still_mask(motion, cfg: StillConfig | None = None) -> np.ndarray:
+    """(T,) bool: frames where the whole body is still (thresholds in StillConfig)."""
+    cfg = cfg or StillConfig()
+    fps, n = motion.fps, motion.num_frames
+    sigma = max(cfg.smooth_s * fps / 2, 1e-3)
+    pos = gaussian_filter1d(motion.root_pos, sigma, axis=0, mode="nearest")
+    dof = gaussian_filter1d(motion.dof_pos, sigma, axis=0, mode="nearest")
+    v = np.linalg.norm(np.gradient(pos, axis=0), axis=1) * fps
+    dq = quat_mul(quat_conj(motion.root_quat[:-1]), motion.root_quat[1:])
+    w = np.linalg.norm(quat_to_axis_angle(dq), axis=-1) * fps
+    w = gaussian_filter1d(np.concatenate([w, w[-1:]]), sigma, mode="nearest")
+    jv = np.abs(np.gradient(dof, axis=0)).max(axis=1) * fps
+    return (v < cfg.root_speed) & (w < cfg.root_angular_speed) & (jv < cfg.joint_speed) & (n > 1)
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    d = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    return list(zip(np.flatnonzero(d == 1).tolist(), np.flatnonzero(d == -1).tolist(), strict=True))
+
+
+def stand_spans(motion, cfg: StillConfig | None = None) -> list[tuple[int, int]]:
+    """Frame runs [s, e) still for >= min_duration with the pelvis high enough to be standing."""
+    cfg = cfg or StillConfig()
+    mask = still_mask(motion, cfg) & (motion.root_pos[:, 2] >= cfg.min_height)
+    min_frames = int(np.ceil(cfg.min_duration * motion.fps))
+    return [(s, e) for s, e in _runs(mask) if e - s >= min_frames]
+
+
+def label_clip(motion, text: str, cfg: StillConfig | None = None, stand: str = STAND) -> list[tuple[int, int, str]]:
+    """Clip-level ``text`` on the active frames, ``stand`` on still spans (>= 1 s); returns sorted labels."""
+    stills = stand_spans(motion, cfg)
+    active = motion.num_frames - sum(e - s for s, e in stills)
+    if active < (cfg or StillConfig()).min_duration * motion.fps:
+        return [(0, motion.num_frames, text)]  # a held pose: the whole clip is what the label describes
+    labels, cursor = [], 0
+    for s, e in stills:
+        if s > cursor:
+            labels.append((cursor, s, text))
+        labels.append((s, e, stand))
+        cursor = e
+    if cursor < motion.num_frames:
+        labels.append((cursor, motion.num_frames, text))
+    return labels
