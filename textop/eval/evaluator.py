@@ -39,6 +39,7 @@ class EvaluatorConfig:
     text_encoder: str = "minilm"
     max_frames: int = MAX_FRAMES
     min_frames: int = 25  # shorter label spans are too ambiguous to retrieve
+    patch: int = 4  # frames per token (50 Hz -> 12.5 tokens/s): attention cost drops 16x
     temperature: float = 0.1
     neg_text_threshold: float = 0.8
     batch: int = 64
@@ -58,17 +59,25 @@ def _sinusoid(n: int, d: int) -> torch.Tensor:
 class MotionEncoder(nn.Module):
     def __init__(self, cfg: EvaluatorConfig):
         super().__init__()
-        self.inp = nn.Linear(FEATURE_DIM, cfg.d_model)
+        self.patch = cfg.patch
+        self.inp = nn.Linear(FEATURE_DIM * cfg.patch, cfg.d_model)
         self.token = nn.Parameter(torch.zeros(1, 1, cfg.d_model))
         layer = nn.TransformerEncoderLayer(cfg.d_model, cfg.heads, cfg.ffn, cfg.dropout, activation="gelu",
                                            batch_first=True)  # fmt: skip
         self.encoder = nn.TransformerEncoder(layer, cfg.layers, enable_nested_tensor=False)
         self.out = nn.Linear(cfg.d_model, cfg.latent)
-        self.register_buffer("pe", _sinusoid(cfg.max_frames + 1, cfg.d_model), persistent=False)
+        self.register_buffer("pe", _sinusoid(cfg.max_frames // cfg.patch + 2, cfg.d_model), persistent=False)
 
     def forward(self, x: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         """x (B, T, 69) normalised, mask (B, T) True = valid -> (B, latent) unit vectors."""
-        h = torch.cat([self.token.expand(len(x), -1, -1), self.inp(x)], dim=1) + self.pe[: x.shape[1] + 1]
+        b, t, _ = x.shape
+        pad = (-t) % self.patch
+        if pad:
+            x = nn.functional.pad(x, (0, 0, 0, pad))
+            mask = nn.functional.pad(mask, (0, pad))
+        x = x.reshape(b, -1, self.patch * FEATURE_DIM)  # consecutive frames side by side
+        mask = mask.reshape(b, -1, self.patch).any(-1)
+        h = torch.cat([self.token.expand(b, -1, -1), self.inp(x)], dim=1) + self.pe[: x.shape[1] + 1]
         pad = torch.cat([torch.zeros(len(x), 1, dtype=torch.bool, device=x.device), ~mask], dim=1)
         h = self.encoder(h, src_key_padding_mask=pad)
         return nn.functional.normalize(self.out(h[:, 0]), dim=-1)
