@@ -185,8 +185,9 @@ class Evaluator:
         return atomic_write(folder / "evaluator.pt", write)
 
     @classmethod
-    def load(cls, path) -> Evaluator:
-        path = Path(path)
+    def load(cls, path=None) -> Evaluator:
+        """From a file or folder; None = the small evaluator bundled with textop."""
+        path = Path(path) if path is not None else bundled_evaluator_path()
         if path.is_dir():
             path = path / "evaluator.pt"
         if not path.exists():
@@ -196,6 +197,10 @@ class Evaluator:
         ev.motion_encoder.load_state_dict(state["motion_encoder"])
         ev.text_head.load_state_dict(state["text_head"])
         return ev.train(False)
+
+
+def bundled_evaluator_path() -> Path:
+    return Path(__file__).resolve().parents[1] / "assets" / "evaluator" / "evaluator.pt"
 
 
 def contrastive_loss(m: torch.Tensor, t: torch.Tensor, text_emb: torch.Tensor, temperature: float,
