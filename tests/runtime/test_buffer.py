@@ -18,7 +18,7 @@ def test_append_advance_and_window():
     assert buf.ahead() == 8
     w = buf.window(5)
     assert w.index == 9 and w.texts == ["stand"] + ["walk"] * 4 and not w.synthetic.any()
-    assert np.allclose(w.dof_vel[1], (src.dof_pos[1] - src.dof_pos[0]) * 50)
+    assert np.allclose(w.dof_vel[2], (src.dof_pos[2] - src.dof_pos[0]) * 25)  # central difference
     assert buf.advance() == 10
     assert np.allclose(buf.window(1).dof_pos[0], src.dof_pos[0])
 

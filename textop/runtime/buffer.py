@@ -36,7 +36,7 @@ class RefWindow:
     root_pos: np.ndarray  # (n, 3)
     root_quat: np.ndarray  # (n, 4) wxyz
     dof_pos: np.ndarray  # (n, 29)
-    dof_vel: np.ndarray  # (n, 29) rad/s, forward differences
+    dof_vel: np.ndarray  # (n, 29) rad/s, central differences
     texts: list[str]
     seqs: list[int]  # command sequence number each frame was generated under (-1: none)
     synthetic: np.ndarray  # (n,) bool: made by the buffer on underrun
@@ -130,14 +130,19 @@ class MotionBuffer:
             self._ensure(self.current + n)
             a = self.current - self._start
             sl = slice(a, a + n)
-            dof_next = np.array(self._dof[a + 1 : a + n + 1])
             dof = np.array(self._dof[sl])
+            # central differences, one-sided at the oldest frame held (as the tracker's motion library)
+            nxt = np.array(self._dof[a + 1 : a + n + 1])
+            prv = np.array(self._dof[max(a - 1, 0) : a + n - 1]) if a > 0 else np.concatenate([dof[:1], dof[:-1]])
+            span = np.full((n, 1), 2.0 / self.config.fps)
+            if a == 0:
+                span[0] = 1.0 / self.config.fps
             return RefWindow(
                 index=self.current,
                 root_pos=np.array(self._pos[sl]),
                 root_quat=np.array(self._quat[sl]),
                 dof_pos=dof,
-                dof_vel=(dof_next - dof) * self.config.fps,
+                dof_vel=(nxt - prv) / span,
                 texts=list(self._text[sl]),
                 seqs=list(self._seq[sl]),
                 synthetic=np.array(self._synth[sl]),

@@ -1,0 +1,152 @@
+"""Tracker benchmarks: env throughput vs the raw mj_step limit (same states, same run), policy latency.
+
+    .venv/bin/python bench/tracker.py [--envs 192] [--steps 50] [--threads 2]
+
+Prints policy steps/s of (1) plain mj_step over the same env states on one thread and that x the
+thread count (the physics limit), (2) BatchSim alone (mujoco.rollout + kinematics), (3) the full
+TrackingEnv step with every observation/reward/termination/DR term on; then single-sample policy
+latency of torch vs ONNX Runtime for the cpu and paper network sizes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import mujoco
+import numpy as np
+import torch
+
+
+def _lib():
+    from pathlib import Path
+
+    from textop.tracker.motion_lib import MotionLibrary
+
+    runs = Path(__file__).resolve().parents[1] / "runs" / "tracker_motions"
+    if runs.is_dir() and any(runs.glob("*.npz")):
+        return MotionLibrary.from_paths(sorted(runs.glob("walk*.npz"))[:2] or sorted(runs.glob("*.npz"))[:2])
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "tracker"))
+    from conftest import moving_motion
+
+    return MotionLibrary([("synthetic", moving_motion(500))])
+
+
+def bench_env(num_envs: int, steps: int, threads: int) -> None:
+    from textop.tracker.config import preset
+    from textop.tracker.env import TrackingEnv
+    from textop.tracker.sim import STATE_SPEC
+
+    cfg = preset("cpu").env
+    cfg.num_envs = num_envs
+    cfg.sim.nthread = threads
+    env = TrackingEnv(cfg, _lib(), seed=0)
+    actions = torch.zeros(num_envs, 29)
+    for _ in range(5):
+        env.step(actions)
+    # All three on the SAME states every step: raw mj_step and BatchSim from a snapshot (restored
+    # afterwards), then the full env step that advances the episode.
+    m = env.sim.base_model
+    d = mujoco.MjData(m)
+    t_raw = t_sim = t_env = 0.0
+    n_raw = 0
+    for k in range(steps):
+        if k % 25 == 0:  # fresh episodes now and then: training-like states, not robots lying on the floor
+            env.reset(np.arange(num_envs))
+            env.observe()
+        snap, sens = env.sim.state.copy(), env.sim.sensordata.copy()
+        target = env.default_pos.copy()
+        if k % 5 == 0:  # raw single-thread mj_step, timed around mj_step only
+            for i in range(num_envs):
+                mujoco.mj_setState(m, d, snap[i], STATE_SPEC)
+                d.ctrl[:] = target[i]
+                t = time.perf_counter()
+                mujoco.mj_step(m, d, nstep=cfg.sim.decimation)
+                t_raw += time.perf_counter() - t
+            n_raw += num_envs
+        t = time.perf_counter()
+        env.sim.step(target)
+        t_sim += time.perf_counter() - t
+        env.sim.state[:], env.sim.sensordata[:] = snap, sens
+        env.sim.update_kinematics()
+        t = time.perf_counter()
+        env.step(actions)
+        t_env += time.perf_counter() - t
+    raw1 = n_raw / t_raw
+    sim_rate = num_envs * steps / t_sim
+    env_rate = num_envs * steps / t_env
+    env.close()
+    limit = raw1 * threads
+    print(f"envs {num_envs}, {threads} thread(s), {cfg.sim.decimation} substeps of {cfg.sim.sim_dt * 1e3:g} ms")
+    us = 1e6 / raw1 / cfg.sim.decimation
+    print(f"  raw mj_step, 1 thread        {raw1:8.0f} policy steps/s  ({us:.1f} us/substep)")
+    print(f"  raw limit x{threads} threads         {limit:8.0f} policy steps/s")
+    print(f"  BatchSim (rollout+kinematics) {sim_rate:8.0f} policy steps/s  = {sim_rate / limit:5.1%} of limit")
+    print(f"  TrackingEnv, all terms on     {env_rate:8.0f} policy steps/s  = {env_rate / limit:5.1%} of limit")
+
+
+def bench_policy(reps: int = 2000) -> None:
+    import os
+    import tempfile
+
+    import onnxruntime as ort
+
+    from textop.tracker.config import preset
+
+    for name in ("cpu", "paper"):
+        hidden = preset(name).ppo.actor_hidden
+        layers, d = [], 431
+        for h in hidden:
+            layers += [torch.nn.Linear(d, h), torch.nn.ELU()]
+            d = h
+        net = torch.nn.Sequential(*layers, torch.nn.Linear(d, 29)).eval()
+        x = torch.randn(1, 431)
+        with tempfile.TemporaryDirectory() as tmp:
+            path = os.path.join(tmp, "p.onnx")
+            torch.onnx.export(net, (x,), path, input_names=["obs"], output_names=["actions"], dynamo=False)
+            for threads in (1, 2):
+                torch.set_num_threads(threads)
+                with torch.inference_mode():
+                    for _ in range(50):
+                        net(x)
+                    t0 = time.perf_counter()
+                    for _ in range(reps):
+                        net(x)
+                    t_torch = (time.perf_counter() - t0) / reps
+                opts = ort.SessionOptions()
+                opts.intra_op_num_threads = threads
+                sess = ort.InferenceSession(path, opts, providers=["CPUExecutionProvider"])
+                feed = {"obs": x.numpy()}
+                for _ in range(50):
+                    sess.run(None, feed)
+                t0 = time.perf_counter()
+                for _ in range(reps):
+                    sess.run(None, feed)
+                t_ort = (time.perf_counter() - t0) / reps
+                print(f"  policy {name:5s} {hidden}, {threads} thread(s): torch {t_torch * 1e3:.3f} ms, "
+                      f"ONNX Runtime {t_ort * 1e3:.3f} ms per step")  # fmt: skip
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--envs", type=int, default=192)
+    ap.add_argument("--steps", type=int, default=50)
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--skip-env", action="store_true")
+    ap.add_argument("--skip-policy", action="store_true")
+    args = ap.parse_args()
+    import warnings
+
+    warnings.filterwarnings("ignore", category=DeprecationWarning)
+    torch.set_num_threads(1)
+    if not args.skip_env:
+        bench_env(args.envs, args.steps, args.threads)
+    if not args.skip_policy:
+        print("policy latency (batch 1):")
+        bench_policy()
+
+
+if __name__ == "__main__":
+    main()

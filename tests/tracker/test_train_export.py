@@ -1,0 +1,200 @@
+"""PPO training loop (checkpoint + resume), ONNX export parity and metadata, ONNX evaluation."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from textop.robot import JOINT_NAMES
+from textop.tracker.config import config_from_dict, preset
+
+
+def _tiny_cfg():
+    cfg = preset("cpu")
+    cfg.env.num_envs = 8
+    cfg.env.sim.nthread = 1
+    cfg.ppo.steps_per_env = 4
+    cfg.ppo.actor_hidden = cfg.ppo.critic_hidden = (32, 32)
+    cfg.save_interval = 1
+    cfg.keep_checkpoints = 2
+    return cfg
+
+
+def test_config_round_trip():
+    for name in ("cpu", "paper"):
+        cfg = preset(name)
+        assert config_from_dict(json.loads(json.dumps(cfg.to_dict()))) == cfg
+    assert preset("paper").env.num_envs == 8192 and preset("paper").ppo.actor_hidden == (2048, 1024, 512)
+    with pytest.raises(ValueError):
+        preset("gpu-farm")
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory, motion_dir):
+    from textop.tracker.train import train
+
+    out = tmp_path_factory.mktemp("run") / "r"
+    train(motion_dir, out, _tiny_cfg(), iterations=2, progress=False)
+    return out
+
+
+def test_checkpoint_and_resume(tiny_run, motion_dir):
+    from textop.tracker.train import RunDir, train
+
+    with pytest.raises(FileExistsError):
+        train(motion_dir, tiny_run, _tiny_cfg(), iterations=1, progress=False)
+    run = RunDir(tiny_run)
+    first = torch.load(run.latest(), weights_only=False)
+    assert first["iter"] == 1 and first["stats"]["steps"] == 2 * 8 * 4
+    assert {"actor_state_dict", "critic_state_dict", "optimizer_state_dict", "sampler", "rng"} <= set(first)
+    train(motion_dir, tiny_run, resume=True, iterations=1, progress=False)
+    second = torch.load(run.latest(), weights_only=False)
+    assert second["iter"] == 2 and second["stats"]["steps"] == 3 * 8 * 4
+    assert len(run.checkpoints()) == 2  # keep_checkpoints
+    rows = [json.loads(line) for line in (tiny_run / "metrics.jsonl").read_text().splitlines()]
+    assert [r["it"] for r in rows] == [0, 1, 2]
+    # The actor's normaliser learnt the observation statistics.
+    assert not torch.allclose(second["actor_state_dict"]["obs_normalizer._mean"], torch.tensor(0.0))
+
+
+def test_onnx_export_parity_and_metadata(tiny_run, tmp_path):
+    import onnxruntime as ort
+    from tensordict import TensorDict
+
+    from textop.tracker.export import export_onnx, read_metadata
+    from textop.tracker.train import load_policy
+
+    actor, cfg, _ = load_policy(tiny_run)
+    out = export_onnx(tiny_run, tmp_path / "policy.onnx")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["policy.onnx"]  # no external .data file
+    # Inputs from the observation distribution the normaliser has seen (normalised ~ N(0, 1)).
+    norm = actor.obs_normalizer
+    x = norm._mean + norm._std * torch.randn(64, 431)
+    with torch.no_grad():
+        ref = actor(TensorDict({"actor": x}, batch_size=[64])).numpy()
+    got = ort.InferenceSession(str(out)).run(None, {"obs": x.numpy()})[0]
+    assert np.abs(got - ref).max() <= 1e-5
+    meta = read_metadata(out)
+    assert tuple(meta["joint_names"].split(",")) == JOINT_NAMES
+    assert len(meta["joint_stiffness"].split(",")) == 29 and meta["observation_dim"] == "431"
+    assert sum(map(int, meta["observation_dims"].split(","))) == 431
+    assert meta["anchor_body_name"] == "pelvis" and len(meta["body_names"].split(",")) == 14
+
+
+def test_eval_runs_onnx_policy(tiny_run, tmp_path, motion_dir):
+    from textop.tracker.evaluate import evaluate
+    from textop.tracker.export import export_onnx
+
+    policy = export_onnx(tiny_run, tmp_path / "p.onnx")
+    rep = evaluate(policy, [motion_dir / "short.npz"], dr=False, stand_s=1.0)
+    assert set(rep["per_clip"]) == {"short", "stand_1s"}
+    o = rep["overall"]
+    assert o["clips"] == 2 and 0.0 <= o["succ"] <= 1.0
+    for clip in rep["per_clip"].values():
+        assert clip["frames"] >= 1 and clip["g_mpjpe"] >= 0.0
+        assert clip["fell"] or clip["frames"] == (60 if clip is rep["per_clip"]["short"] else 51)
+    with pytest.raises(FileNotFoundError):
+        evaluate(tmp_path / "missing.onnx", [motion_dir])
+
+
+def test_filter_preset_and_privileged_export(tmp_path, motion_dir):
+    """The filtering tracker: privileged 557-d actor, relaxed terminations; filter writes its tables."""
+    import csv
+
+    from textop.tracker.export import export_onnx, read_metadata
+    from textop.tracker.filter import filter_motions
+    from textop.tracker.train import train
+
+    cfg = preset("filter")
+    assert cfg.env.obs.privileged_actor and not cfg.env.dr.enabled
+    assert not cfg.env.terminations.ee_height and not cfg.env.terminations.pelvis_height
+    tiny = _tiny_cfg()
+    cfg.env.num_envs, cfg.env.sim.nthread, cfg.ppo = 8, 1, tiny.ppo
+    train(motion_dir, tmp_path / "run", cfg, iterations=1, progress=False)
+    policy = export_onnx(tmp_path / "run", tmp_path / "f.onnx")
+    assert read_metadata(policy)["observation_dim"] == "557"
+    rep = filter_motions(policy, motion_dir, tmp_path / "out", stride_s=0.6)
+    assert rep["motions"] == 2 and rep["kept"] + rep["dropped"] == 2
+    kept = (tmp_path / "out" / "kept.txt").read_text().splitlines()
+    with open(tmp_path / "out" / "dropped.csv") as f:
+        dropped = list(csv.DictReader(f))
+    assert len(kept) == rep["kept"] and len(dropped) == rep["dropped"]
+    assert all(r["reason"] for r in dropped)
+    assert set(rep["failure_rate"]) == {"moving", "short"}
+
+
+def test_sigterm_checkpoints_and_stops(tmp_path, motion_dir):
+    """A kill (SIGTERM) mid-run finishes the iteration, saves it, and returns; resume continues from it."""
+    import os
+    import signal
+    import threading
+
+    from textop.tracker.train import RunDir, train
+
+    cfg = _tiny_cfg()
+    cfg.save_interval = 1000  # only the signal makes a checkpoint
+    timer = threading.Timer(3.0, lambda: os.kill(os.getpid(), signal.SIGTERM))
+    timer.start()
+    try:
+        last = train(motion_dir, tmp_path / "r", cfg, iterations=10_000, progress=False)
+    finally:
+        timer.cancel()
+    it = torch.load(last, weights_only=False)["iter"]
+    assert 0 <= it < 9_999 and RunDir(tmp_path / "r").latest() == last
+    train(motion_dir, tmp_path / "r", resume=True, iterations=1, progress=False)
+    assert torch.load(RunDir(tmp_path / "r").latest(), weights_only=False)["iter"] == it + 1
+
+
+def test_runner_observation_matches_env_and_step(tiny_run, tmp_path, exact_env, motion_dir):
+    """The deploy-side runner builds exactly the env's actor observation from raw robot state."""
+    from textop.motion import load_motion
+    from textop.tracker.export import export_onnx
+    from textop.tracker.policy import RobotState, TrackerPolicy, window_from_motion
+
+    env = exact_env  # env 1 is on clip 0 ("moving") at frame 40
+    motion = load_motion(motion_dir / "moving.npz")
+    policy = TrackerPolicy(export_onnx(tiny_run, tmp_path / "p.onnx"))
+    for _ in range(2):
+        i = 1
+        ref = window_from_motion(motion, int(env.frame[i]), policy.future_steps)
+        robot = RobotState.from_mujoco(env.sim.qpos[i].copy(), env.sim.qvel[i].copy())
+        policy.last_action = env.last_action[i].copy()
+        np.testing.assert_allclose(policy.observation(ref, robot), env.get_observations()["actor"][i].numpy(),
+                                   rtol=1e-5, atol=1e-5)  # fmt: skip
+        targets = policy.step(ref, robot)
+        assert targets.shape == (29,) and np.all(np.isfinite(targets))
+        actions = torch.zeros(3, 29)
+        actions[i] = torch.from_numpy(policy.last_action)
+        env.step(actions)
+    with pytest.raises(ValueError):
+        policy.observation(window_from_motion(motion, 0, 3), robot)
+
+
+def _rank_main(rank: int, world: int, port: int, motion_dir, out) -> None:
+    import os
+
+    os.environ.update(WORLD_SIZE=str(world), RANK=str(rank), LOCAL_RANK=str(rank), MASTER_ADDR="127.0.0.1",
+                      MASTER_PORT=str(port))  # fmt: skip
+    from textop.tracker.train import train
+
+    train(motion_dir, out, _tiny_cfg(), iterations=2, progress=False)
+    torch.distributed.destroy_process_group()
+
+
+def test_multi_process_training_gloo(tmp_path, motion_dir):
+    """The torchrun path (2 ranks, gloo on CPU): one checkpoint, samples of both ranks counted."""
+    import socket
+
+    import torch.multiprocessing as mp
+
+    from textop.tracker.train import RunDir
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    mp.spawn(_rank_main, args=(2, port, motion_dir, tmp_path / "r"), nprocs=2, join=True)
+    state = torch.load(RunDir(tmp_path / "r").latest(), weights_only=False)
+    assert state["iter"] == 1 and state["stats"]["steps"] == 2 * 2 * 8 * 4

@@ -1,0 +1,148 @@
+"""`textop demo`, `textop run`, `textop serve generator`, `textop replay`."""
+
+from __future__ import annotations
+
+import json
+import logging
+import webbrowser
+
+log = logging.getLogger("textop.run")
+
+
+def _common(p) -> None:
+    p.add_argument("--model", default=None, help="generator checkpoint (default: the bundled model)")
+    p.add_argument("--policy", default=None, help="tracker ONNX (default: the bundled policy)")
+    p.add_argument("--generator", default=None, help="tcp://HOST:PORT of a `textop serve generator`")
+    p.add_argument("--token", default=None, help="token for the remote generator / API beyond loopback")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--cfg", type=float, default=None, help="classifier-free guidance scale (default 5)")
+    p.add_argument("--gen-backend", default="torch", choices=["torch", "onnx"], help="generator inference")
+    p.add_argument("--robot", default="sim", choices=["sim", "g1"], help="simulated G1 or the real one (DDS)")
+    p.add_argument("--net", default=None, help="network interface wired to the G1 (with --robot g1)")
+    p.add_argument("--record", default=None, help="run folder for the recording")
+    p.add_argument("--api-port", type=int, default=None, help="serve the HTTP command API on this port")
+    p.add_argument("--host", default="127.0.0.1", help="address for the web page and API (default loopback)")
+
+
+def register(sub) -> None:
+    demo = sub.add_parser("demo", help="the simulated G1 with the bundled models and a web page to type commands")
+    demo.add_argument("--port", type=int, default=8080)
+    demo.add_argument("--no-browser", action="store_true", help="don't open a browser")
+    demo.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
+    _common(demo)
+    demo.set_defaults(func=cmd_demo)
+
+    run = sub.add_parser("run", help="run a text script or an interactive prompt through generator + tracker")
+    run.add_argument("--script", default=None, help="'stand:2, walk forward:4, wave left hand:3' (seconds)")
+    run.add_argument("--duration", type=float, default=None, help="seconds (default: the script's length)")
+    run.add_argument("--headless", action="store_true", help="no stdin prompt")
+    run.add_argument("--realtime", dest="realtime", action="store_true", default=True, help="wall clock (default)")
+    run.add_argument("--no-realtime", dest="realtime", action="store_false", help="lock-step, as fast as possible")
+    run.add_argument("--web", action="store_true", help="also serve the web page")
+    run.add_argument("--port", type=int, default=8080)
+    _common(run)
+    run.set_defaults(func=cmd_run)
+
+    serve = sub.add_parser("serve", help="serve a component over the network")
+    ssub = serve.add_subparsers(dest="serve_what", metavar="WHAT", required=True)
+    gen = ssub.add_parser("generator", help="serve the motion generator for `textop run --generator`")
+    gen.add_argument("--bind", default="127.0.0.1:5555", help="HOST:PORT to listen on")
+    gen.add_argument("--token", default=None, help="required when binding beyond loopback")
+    gen.add_argument("--model", default=None)
+    gen.add_argument("--seed", type=int, default=0)
+    gen.add_argument("--cfg", type=float, default=None)
+    gen.add_argument("--gen-backend", default="torch", choices=["torch", "onnx"])
+    gen.set_defaults(func=cmd_serve_generator)
+
+    rep = sub.add_parser("replay", help="replay a recorded run: summary, video with the reference as a ghost")
+    rep.add_argument("run_dir")
+    rep.add_argument("--video", default=None, help="write out.mp4 / out.gif")
+    rep.add_argument("--fps", type=float, default=25.0)
+    rep.set_defaults(func=cmd_replay)
+
+
+def _options(args, **extra):
+    from textop.runtime.app import RunOptions
+
+    return RunOptions(
+        model=args.model, policy=args.policy, generator=args.generator, token=args.token, seed=args.seed,
+        cfg_scale=args.cfg, backend=args.gen_backend, robot=args.robot, net=args.net, record=args.record,
+        api_port=args.api_port, host=args.host, **extra,
+    )  # fmt: skip
+
+
+def _run(opts) -> int:
+    from textop.runtime.app import Session
+
+    try:
+        session = Session(opts)
+    except (FileNotFoundError, ValueError, RuntimeError) as e:
+        log.error("%s", e)
+        return 1
+    summary = session.run()
+    log.info("run summary: %s", json.dumps({k: v for k, v in summary.items() if k != "commands"}, default=str))
+    return 0 if not summary["safety_trips"] else 2
+
+
+def cmd_demo(args) -> int:
+    from textop.runtime.app import Session
+
+    opts = _options(args, web=True, port=args.port, duration=args.duration, realtime=True)
+    try:
+        session = Session(opts)
+    except (FileNotFoundError, ValueError, RuntimeError) as e:
+        log.error("%s", e)
+        return 1
+    session.start_interfaces()
+    session.start_interfaces = lambda: None  # already up
+    if not args.no_browser:
+        webbrowser.open(session.ui.url)
+    log.info("demo running: open %s and type a command (Ctrl-C to stop)", session.ui.url)
+    try:
+        session.run()
+    except KeyboardInterrupt:
+        session.loop.stop()
+    return 0
+
+
+def cmd_run(args) -> int:
+    opts = _options(args, script=args.script, duration=args.duration, realtime=args.realtime,
+                    headless=args.headless, web=args.web, port=args.port)  # fmt: skip
+    return _run(opts)
+
+
+def cmd_serve_generator(args) -> int:
+    from textop.runtime.app import RunOptions, load_generator
+    from textop.runtime.remote import GeneratorServer
+
+    gen = load_generator(RunOptions(model=args.model, seed=args.seed, cfg_scale=args.cfg, backend=args.gen_backend))
+    try:
+        server = GeneratorServer(gen, args.bind, token=args.token)
+    except ValueError as e:
+        log.error("%s", e)
+        return 1
+    try:
+        server.serve_forever()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        server.close()
+    return 0
+
+
+def cmd_replay(args) -> int:
+    from textop.runtime.recorder import load_recording
+    from textop.runtime.replay import replay_video
+
+    try:
+        data, events, _ = load_recording(args.run_dir)
+    except FileNotFoundError as e:
+        log.error("%s", e)
+        return 1
+    n = len(data["t"])
+    cmds = [e["text"] for e in events if e["kind"] == "command"]
+    log.info("%s: %d ticks (%.1f s), commands: %s", args.run_dir, n, n / 50.0, ", ".join(cmds))
+    if args.video:
+        out = replay_video(args.run_dir, args.video, fps=args.fps)
+        log.info("wrote %s", out)
+    return 0

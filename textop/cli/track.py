@@ -1,0 +1,136 @@
+"""`textop track ...`: train, export, eval and filter the universal motion tracker."""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+
+log = logging.getLogger("textop.track")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("track", help="train, export and evaluate the motion tracking policy")
+    tsub = p.add_subparsers(dest="track_command", metavar="ACTION", required=True)
+
+    tr = tsub.add_parser("train", help="PPO training in the MuJoCo tracking env")
+    tr.add_argument("--preset", default="cpu", choices=["cpu", "paper", "filter"])
+    tr.add_argument("--motions", required=True, nargs="+", help="motion files or directories (50 Hz)")
+    tr.add_argument("--out", required=True, help="run folder, e.g. runs/NAME")
+    tr.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
+    tr.add_argument("--iterations", type=int, default=None, help="iterations to run now (default: to the preset max)")
+    tr.add_argument("--num-envs", type=int, default=None, help="override the preset's env count (new runs)")
+    tr.add_argument("--seed", type=int, default=0)
+    tr.add_argument("--threads", type=int, default=None, help="torch threads (default: preset)")
+    tr.add_argument("--device", default=None, help="PPO device, e.g. cuda (envs stay on CPU MuJoCo); torchrun ok")
+    tr.add_argument("--no-progress", action="store_true", help="no progress bar (log files)")
+    tr.set_defaults(func=cmd_train)
+
+    ex = tsub.add_parser("export", help="export a run's policy to one self-contained ONNX file")
+    ex.add_argument("run", help="run folder or checkpoint .pt")
+    ex.add_argument("--out", required=True, help="policy.onnx")
+    ex.set_defaults(func=cmd_export)
+
+    fl = tsub.add_parser("filter", help="drop motions a privileged tracker cannot follow (the paper's filtering)")
+    fl.add_argument("--policy", required=True, help="ONNX export of a run trained with --preset filter")
+    fl.add_argument("--motions", required=True, nargs="+", help="motion files or directories")
+    fl.add_argument("--out", required=True, help="folder for kept.txt, dropped.csv, filter_report.json")
+    fl.add_argument("--max-fail", type=float, default=0.05, help="largest relaxed failure rate kept")
+    fl.add_argument("--stride", type=float, default=2.0, help="seconds between relaxed episode starts")
+    fl.add_argument("--seed", type=int, default=0)
+    fl.set_defaults(func=cmd_filter)
+
+    cu = tsub.add_parser("curves", help="draw a run's training curves (reward, episode length, success) as PNG")
+    cu.add_argument("run", help="run folder")
+    cu.add_argument("--out", required=True, help="curves.png")
+    cu.set_defaults(func=cmd_curves)
+
+    ev = tsub.add_parser("eval", help="run an ONNX policy in MuJoCo on motions; paper's tracking metrics")
+    ev.add_argument("--policy", default="default", help="policy.onnx, or 'default' for the bundled policy")
+    ev.add_argument("--motions", nargs="+", default=None, help="motion files or directories")
+    ev.add_argument("--stand", type=float, default=None, help="also evaluate standing still for this many seconds")
+    ev.add_argument("--dr", default="off", choices=["on", "off"], help="domain randomisation and pushes")
+    ev.add_argument("--window", type=float, default=None, help="cut clips into windows of this many seconds")
+    ev.add_argument("--video", default=None, help="render the first clip with the reference ghost to this mp4")
+    ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--out", required=True, help="report.json")
+    ev.set_defaults(func=cmd_eval)
+
+
+def cmd_train(args) -> int:
+    from textop.tracker.config import preset
+    from textop.tracker.train import train
+
+    cfg = None
+    if not args.resume:
+        cfg = preset(args.preset)
+        cfg.seed = args.seed
+        if args.num_envs:
+            cfg.env.num_envs = args.num_envs
+        if args.threads:
+            cfg.torch_threads = args.threads
+        if args.device:
+            cfg.device = args.device
+    try:
+        ckpt = train(args.motions, args.out, cfg, resume=args.resume, iterations=args.iterations,
+                     progress=not args.no_progress)  # fmt: skip
+    except (FileExistsError, FileNotFoundError, ValueError) as e:
+        log.error("%s", e)
+        return 1
+    log.info("last checkpoint: %s", ckpt)
+    return 0
+
+
+def cmd_export(args) -> int:
+    from textop.tracker.export import export_onnx
+
+    try:
+        out = export_onnx(args.run, args.out)
+    except FileNotFoundError as e:
+        log.error("%s", e)
+        return 1
+    log.info("wrote %s", out)
+    return 0
+
+
+def cmd_eval(args) -> int:
+    from textop.tracker.evaluate import evaluate
+
+    try:
+        report = evaluate(args.policy, args.motions, dr=args.dr == "on", window_s=args.window, video=args.video,
+                          seed=args.seed, stand_s=args.stand)  # fmt: skip
+    except (FileNotFoundError, ValueError) as e:
+        log.error("%s", e)
+        return 1
+    from textop.motion.motion import atomic_write
+
+    atomic_write(args.out, lambda tmp: Path(tmp).write_text(json.dumps(report, indent=1)))
+    o = report["overall"]
+    log.info("Succ %.3f  g-MPJPE %.1f  MPJPE %.1f  E_acc %.2f  E_vel %.2f  falls %d / %d clips -> %s",
+             o["succ"], o["g_mpjpe"], o["mpjpe"], o["e_acc"], o["e_vel"], o["falls"], o["clips"], args.out)  # fmt: skip
+    return 0
+
+
+def cmd_filter(args) -> int:
+    from textop.tracker.filter import filter_motions
+
+    try:
+        rep = filter_motions(args.policy, args.motions, args.out, max_fail=args.max_fail, stride_s=args.stride,
+                             seed=args.seed)  # fmt: skip
+    except (FileNotFoundError, ValueError) as e:
+        log.error("%s", e)
+        return 1
+    log.info("kept %d of %d motions (%d dropped) -> %s", rep["kept"], rep["motions"], rep["dropped"], args.out)
+    return 0
+
+
+def cmd_curves(args) -> int:
+    from textop.tracker.curves import plot_curves
+
+    try:
+        out = plot_curves(args.run, args.out)
+    except (FileNotFoundError, ValueError) as e:
+        log.error("%s", e)
+        return 1
+    log.info("wrote %s", out)
+    return 0

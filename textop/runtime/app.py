@@ -1,0 +1,237 @@
+"""Assembles a run: generator (local or remote) + buffer + tracker + robot (sim or G1) + safety,
+with the optional web page, HTTP API, stdin prompt and recorder. Used by `textop run` and `textop demo`."""
+
+from __future__ import annotations
+
+import logging
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from textop.runtime.buffer import MotionBuffer
+from textop.runtime.commands import CommandBoard, CommandError
+from textop.runtime.loop import ControlLoop, GeneratorWorker, LoopConfig
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class RunOptions:
+    script: str | None = None  # "stand:2, walk forward:4": commands and their durations (s)
+    duration: float | None = None  # s; default: the script's length, or until stopped
+    realtime: bool = True
+    headless: bool = False  # no stdin prompt
+    record: str | None = None  # run folder
+    model: str | None = None  # generator checkpoint; default: the bundled one
+    generator: str | None = None  # tcp://HOST:PORT of `textop serve generator`
+    token: str | None = None
+    policy: str | None = None  # tracker ONNX; default: the bundled one
+    robot: str = "sim"  # sim | g1
+    net: str | None = None  # network interface of the G1
+    web: bool = False
+    host: str = "127.0.0.1"
+    port: int = 8080
+    api_port: int | None = None
+    seed: int = 0
+    cfg_scale: float | None = None
+    backend: str = "torch"  # generator inference: torch | onnx
+    initial_text: str = "stand"
+    quick_commands: tuple[str, ...] = field(default_factory=tuple)
+
+
+def load_generator(opts: RunOptions):
+    if opts.generator:
+        from textop.runtime.remote import RemoteGenerator
+
+        return RemoteGenerator(opts.generator, token=opts.token)
+    from textop.generator.model import MotionGenerator, bundled_model_path
+    from textop.generator.stream import StreamingGenerator
+
+    model = MotionGenerator.load(opts.model or bundled_model_path())
+    return StreamingGenerator(model, seed=opts.seed, cfg_scale=opts.cfg_scale, backend=opts.backend)
+
+
+def make_robot(opts: RunOptions):
+    """(safety-wrapped backend, in-process sim or None, lock-step advance or None)."""
+    from textop.runtime.safety import SafetyConfig, SafetyLayer
+
+    if opts.robot == "g1":
+        if not opts.net:
+            raise ValueError("--robot g1 needs --net IFACE (the network interface wired to the robot)")
+        from textop.runtime.unitree import UnitreeG1Backend
+
+        return SafetyLayer(UnitreeG1Backend(opts.net), SafetyConfig(ramp_s=3.0)), None, None
+    if opts.robot != "sim":
+        raise ValueError(f"--robot must be sim or g1, got {opts.robot!r}")
+    from textop.runtime.sim import MujocoBackend, MujocoConfig
+    from textop.tracker.config import SimConfig
+    from textop.tracker.sim import build_model
+
+    sim = MujocoBackend(MujocoConfig(realtime=opts.realtime), model=build_model(SimConfig()))
+    clock = time.monotonic if opts.realtime else (lambda: sim.sim_time)
+    safety = SafetyLayer(sim, SafetyConfig(ramp_s=0.0, watchdog_hz=200.0 if opts.realtime else 0.0), clock=clock)
+    return safety, sim, (None if opts.realtime else sim.advance)
+
+
+class Session:
+    """One run, built from RunOptions; ``run()`` blocks until the script/duration ends or stop()."""
+
+    def __init__(self, opts: RunOptions):
+        from textop.generator.stream import default_pose_motion
+        from textop.runtime.controller import TrackerController
+
+        self.opts = opts
+        self.board = CommandBoard(text=opts.initial_text)
+        self.robot, self.sim, advance = make_robot(opts)
+        self.buffer = MotionBuffer()
+        self.buffer.reset(default_pose_motion(3), text=opts.initial_text)  # the robot starts standing there
+        self.generator = load_generator(opts)
+        self.worker = GeneratorWorker(self.generator, self.buffer, self.board, seed=opts.seed)
+        self.controller = TrackerController(opts.policy)
+        self.loop = ControlLoop(self.worker, self.controller, self.robot,
+                                LoopConfig(realtime=opts.realtime, seed=opts.seed), advance=advance)  # fmt: skip
+        self.schedule = _schedule(opts.script)
+        self.recorder = None
+        self.ui = self.api = None
+        self.events: list[dict] = []
+        self.min_pelvis = np.inf
+        self.robot.on_trip(lambda trip: self.event("safety_trip", reason=trip.reason, detail=trip.detail))
+        if opts.record:
+            from textop.runtime.recorder import Recorder
+            from textop.runtime.replay import recording_row
+
+            self.recorder = Recorder(opts.record, config={k: v for k, v in vars(opts).items()})
+            self.loop.hooks.append(lambda info: self.recorder.tick(**recording_row(info)))
+        self.loop.hooks.append(self._watch)
+        self.event("command", seq=0, text=opts.initial_text, source="initial")
+
+    # ------------------------------------------------------------------ events and hooks
+    def event(self, kind: str, **data) -> None:
+        self.events.append({"kind": kind, **data})
+        if self.recorder is not None:
+            self.recorder.event(kind, **data)
+        if kind in ("safety_trip",):
+            log.warning("%s: %s", kind, data)
+
+    def submit(self, text: str, source: str) -> None:
+        try:
+            cmd = self.board.submit(text, source=source)
+        except CommandError as e:
+            log.error("command refused: %s", e)
+            self.event("command_refused", text=str(text)[:80], error=str(e), source=source)
+            return
+        log.info("command #%d: %s", cmd.seq, cmd.text)
+        self.event("command", seq=cmd.seq, text=cmd.text, source=source)
+
+    def _watch(self, info: dict) -> None:
+        state = info["state"]
+        if state.root_pos is not None:
+            self.min_pelvis = min(self.min_pelvis, float(state.root_pos[2]))
+        if self.ui is not None and info["tick"] % 5 == 0:
+            ms = self.worker.step_ms[-20:]
+            onsets = self.loop.stats.onsets_s
+            self.ui.set_stats({"time": info["time"], "tracker_ms": info["tracker_ms"],
+                               "generator_ms": float(np.mean(ms)) if ms else float("nan"),
+                               "ahead": info["buffer"]["ahead"], "underruns": info["buffer"]["underruns"],
+                               "onset_s": onsets[-1] if onsets else float("nan"),
+                               "safety": self.robot.tripped.reason if self.robot.tripped else "ok"})  # fmt: skip
+
+    def _script_until(self):
+        starts = np.cumsum([0.0] + [d for _, d in self.schedule])
+        state = {"i": 0}
+
+        def until(t: float) -> bool:
+            while state["i"] < len(self.schedule) and t + 1e-9 >= starts[state["i"]]:
+                self.submit(self.schedule[state["i"]][0], "script")
+                state["i"] += 1
+            return False
+
+        if self.schedule:
+            until(0.0)
+        return until, float(starts[-1]) if self.schedule else None
+
+    def _prompt(self) -> None:
+        """Interactive stdin: each line is a command; 'q' stops, 'e' is an e-stop."""
+        print("type a command and Enter (e = e-stop, q = quit)", flush=True)
+        for line in sys.stdin:
+            line = line.strip()
+            if line in ("q", "quit", "exit"):
+                self.loop.stop()
+                return
+            if line in ("e", "estop"):
+                self.robot.estop("keyboard")
+                continue
+            if line:
+                self.submit(line, "stdin")
+
+    # ------------------------------------------------------------------ run
+    def start_interfaces(self) -> None:
+        opts = self.opts
+        if opts.web:
+            from textop.runtime.web import QUICK_COMMANDS, WebUI
+
+            self.ui = WebUI(self.board, host=opts.host, port=opts.port,
+                            quick_commands=opts.quick_commands or QUICK_COMMANDS,
+                            on_estop=self.robot.estop, on_stop=self.loop.stop)  # fmt: skip
+            self.ui.submit = lambda text, source: self.submit(text, source)  # log and record UI commands too
+            self.loop.hooks.append(self.ui.hook)
+            log.info("web page: %s", self.ui.url)
+        if opts.api_port is not None:
+            from textop.runtime.api import ApiServer
+
+            self.api = ApiServer(self.board, host=opts.host, port=opts.api_port, token=opts.token,
+                                 status=self.status, estop=self.robot.estop).start()  # fmt: skip
+        if not opts.headless and sys.stdin is not None and sys.stdin.isatty():
+            threading.Thread(target=self._prompt, name="stdin", daemon=True).start()
+
+    def status(self) -> dict:
+        return {"buffer": self.buffer.stats(), "loop": self.loop.stats.summary(),
+                "command": self.board.current().text,
+                "safety": self.robot.tripped.reason if self.robot.tripped else "ok"}  # fmt: skip
+
+    def run(self) -> dict:
+        self.start_interfaces()
+        until, script_len = self._script_until()
+        duration = self.opts.duration if self.opts.duration is not None else script_len
+        try:
+            stats = self.loop.run(duration_s=duration, until=until)
+        finally:
+            self.close()
+        return self.summary(stats)
+
+    def summary(self, stats) -> dict:
+        ms = self.worker.step_ms
+        out = {
+            **stats.summary(),
+            "generator_ms_mean": float(np.mean(ms)) if ms else float("nan"),
+            "generator_ms_p99": float(np.percentile(ms, 99)) if ms else float("nan"),
+            "buffer": self.buffer.stats(),
+            "min_pelvis_height_m": None if not np.isfinite(self.min_pelvis) else round(self.min_pelvis, 3),
+            "safety_trips": [vars(t) for t in self.robot.stats.trips],
+            "commands": [e for e in self.events if e["kind"] == "command"],
+        }
+        if self.opts.record:
+            from textop.runtime.recorder import write_json
+
+            write_json(Path(self.opts.record) / "summary.json", out)
+        return out
+
+    def close(self) -> None:
+        for part in (self.ui, self.api):
+            if part is not None:
+                part.close()
+        if self.recorder is not None:
+            self.recorder.close()
+        self.robot.close()
+
+
+def _schedule(script: str | None):
+    if not script:
+        return []
+    from textop.generator.stream import parse_schedule
+
+    return parse_schedule(script)

@@ -1,0 +1,229 @@
+"""Typed configuration of the tracker: env (observations, rewards, terminations, DR), PPO, training.
+
+Two presets: ``paper`` (the paper's appendix tables and hyperparameters) and ``cpu`` (what trains on
+two CPU cores: fewer envs, a smaller MLP, same terms). Every table row is a field, so a term can be
+switched off (weight 0 / enabled False) from the config without touching code.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any
+
+
+@dataclass
+class SimConfig:
+    sim_dt: float = 0.005  # 200 Hz physics
+    decimation: int = 4  # 50 Hz policy
+    nthread: int = 2  # mujoco.rollout thread pool
+    iterations: int = 10  # Newton solver iterations (mjlab's tracking setting)
+    ls_iterations: int = 20
+    self_collisions: bool = True
+    foot_friction: float = 0.6  # nominal foot friction (mjlab); DR overrides it per env
+
+    @property
+    def policy_dt(self) -> float:
+        return self.sim_dt * self.decimation
+
+
+@dataclass
+class ObsConfig:
+    future_steps: int = 5  # reference frames t..t+4
+    anchor_body: str = "pelvis"  # the paper's table tracks the reference pelvis
+    noise: bool = True  # additive uniform noise on actor observations (BeyondMimic ranges)
+    privileged_actor: bool = False  # actor sees the critic's 557-d input (the data-filtering tracker)
+    noise_anchor_pos: float = 0.25
+    noise_anchor_ori: float = 0.05
+    noise_gravity: float = 0.05
+    noise_lin_vel: float = 0.5
+    noise_ang_vel: float = 0.2
+    noise_joint_pos: float = 0.01
+    noise_joint_vel: float = 0.5
+
+
+@dataclass
+class RewardConfig:
+    """Weights and sigmas of the paper's reward table; weight 0 switches a term off."""
+
+    pelvis_pos: float = 0.5
+    pelvis_pos_sigma: float = 0.3
+    pelvis_ori: float = 0.5
+    pelvis_ori_sigma: float = 0.4
+    body_pos: float = 1.0
+    body_pos_sigma: float = 0.3
+    body_ori: float = 1.0
+    body_ori_sigma: float = 0.4
+    body_lin_vel: float = 1.0
+    body_lin_vel_sigma: float = 1.0
+    body_ang_vel: float = 1.0
+    body_ang_vel_sigma: float = 3.14
+    action_rate: float = -0.1
+    joint_limit: float = -10.0
+    undesired_contact: float = -0.1
+    feet_slide: float = -0.3
+    soft_landing: float = -3.0e-4
+    overspeed: float = -1.0
+    overspeed_limit: float = 20.0  # rad/s
+    overeffort: float = -1.0
+    contact_threshold: float = 1.0  # N, a body "touches" above this net force
+    scale_by_dt: bool = True  # Isaac Lab convention: reward per second x policy dt
+    # Clip each step's total at 0 (legged_gym's only_positive_rewards): with a net-negative step
+    # reward and no termination penalty, ending the episode early pays, and a slow CPU run learns that.
+    only_positive: bool = False
+
+    def weights(self) -> dict[str, float]:
+        return {n: getattr(self, n) for n in REWARD_TERMS}
+
+
+REWARD_TERMS = (
+    "pelvis_pos", "pelvis_ori", "body_pos", "body_ori", "body_lin_vel", "body_ang_vel",
+    "action_rate", "joint_limit", "undesired_contact", "feet_slide", "soft_landing", "overspeed", "overeffort",
+)  # fmt: skip
+
+
+@dataclass
+class TerminationConfig:
+    episode_s: float = 10.0
+    pelvis_ori: bool = True
+    pelvis_ori_threshold: float = 0.8  # |g_z(ref) - g_z(robot)| in the pelvis frame
+    pelvis_height: bool = True
+    pelvis_height_threshold: float = 0.25  # m
+    ee_height: bool = True
+    ee_height_threshold: float = 0.5  # m (paper; BeyondMimic uses 0.25)
+
+
+@dataclass
+class DomainRandConfig:
+    enabled: bool = True
+    static_friction: tuple[float, float] = (0.3, 1.6)
+    dynamic_friction: tuple[float, float] = (0.3, 1.2)
+    restitution: tuple[float, float] = (0.0, 0.5)
+    joint_offset: tuple[float, float] = (-0.01, 0.01)  # rad, calibration error of the default pose
+    torso_com_x: tuple[float, float] = (-0.025, 0.025)
+    torso_com_y: tuple[float, float] = (-0.05, 0.05)
+    torso_com_z: tuple[float, float] = (-0.05, 0.05)
+    push: bool = True
+    push_interval_s: tuple[float, float] = (1.0, 3.0)
+    # Velocity kicks (BeyondMimic): x, y, z m/s; roll, pitch, yaw rad/s.
+    push_vel: tuple[float, ...] = (0.5, 0.5, 0.2, 0.52, 0.52, 0.78)
+
+
+@dataclass
+class ResetConfig:
+    """Reference state initialisation noise (BeyondMimic)."""
+
+    pos_xy: float = 0.05
+    pos_z: float = 0.01
+    rot_rp: float = 0.1
+    rot_yaw: float = 0.2
+    vel: tuple[float, ...] = (0.5, 0.5, 0.2, 0.52, 0.52, 0.78)
+    joint_pos: float = 0.1
+
+
+@dataclass
+class SamplingConfig:
+    """Adaptive start sampling: failure EMA per 1-s bin of the whole library (BeyondMimic)."""
+
+    mode: str = "adaptive"  # adaptive | uniform | start
+    bin_s: float = 1.0
+    ema: float = 0.001
+    uniform_ratio: float = 0.1
+
+
+@dataclass
+class EnvConfig:
+    num_envs: int = 256
+    sim: SimConfig = field(default_factory=SimConfig)
+    obs: ObsConfig = field(default_factory=ObsConfig)
+    rewards: RewardConfig = field(default_factory=RewardConfig)
+    terminations: TerminationConfig = field(default_factory=TerminationConfig)
+    dr: DomainRandConfig = field(default_factory=DomainRandConfig)
+    reset: ResetConfig = field(default_factory=ResetConfig)
+    sampling: SamplingConfig = field(default_factory=SamplingConfig)
+    action_clip: float = 100.0
+
+
+@dataclass
+class PPOConfig:
+    actor_hidden: tuple[int, ...] = (2048, 1024, 512)
+    critic_hidden: tuple[int, ...] = (2048, 1024, 512)
+    activation: str = "elu"
+    init_std: float = 1.0
+    steps_per_env: int = 24
+    learning_rate: float = 1.0e-3
+    num_mini_batches: int = 4
+    num_learning_epochs: int = 5
+    clip_param: float = 0.2
+    entropy_coef: float = 0.005
+    gamma: float = 0.99
+    lam: float = 0.95
+    value_loss_coef: float = 1.0
+    max_grad_norm: float = 1.0
+    desired_kl: float = 0.01
+    schedule: str = "adaptive"
+
+
+@dataclass
+class TrainConfig:
+    preset: str = "paper"
+    env: EnvConfig = field(default_factory=EnvConfig)
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+    max_iterations: int = 50_000
+    save_interval: int = 50  # iterations between checkpoints
+    keep_checkpoints: int = 3
+    seed: int = 0
+    torch_threads: int = 1
+    device: str = "cpu"
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+def preset(name: str) -> TrainConfig:
+    """``paper``: 8192 envs, [2048,1024,512]; ``cpu``: 192 envs, [512,256,128] (BeyondMimic's size)."""
+    if name == "paper":
+        cfg = TrainConfig(preset="paper")
+        cfg.env.num_envs = 8192
+        cfg.torch_threads = 8
+        return cfg
+    if name == "cpu":
+        cfg = TrainConfig(preset="cpu", max_iterations=100_000, save_interval=25)
+        cfg.env.num_envs = 192
+        cfg.ppo.actor_hidden = (512, 256, 128)
+        cfg.ppo.critic_hidden = (512, 256, 128)
+        cfg.ppo.init_std = 0.5  # action-rate penalty grows with std^2; 1.0 swamps the tracking terms
+        cfg.env.rewards.only_positive = True
+        return cfg
+    if name == "filter":
+        # The paper's data-filtering tracker: privileged observations, no DR, relaxed terminations
+        # (no end-effector or pelvis height deviation).
+        cfg = preset("cpu")
+        cfg.preset = "filter"
+        cfg.env.obs.privileged_actor = True
+        cfg.env.obs.noise = False
+        cfg.env.dr.enabled = False
+        cfg.env.terminations.pelvis_height = False
+        cfg.env.terminations.ee_height = False
+        return cfg
+    raise ValueError(f"unknown tracker preset {name!r}; choose 'paper', 'cpu' or 'filter'")
+
+
+def _from_dict(cls, data: dict):
+    kwargs = {}
+    for f in dataclasses.fields(cls):
+        if f.name not in data:
+            continue
+        v = data[f.name]
+        sub = f.default_factory() if f.default_factory is not dataclasses.MISSING else None
+        if dataclasses.is_dataclass(sub) and isinstance(v, dict):
+            v = _from_dict(type(sub), v)
+        elif isinstance(v, list):
+            v = tuple(v)
+        kwargs[f.name] = v
+    return cls(**kwargs)
+
+
+def config_from_dict(data: dict) -> TrainConfig:
+    """Inverse of ``TrainConfig.to_dict`` (a run folder's config.json)."""
+    return _from_dict(TrainConfig, data)

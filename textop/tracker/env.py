@@ -1,0 +1,358 @@
+"""Batched G1 motion-tracking env (the paper's tables) on C MuJoCo, with rsl-rl's VecEnv interface.
+
+Numpy inside (float64, as MuJoCo gives it), torch TensorDicts at the boundary. Reference frame
+convention (Isaac Lab order): the observation at step t shows reference frames t..t+4; the action
+moves the robot toward frame t+1; rewards and terminations compare the new state with frame t+1.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from tensordict import TensorDict
+
+from textop.geometry import quat_from_euler, quat_mul, quat_rotate_inverse
+from textop.robot import (
+    ACTION_SCALE,
+    DAMPING,
+    DEFAULT_DOF_POS,
+    EFFORT_LIMIT,
+    END_EFFECTORS,
+    FEET_BODIES,
+    KEY_BODIES,
+    NUM_DOF,
+    STIFFNESS,
+    body_index,
+    joint_limits,
+)  # fmt: skip
+from textop.tracker import terms as T
+from textop.tracker.config import REWARD_TERMS, EnvConfig
+from textop.tracker.motion_lib import AdaptiveSampler, MotionLibrary
+from textop.tracker.sim import BatchSim
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class ObsLayout:
+    """Names and sizes of the observation terms, in order (exported into the ONNX metadata)."""
+
+    actor: tuple[tuple[str, int], ...]
+    critic: tuple[tuple[str, int], ...]
+
+    @property
+    def actor_dim(self) -> int:
+        return sum(d for _, d in self.actor)
+
+    @property
+    def critic_dim(self) -> int:
+        return sum(d for _, d in self.critic)
+
+
+def obs_layout(future_steps: int = 5, num_key_bodies: int = len(KEY_BODIES),
+               privileged_actor: bool = False) -> ObsLayout:  # fmt: skip
+    k = future_steps
+    actor = (
+        ("ref_joint_pos", NUM_DOF * k), ("ref_joint_vel", NUM_DOF * k),
+        ("ref_anchor_pos_b", 3 * k), ("ref_anchor_ori_b", 6 * k),
+        ("projected_gravity", 3), ("base_lin_vel", 3), ("base_ang_vel", 3),
+        ("joint_pos_rel", NUM_DOF), ("joint_vel", NUM_DOF), ("last_action", NUM_DOF),
+    )  # fmt: skip
+    critic = actor + (("key_body_pos_b", 3 * num_key_bodies), ("key_body_ori_b", 6 * num_key_bodies))
+    return ObsLayout(critic if privileged_actor else actor, critic)
+
+
+def restitution_to_dampratio(e: np.ndarray) -> np.ndarray:
+    """MuJoCo has no restitution; a damped contact spring with ratio z bounces back with
+    e = exp(-z*pi/sqrt(1-z^2)), so z = -ln e / sqrt(pi^2 + ln^2 e) (e=0 -> critically damped)."""
+    e = np.clip(np.asarray(e, dtype=float), 1e-6, 1.0)
+    le = np.log(e)
+    return np.where(e <= 1e-6, 1.0, -le / np.sqrt(np.pi**2 + le**2))
+
+
+class TrackingEnv:
+    """N G1 robots each following a reference clip from a MotionLibrary."""
+
+    def __init__(self, cfg: EnvConfig, library: MotionLibrary, seed: int = 0, device: str = "cpu"):
+        self.cfg = cfg
+        self.lib = library
+        self.num_envs = n = cfg.num_envs
+        self.num_actions = NUM_DOF
+        self.device = device
+        self.dt = cfg.sim.policy_dt
+        if abs(library.fps * self.dt - 1.0) > 1e-6:
+            raise ValueError(f"library at {library.fps} Hz but the policy runs at {1 / self.dt} Hz")
+        self.max_episode_length = int(round(cfg.terminations.episode_s / self.dt))
+        self.rng = np.random.default_rng(seed)
+        self.sim = BatchSim(n, cfg.sim)
+        self.sampler = AdaptiveSampler(library, cfg.sampling.mode, cfg.sampling.bin_s, cfg.sampling.ema,
+                                       cfg.sampling.uniform_ratio)  # fmt: skip
+        self.layout = obs_layout(cfg.obs.future_steps, privileged_actor=cfg.obs.privileged_actor)
+        self.key_idx = body_index(KEY_BODIES)
+        self.anchor_idx = int(body_index([cfg.obs.anchor_body])[0])
+        self.ee_idx = body_index(END_EFFECTORS)
+        self.feet_idx = body_index(FEET_BODIES)
+        self.soft_limits = joint_limits(soft=True)
+        # Domain-randomisation handles: robot geoms and the torso body in every per-env model.
+        m = self.sim.base_model
+        self._robot_geoms = np.array([g for g in range(m.ngeom) if m.geom_bodyid[g] > 0 and
+                                      (m.geom_contype[g] or m.geom_conaffinity[g])])  # fmt: skip
+        self._torso_id = m.body("torso_link").id
+        self._nominal = {"friction": m.geom_friction.copy(), "solref": m.geom_solref.copy(),
+                         "ipos": m.body_ipos.copy()}  # fmt: skip
+        self.dr_values = {k: np.zeros(n) for k in ("static_friction", "dynamic_friction", "restitution")}
+        self.dr_values["torso_com"] = np.zeros((n, 3))
+        # Per-env episode state.
+        self.clip = np.zeros(n, dtype=np.int64)
+        self.frame = np.zeros(n, dtype=np.int64)
+        self.episode_length = np.zeros(n, dtype=np.int64)
+        self.action = np.zeros((n, NUM_DOF))
+        self.last_action = np.zeros((n, NUM_DOF))
+        self.default_pos = np.tile(DEFAULT_DOF_POS, (n, 1))
+        self.push_timer = np.zeros(n)
+        self.last_foot_contact = np.zeros((n, 2), dtype=bool)
+        self.episode_sums = {k: np.zeros(n) for k in REWARD_TERMS}
+        self.episode_return = np.zeros(n)
+        self.auto_reset = True  # False: done envs keep running (evaluation decides what to do)
+        self.reset(np.arange(n))
+        self._obs = self.compute_observations()
+
+    # --- rsl-rl VecEnv ------------------------------------------------------------------------------
+    @property
+    def episode_length_buf(self) -> torch.Tensor:
+        return torch.from_numpy(self.episode_length)
+
+    @episode_length_buf.setter
+    def episode_length_buf(self, value) -> None:
+        self.episode_length[:] = np.asarray(value)
+
+    def get_observations(self) -> TensorDict:
+        return self._obs
+
+    def observe(self) -> TensorDict:
+        """Recompute the stored observations (after placing envs by hand with ``reset``)."""
+        self._obs = self.compute_observations()
+        return self._obs
+
+    def step(self, actions: torch.Tensor):
+        a = np.clip(np.asarray(actions.detach().cpu(), dtype=np.float64), -self.cfg.action_clip, self.cfg.action_clip)
+        self.action = a
+        target = self.default_pos + ACTION_SCALE * a
+        self.sim.step(target)
+        self.frame += 1
+        self.episode_length += 1
+        s = self.sim.read()
+        ref = self.lib.frame(self.lib.rows(self.clip, self.frame))
+        rew_terms = self.reward_terms(s, ref, target)
+        reward = self.combine_rewards(rew_terms)
+        terminated = self.terminations(s, ref)
+        time_out = (self.episode_length >= self.max_episode_length) | (
+            self.frame >= self.lib.clip_length[self.clip] - 1
+        )
+        time_out &= ~terminated
+        done = terminated | time_out
+        if self.cfg.sampling.mode == "adaptive":
+            self.sampler.record(self.clip[terminated], self.frame[terminated])
+            self.sampler.update()
+        for k, v in rew_terms.items():
+            self.episode_sums[k] += v
+        self.episode_return += reward
+        self.last_action = a
+        self.last_foot_contact = s.foot_force > self.cfg.rewards.contact_threshold
+        self._push(~done)
+        ids = np.flatnonzero(done)
+        episodes: dict[str, np.ndarray] = {}
+        if len(ids):
+            episodes = {
+                "return": self.episode_return[ids].copy(),
+                "length": self.episode_length[ids].copy(),
+                "success": time_out[ids].copy(),
+                **{f"rew_{k}": self.episode_sums[k][ids] / np.maximum(self.episode_length[ids], 1) for k in
+                   REWARD_TERMS},
+            }  # fmt: skip
+            if self.auto_reset:
+                self.reset(ids)
+        self._obs = self.compute_observations()
+        extras = {"time_outs": torch.from_numpy(time_out), "episodes": episodes}
+        return (self._obs, torch.from_numpy(reward.astype(np.float32)), torch.from_numpy(done), extras)
+
+    # --- resets, DR, pushes -------------------------------------------------------------------------
+    def reset(self, ids: np.ndarray, clip: np.ndarray | None = None, frame: np.ndarray | None = None) -> None:
+        """Reference state initialisation at adaptively sampled (or given) start frames + BeyondMimic noise."""
+        ids = np.asarray(ids, dtype=np.int64)
+        n = len(ids)
+        if n == 0:
+            return
+        rc, rng = self.cfg.reset, self.rng
+        if clip is None:
+            clip, frame = self.sampler.sample(n, rng)
+        clip = np.asarray(clip, dtype=np.int64)
+        frame = np.zeros(n, dtype=np.int64) if frame is None else np.asarray(frame, dtype=np.int64)
+        self.clip[ids], self.frame[ids] = clip, frame
+        ref = self.lib.frame(self.lib.rows(clip, frame))
+        pos = ref["body_pos"][:, 0] + rng.uniform(-1, 1, (n, 3)) * [rc.pos_xy, rc.pos_xy, rc.pos_z]
+        rpy = rng.uniform(-1, 1, (n, 3)) * [rc.rot_rp, rc.rot_rp, rc.rot_yaw]
+        quat = quat_mul(quat_from_euler(rpy[:, 0], rpy[:, 1], rpy[:, 2]), ref["body_quat"][:, 0])
+        vel = rng.uniform(-1, 1, (n, 6)) * np.asarray(rc.vel)
+        lin = ref["body_lin_vel"][:, 0] + vel[:, :3]
+        ang = ref["body_ang_vel"][:, 0] + vel[:, 3:]
+        dof = np.clip(ref["dof_pos"] + rng.uniform(-rc.joint_pos, rc.joint_pos, (n, NUM_DOF)),
+                      self.soft_limits[:, 0], self.soft_limits[:, 1])  # fmt: skip
+        qpos = np.concatenate([pos, quat, dof], axis=-1)
+        qvel = np.concatenate([lin, quat_rotate_inverse(quat, ang), ref["dof_vel"]], axis=-1)
+        self.sim.set_qpos_qvel(ids, qpos, qvel)
+        self.sim.update_kinematics(ids)
+        self.episode_length[ids] = 0
+        self.action[ids] = 0.0
+        self.last_action[ids] = 0.0
+        self.last_foot_contact[ids] = False
+        self.episode_return[ids] = 0.0
+        for v in self.episode_sums.values():
+            v[ids] = 0.0
+        self._sample_push_timer(ids)
+        self.randomize(ids)
+
+    def randomize(self, ids: np.ndarray) -> None:
+        """Per-env physics randomisation (the paper's DR table), resampled at every reset."""
+        dr = self.cfg.dr
+        n = len(ids)
+        if not dr.enabled:
+            self.default_pos[ids] = DEFAULT_DOF_POS
+            return
+        rng = self.rng
+        static = rng.uniform(*dr.static_friction, n)
+        dynamic = rng.uniform(*dr.dynamic_friction, n)
+        rest = rng.uniform(*dr.restitution, n)
+        com = np.stack([rng.uniform(*dr.torso_com_x, n), rng.uniform(*dr.torso_com_y, n),
+                        rng.uniform(*dr.torso_com_z, n)], axis=-1)  # fmt: skip
+        self.default_pos[ids] = DEFAULT_DOF_POS + rng.uniform(*dr.joint_offset, (n, NUM_DOF))
+        zeta = restitution_to_dampratio(rest)
+        g = self._robot_geoms
+        for j, i in enumerate(ids):
+            m = self.sim.models[i]
+            # MuJoCo's Coulomb cone has one coefficient: use the lower of static/dynamic (conservative).
+            m.geom_friction[g, 0] = min(static[j], dynamic[j])
+            m.geom_solref[g, 1] = zeta[j]
+            m.body_ipos[self._torso_id] = self._nominal["ipos"][self._torso_id] + com[j]
+        self.dr_values["static_friction"][ids] = static
+        self.dr_values["dynamic_friction"][ids] = dynamic
+        self.dr_values["restitution"][ids] = rest
+        self.dr_values["torso_com"][ids] = com
+
+    def _sample_push_timer(self, ids) -> None:
+        lo, hi = self.cfg.dr.push_interval_s
+        self.push_timer[ids] = self.rng.uniform(lo, hi, len(ids))
+
+    def _push(self, alive: np.ndarray) -> None:
+        """External pushes: add a random velocity kick to the root every U(1, 3) s."""
+        if not (self.cfg.dr.enabled and self.cfg.dr.push):
+            return
+        self.push_timer -= self.dt
+        ids = np.flatnonzero((self.push_timer <= 0) & alive)
+        if len(ids) == 0:
+            return
+        kick = self.rng.uniform(-1, 1, (len(ids), 6)) * np.asarray(self.cfg.dr.push_vel)
+        qvel = self.sim.qvel
+        quat = self.sim.qpos[ids, 3:7]
+        qvel[ids, :3] += kick[:, :3]
+        qvel[ids, 3:6] += quat_rotate_inverse(quat, kick[:, 3:])  # free-joint angular velocity is local
+        self.sim.update_kinematics(ids)
+        self._sample_push_timer(ids)
+
+    # --- terms ----------------------------------------------------------------------------------------
+    def compute_observations(self, s=None) -> TensorDict:
+        s = s or self.sim.read()
+        oc = self.cfg.obs
+        k = np.arange(oc.future_steps)
+        rows = self.lib.rows(self.clip[:, None], self.frame[:, None] + k[None, :])
+        ref = self.lib.frame(rows)
+        a = self.anchor_idx
+        base_pos, base_quat = s.body_pos[:, a], s.body_quat[:, a]
+        parts = {
+            "ref_joint": T.obs_ref_joints(ref["dof_pos"], ref["dof_vel"]),
+            "ref_anchor_pos_b": T.obs_ref_anchor_pos_b(base_pos, base_quat, ref["body_pos"][:, :, a]),
+            "ref_anchor_ori_b": T.obs_ref_anchor_ori_b(base_quat, ref["body_quat"][:, :, a]),
+            "projected_gravity": T.obs_projected_gravity(s.root_quat),
+            "base_velocity": T.obs_base_velocity(s.root_quat, s.root_lin_vel, s.root_ang_vel),
+            "joint_state": T.obs_joint_state(s.dof_pos, s.dof_vel, self.default_pos),
+            "last_action": self.last_action,
+        }
+        actor = np.concatenate(list(parts.values()), axis=-1)
+        critic = np.concatenate(
+            [actor, T.obs_key_body_pos_b(base_pos, base_quat, s.body_pos[:, self.key_idx]),
+             T.obs_key_body_ori_b(base_quat, s.body_quat[:, self.key_idx])], axis=-1,
+        )  # fmt: skip
+        if oc.noise:
+            actor = actor + self._noise_scale * self.rng.uniform(-1, 1, actor.shape)
+        if oc.privileged_actor:
+            actor = critic
+        data = {"actor": torch.from_numpy(actor.astype(np.float32)),
+                "critic": torch.from_numpy(critic.astype(np.float32))}  # fmt: skip
+        return TensorDict(data, batch_size=[self.num_envs])
+
+    @property
+    def _noise_scale(self) -> np.ndarray:
+        if not hasattr(self, "_noise_vec"):
+            oc, k = self.cfg.obs, self.cfg.obs.future_steps
+            self._noise_vec = np.concatenate([
+                np.zeros(2 * NUM_DOF * k), np.full(3 * k, oc.noise_anchor_pos), np.full(6 * k, oc.noise_anchor_ori),
+                np.full(3, oc.noise_gravity), np.full(3, oc.noise_lin_vel), np.full(3, oc.noise_ang_vel),
+                np.full(NUM_DOF, oc.noise_joint_pos), np.full(NUM_DOF, oc.noise_joint_vel), np.zeros(NUM_DOF),
+            ])  # fmt: skip
+        return self._noise_vec
+
+    def reward_terms(self, s, ref, target) -> dict[str, np.ndarray]:
+        """Un-weighted value of every reward row at the new state vs reference frame t+1."""
+        rc = self.cfg.rewards
+        a, key = self.anchor_idx, self.key_idx
+        r_anchor_pos, r_anchor_quat = ref["body_pos"][:, a], ref["body_quat"][:, a]
+        anchor_pos, anchor_quat = s.body_pos[:, a], s.body_quat[:, a]
+        tpos, tquat = T.relative_body_targets(anchor_pos, anchor_quat, r_anchor_pos, r_anchor_quat,
+                                              ref["body_pos"][:, key], ref["body_quat"][:, key])  # fmt: skip
+        contact = s.foot_force > rc.contact_threshold
+        torque = T.pd_torque(target, s.dof_pos, s.dof_vel, STIFFNESS, DAMPING)
+        return {
+            "pelvis_pos": T.rew_pelvis_pos(anchor_pos, r_anchor_pos, rc.pelvis_pos_sigma),
+            "pelvis_ori": T.rew_pelvis_ori(anchor_quat, r_anchor_quat, rc.pelvis_ori_sigma),
+            "body_pos": T.rew_body_pos(s.body_pos[:, key], tpos, rc.body_pos_sigma),
+            "body_ori": T.rew_body_ori(s.body_quat[:, key], tquat, rc.body_ori_sigma),
+            "body_lin_vel": T.rew_body_lin_vel(
+                s.body_lin_vel[:, key], ref["body_lin_vel"][:, key], rc.body_lin_vel_sigma
+            ),  # fmt: skip
+            "body_ang_vel": T.rew_body_ang_vel(
+                s.body_ang_vel[:, key], ref["body_ang_vel"][:, key], rc.body_ang_vel_sigma
+            ),  # fmt: skip
+            "action_rate": T.rew_action_rate(self.action, self.last_action),
+            "joint_limit": T.rew_joint_limit(s.dof_pos, self.soft_limits),
+            "undesired_contact": T.rew_undesired_contact(s.body_contact_force, rc.contact_threshold),
+            "feet_slide": T.rew_feet_slide(s.body_lin_vel[:, self.feet_idx], contact),
+            "soft_landing": T.rew_soft_landing(s.foot_force, contact, self.last_foot_contact),
+            "overspeed": T.rew_overspeed(s.dof_vel, rc.overspeed_limit),
+            "overeffort": T.rew_overeffort(torque, EFFORT_LIMIT),
+        }
+
+    def combine_rewards(self, rew_terms: dict[str, np.ndarray]) -> np.ndarray:
+        w = self.cfg.rewards.weights()
+        total = sum(w[k] * v for k, v in rew_terms.items() if w[k] != 0.0)
+        if self.cfg.rewards.only_positive:
+            total = np.maximum(total, 0.0)
+        return total * (self.dt if self.cfg.rewards.scale_by_dt else 1.0)
+
+    def terminations(self, s, ref) -> np.ndarray:
+        tc = self.cfg.terminations
+        a = self.anchor_idx
+        out = np.zeros(self.num_envs, dtype=bool)
+        if tc.pelvis_ori:
+            out |= T.term_pelvis_ori(s.body_quat[:, a], ref["body_quat"][:, a], tc.pelvis_ori_threshold)
+        if tc.pelvis_height:
+            out |= T.term_pelvis_height(s.body_pos[:, a], ref["body_pos"][:, a], tc.pelvis_height_threshold)
+        if tc.ee_height:
+            out |= T.term_ee_height(s.body_pos[:, self.ee_idx], ref["body_pos"][:, self.ee_idx],
+                                    tc.ee_height_threshold)  # fmt: skip
+        return out
+
+    def close(self) -> None:
+        self.sim.close()

@@ -1,0 +1,115 @@
+"""ONNX export of a trained tracker: one self-contained file with the observation normaliser inside.
+
+Input ``obs`` (B, 431) in the layout of ``textop.tracker.env.obs_layout``; output ``actions`` (B, 29)
+in JOINT_NAMES order; joint targets = default_joint_pos + action_scale * actions. Metadata follows
+BeyondMimic's exporter (comma-separated strings) so a deploy side configures itself from the file.
+Unlike BeyondMimic, no motion is baked in: the runtime streams the reference.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from textop.robot import ACTION_SCALE, DAMPING, DEFAULT_DOF_POS, JOINT_NAMES, KEY_BODIES, STIFFNESS
+
+
+class NormalizedPolicy(nn.Module):
+    """actor.mlp((obs - mean) / (std + eps)) as constants in the graph.
+
+    Folding the normaliser into the first layer's weights is algebraically the same but, in float32,
+    reorders the rounding enough (std of near-constant inputs is ~eps) to break 1e-5 parity; two
+    elementwise ops on 431 numbers cost nothing, so the file keeps torch's exact arithmetic.
+    """
+
+    def __init__(self, actor):
+        super().__init__()
+        self.mlp = copy.deepcopy(actor.mlp)
+        norm = actor.obs_normalizer
+        if isinstance(norm, nn.Identity):
+            dim = self.mlp[0].in_features
+            mean, denom = torch.zeros(1, dim), torch.ones(1, dim)
+        else:
+            mean, denom = norm._mean.detach().clone(), (norm._std + norm.eps).detach().clone()
+        self.register_buffer("mean", mean.reshape(1, -1))
+        self.register_buffer("denom", denom.reshape(1, -1))
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.mlp((obs - self.mean) / self.denom)
+
+
+def policy_metadata(cfg, run_path: str = "") -> dict[str, str]:
+    from textop.tracker.env import obs_layout
+
+    lay = obs_layout(cfg.env.obs.future_steps, privileged_actor=cfg.env.obs.privileged_actor)
+
+    def csv(values) -> str:
+        return ",".join(f"{v:.6g}" if isinstance(v, (float, np.floating)) else str(v) for v in values)
+
+    return {
+        "format": "textop-tracker-1",
+        "run_path": run_path,
+        "preset": cfg.preset,
+        "joint_names": csv(JOINT_NAMES),
+        "joint_stiffness": csv(STIFFNESS),
+        "joint_damping": csv(DAMPING),
+        "default_joint_pos": csv(DEFAULT_DOF_POS),
+        "action_scale": csv(ACTION_SCALE),
+        "observation_names": csv(n for n, _ in lay.actor),
+        "observation_dims": csv(d for _, d in lay.actor),
+        "observation_dim": str(lay.actor_dim),
+        "future_steps": str(cfg.env.obs.future_steps),
+        "privileged": str(bool(cfg.env.obs.privileged_actor)).lower(),
+        "anchor_body_name": cfg.env.obs.anchor_body,
+        "body_names": csv(KEY_BODIES),
+        "policy_dt": f"{cfg.env.sim.policy_dt:g}",
+        "sim_dt": f"{cfg.env.sim.sim_dt:g}",
+    }
+
+
+def export_module(module: nn.Module, obs_dim: int, out: str | os.PathLike, metadata: dict[str, str]) -> Path:
+    import onnx
+
+    from textop.motion.motion import atomic_write
+
+    module = module.eval().cpu()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+
+    def write(tmp):
+        import warnings
+
+        warnings.filterwarnings("ignore", category=DeprecationWarning, module="torch.onnx")
+        torch.onnx.export(
+            module, (torch.zeros(1, obs_dim),), str(tmp), input_names=["obs"], output_names=["actions"],
+            dynamic_axes={"obs": {0: "batch"}, "actions": {0: "batch"}}, opset_version=17, dynamo=False,
+        )  # fmt: skip
+        model = onnx.load(str(tmp))  # weights are inline (< 2 GB): one self-contained file
+        for k, v in metadata.items():
+            model.metadata_props.add(key=k, value=v)
+        onnx.save(model, str(tmp))
+
+    return atomic_write(out, write)
+
+
+def export_onnx(run: str | os.PathLike, out: str | os.PathLike) -> Path:
+    """Export the last checkpoint of a run folder (or a given .pt) to ``out``."""
+    from textop.tracker.train import load_policy
+
+    actor, cfg, _ = load_policy(run)
+    from textop.tracker.env import obs_layout
+
+    lay = obs_layout(cfg.env.obs.future_steps, privileged_actor=cfg.env.obs.privileged_actor)
+    return export_module(NormalizedPolicy(actor), lay.actor_dim, out, policy_metadata(cfg, str(run)))
+
+
+def read_metadata(path: str | os.PathLike) -> dict[str, str]:
+    import onnxruntime as ort
+
+    sess = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
+    return dict(sess.get_modelmeta().custom_metadata_map)

@@ -1,0 +1,335 @@
+"""PPO training of the tracker with rsl-rl-lib's PPO and MLP models (asymmetric actor-critic).
+
+Our own loop around ``rsl_rl.algorithms.PPO`` (not its OnPolicyRunner) so that checkpoints carry
+everything needed to resume after a kill — models, optimizer, normalisers, adaptive-sampler state
+and every RNG — and so that progress, TensorBoard and a metrics.jsonl curve come from one place.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import logging
+import os
+import pickle
+import time
+from collections import deque
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from textop.motion.motion import atomic_write
+from textop.tracker.config import TrainConfig, config_from_dict
+from textop.tracker.env import TrackingEnv
+from textop.tracker.motion_lib import MotionLibrary
+
+log = logging.getLogger(__name__)
+
+
+def rsl_cfg(cfg: TrainConfig) -> dict:
+    p = cfg.ppo
+    return {
+        "num_steps_per_env": p.steps_per_env,
+        "obs_groups": {"actor": ["actor"], "critic": ["critic"]},
+        "multi_gpu": None,
+        "algorithm": {
+            "class_name": "rsl_rl.algorithms:PPO", "num_learning_epochs": p.num_learning_epochs,
+            "num_mini_batches": p.num_mini_batches, "clip_param": p.clip_param, "gamma": p.gamma, "lam": p.lam,
+            "value_loss_coef": p.value_loss_coef, "entropy_coef": p.entropy_coef, "learning_rate": p.learning_rate,
+            "max_grad_norm": p.max_grad_norm, "use_clipped_value_loss": True, "schedule": p.schedule,
+            "desired_kl": p.desired_kl, "rnd_cfg": None, "symmetry_cfg": None,
+        },
+        "actor": {
+            "class_name": "rsl_rl.models:MLPModel", "hidden_dims": list(p.actor_hidden), "activation": p.activation,
+            "obs_normalization": True,
+            "distribution_cfg": {"class_name": "rsl_rl.modules.distribution:GaussianDistribution",
+                                 "init_std": p.init_std, "std_type": "scalar"},
+        },
+        "critic": {"class_name": "rsl_rl.models:MLPModel", "hidden_dims": list(p.critic_hidden),
+                   "activation": p.activation, "obs_normalization": True},
+    }  # fmt: skip
+
+
+def build_ppo(env: TrackingEnv, cfg: TrainConfig, device: str = "cpu", multi_gpu: dict | None = None):
+    from rsl_rl.algorithms import PPO
+
+    rcfg = rsl_cfg(cfg)
+    rcfg["multi_gpu"] = multi_gpu
+    with contextlib.redirect_stdout(io.StringIO()) as out:  # rsl-rl prints the models
+        alg = PPO.construct_algorithm(env.get_observations(), env, rcfg, device)
+    log.debug("%s", out.getvalue())
+    return alg
+
+
+def distributed_setup(device: str) -> tuple[dict | None, str]:
+    """torchrun support (WORLD_SIZE > 1): one env + PPO replica per rank, gradients all-reduced by rsl-rl.
+
+    CUDA devices use NCCL (cuda:LOCAL_RANK); on CPU, gloo (handy to test the path without GPUs).
+    """
+    world = int(os.getenv("WORLD_SIZE", "1"))
+    if world <= 1:
+        return None, device
+    rank, local = int(os.getenv("RANK", "0")), int(os.getenv("LOCAL_RANK", "0"))
+    if device.startswith("cuda"):
+        device = f"cuda:{local}"
+        torch.cuda.set_device(local)
+    if not torch.distributed.is_initialized():
+        torch.distributed.init_process_group("nccl" if device.startswith("cuda") else "gloo", rank=rank,
+                                             world_size=world)  # fmt: skip
+    return {"global_rank": rank, "local_rank": local, "world_size": world}, device
+
+
+def _sync_normalizers(alg) -> None:
+    """Give every rank rank 0's observation statistics (each rank updates from its own envs)."""
+    for model in (alg.actor, alg.critic):
+        for buf in model.obs_normalizer.buffers():
+            torch.distributed.broadcast(buf, src=0)
+
+
+@contextlib.contextmanager
+def frozen_normalizers(alg):
+    """Hold the observation normalisers fixed during a rollout.
+
+    rsl-rl updates them at every env step, so the actions' stored distribution no longer matches what
+    the same network computes at update time; with few envs that drift alone exceeds the adaptive
+    schedule's KL target and pins the learning rate at its floor. We update them once per iteration,
+    after the PPO update, from the same observations instead.
+    """
+    models = [alg.actor, alg.critic]
+    flags = [m.obs_normalization for m in models]
+    for m in models:
+        m.obs_normalization = False  # update_normalization() becomes a no-op; forward still normalises
+    try:
+        yield
+    finally:
+        for m, f in zip(models, flags, strict=True):
+            m.obs_normalization = f
+
+
+def update_normalizers(alg, observations: list) -> None:
+    if not observations:
+        return
+    from tensordict import TensorDict
+
+    batch = TensorDict.cat([o.clone() for o in observations], dim=0)
+    with torch.no_grad():
+        alg.actor.update_normalization(batch)
+        alg.critic.update_normalization(batch)
+
+
+class RunDir:
+    """runs/NAME: config.json, checkpoints/model_*.pt, tb/, metrics.jsonl, train.log."""
+
+    def __init__(self, path: str | os.PathLike):
+        self.path = Path(path)
+        self.ckpt_dir = self.path / "checkpoints"
+
+    def checkpoints(self) -> list[Path]:
+        files = list(self.ckpt_dir.glob("model_*.pt")) if self.ckpt_dir.is_dir() else []
+        return sorted(files, key=lambda p: int(p.stem.split("_")[1]))
+
+    def latest(self) -> Path | None:
+        c = self.checkpoints()
+        return c[-1] if c else None
+
+    def config(self) -> TrainConfig:
+        return config_from_dict(json.loads((self.path / "config.json").read_text()))
+
+
+def _rng_state(env: TrackingEnv) -> dict:
+    return {"torch": torch.get_rng_state(), "numpy_env": env.rng.bit_generator.state}
+
+
+def save_checkpoint(run: RunDir, alg, env: TrackingEnv, it: int, stats: dict, keep: int) -> Path:
+    run.ckpt_dir.mkdir(parents=True, exist_ok=True)
+    state = {
+        **alg.save(), "iter": it, "stats": stats, "sampler": env.sampler.state_dict(), "rng": _rng_state(env),
+        "learning_rate": alg.learning_rate, "clips": [c.name for c in env.lib.clips],
+    }  # fmt: skip
+    path = run.ckpt_dir / f"model_{it}.pt"
+    atomic_write(path, lambda tmp: torch.save(state, tmp, pickle_protocol=pickle.HIGHEST_PROTOCOL))
+    for old in run.checkpoints()[:-keep]:
+        old.unlink(missing_ok=True)
+    return path
+
+
+class _NullWriter:
+    """TensorBoard stand-in for ranks other than 0."""
+
+    def add_scalar(self, *args, **kwargs) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+class _StopFlag:
+    """SIGTERM/SIGINT finish the current iteration and checkpoint it, so a kill loses nothing finished."""
+
+    def __init__(self):
+        import signal
+        import threading
+
+        self.requested = False
+        self._old = {}
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGTERM, signal.SIGINT):
+                self._old[sig] = signal.signal(sig, self._handle)
+
+    def _handle(self, signum, frame) -> None:
+        if self.requested:  # second signal: stop now
+            raise KeyboardInterrupt
+        self.requested = True
+        log.warning("signal %d: finishing this iteration, then saving a checkpoint", signum)
+
+    def restore(self) -> None:
+        import signal
+
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+
+
+def train(motions, out: str | os.PathLike, cfg: TrainConfig | None = None, resume: bool = False,
+          iterations: int | None = None, progress: bool = True) -> Path:  # fmt: skip
+    """Train (or resume) a tracker run; returns the last checkpoint path."""
+    from torch.utils.tensorboard import SummaryWriter
+    from tqdm import tqdm
+
+    run = RunDir(out)
+    main_rank = int(os.getenv("RANK", "0")) == 0
+    if resume:
+        if not (run.path / "config.json").is_file():
+            raise FileNotFoundError(f"--resume: no run at {run.path} (config.json missing)")
+        cfg = run.config()
+    else:
+        if run.latest() is not None:
+            raise FileExistsError(f"{run.path} already holds checkpoints; pass --resume or choose another --out")
+        cfg = cfg or TrainConfig()
+        if main_rank:
+            run.path.mkdir(parents=True, exist_ok=True)
+            text = json.dumps(cfg.to_dict(), indent=1)
+            atomic_write(run.path / "config.json", lambda tmp: Path(tmp).write_text(text))
+    multi, device = distributed_setup(cfg.device)
+    rank = multi["global_rank"] if multi else 0
+    torch.set_num_threads(cfg.torch_threads)
+    torch.manual_seed(cfg.seed + rank)
+    lib = MotionLibrary.from_paths(motions)
+    env = TrackingEnv(cfg.env, lib, seed=cfg.seed + rank, device="cpu")
+    alg = build_ppo(env, cfg, device, multi)
+    start_it, stats = 0, {"steps": 0, "wall_s": 0.0}
+    ckpt = run.latest() if resume else None
+    if ckpt is not None:
+        state = torch.load(ckpt, weights_only=False, map_location=device)
+        alg.load(state, None, strict=True)
+        alg.learning_rate = state.get("learning_rate", alg.learning_rate)
+        env.sampler.load_state_dict(state["sampler"])
+        if rank == 0:
+            torch.set_rng_state(state["rng"]["torch"])
+            env.rng.bit_generator.state = state["rng"]["numpy_env"]
+        start_it, stats = state["iter"] + 1, state["stats"]
+        log.info("resumed %s at iteration %d (%d samples, %.1f h)", ckpt, start_it, stats["steps"],
+                 stats["wall_s"] / 3600)  # fmt: skip
+    if multi:
+        alg.broadcast_parameters()
+        _sync_normalizers(alg)
+    total = cfg.max_iterations if iterations is None else start_it + iterations
+    writer = SummaryWriter(str(run.path / "tb"), purge_step=start_it) if main_rank else _NullWriter()
+    metrics = open(run.path / "metrics.jsonl", "a") if main_rank else open(os.devnull, "w")
+    window = {k: deque(maxlen=200) for k in ("return", "length", "success")}
+    obs = env.get_observations()
+    alg.train_mode()
+    bar = tqdm(range(start_it, total), initial=start_it, total=total, disable=not (progress and main_rank),
+               dynamic_ncols=True,
+               desc="train")  # fmt: skip
+    n_per_it = cfg.ppo.steps_per_env * env.num_envs * (multi["world_size"] if multi else 1)
+    obs = obs.to(device)
+    last = None
+    stop = _StopFlag()
+    try:
+        for it in bar:
+            t0 = time.perf_counter()
+            rew_sum = 0.0
+            seen = []
+            with torch.inference_mode(), frozen_normalizers(alg):
+                for _ in range(cfg.ppo.steps_per_env):
+                    actions = alg.act(obs)
+                    obs, rewards, dones, extras = env.step(actions)
+                    obs, rewards, dones = obs.to(device), rewards.to(device), dones.to(device)
+                    alg.process_env_step(obs, rewards, dones, extras)
+                    seen.append(obs)
+                    rew_sum += float(rewards.mean())
+                    ep = extras["episodes"]
+                    for k in window:
+                        if k in ep:
+                            window[k].extend(np.asarray(ep[k], dtype=float).tolist())
+                    if ep:
+                        for k, v in ep.items():
+                            if k.startswith("rew_"):
+                                writer.add_scalar(f"reward_terms/{k[4:]}", float(np.mean(v)), it)
+                alg.compute_returns(obs)
+            t1 = time.perf_counter()
+            losses = alg.update()
+            update_normalizers(alg, seen)
+            if multi:
+                _sync_normalizers(alg)
+            t2 = time.perf_counter()
+            stats["steps"] += n_per_it
+            stats["wall_s"] += t2 - t0
+            row = {
+                "it": it, "steps": stats["steps"], "wall_s": round(stats["wall_s"], 1),
+                "reward": rew_sum / cfg.ppo.steps_per_env,
+                "ep_return": float(np.mean(window["return"])) if window["return"] else 0.0,
+                "ep_len": float(np.mean(window["length"])) if window["length"] else 0.0,
+                "success": float(np.mean(window["success"])) if window["success"] else 0.0,
+                "fps": n_per_it / (t2 - t0), "collect_s": t1 - t0, "learn_s": t2 - t1, "lr": alg.learning_rate,
+                "action_std": float(alg.get_policy().output_std.detach().mean()),
+                **{f"loss_{k}": v for k, v in losses.items()},
+            }  # fmt: skip
+            for k, v in row.items():
+                if k != "it":
+                    writer.add_scalar(f"train/{k}", v, it)
+            metrics.write(json.dumps(row) + "\n")
+            metrics.flush()
+            bar.set_postfix(rew=f"{row['reward']:.3f}", ep_len=f"{row['ep_len']:.0f}", succ=f"{row['success']:.2f}",
+                            fps=f"{row['fps']:.0f}")  # fmt: skip
+            if not progress and main_rank and it % 10 == 0:
+                log.info("it %d  steps %d  reward %.4f  ep_len %.1f  success %.2f  fps %.0f  lr %.1e", it,
+                         row["steps"], row["reward"], row["ep_len"], row["success"], row["fps"], row["lr"])  # fmt: skip
+            if main_rank and ((it + 1) % cfg.save_interval == 0 or it == total - 1 or stop.requested):
+                last = save_checkpoint(run, alg, env, it, stats, cfg.keep_checkpoints)
+            if stop.requested:
+                log.warning("stopped by signal after iteration %d; checkpoint %s (resume with --resume)", it, last)
+                break
+    finally:
+        stop.restore()
+        writer.close()
+        metrics.close()
+        env.close()
+    return last or run.latest()
+
+
+def load_policy(run_or_ckpt: str | os.PathLike):
+    """(actor MLPModel in eval mode, TrainConfig, checkpoint dict) from a run folder or a .pt file."""
+    p = Path(run_or_ckpt)
+    run = RunDir(p if p.is_dir() else p.parent.parent)
+    ckpt = run.latest() if p.is_dir() else p
+    if ckpt is None:
+        raise FileNotFoundError(f"no checkpoint in {p}")
+    cfg = run.config()
+    state = torch.load(ckpt, weights_only=False, map_location="cpu")
+    from rsl_rl.models import MLPModel
+    from tensordict import TensorDict
+
+    from textop.tracker.env import obs_layout
+
+    lay = obs_layout(cfg.env.obs.future_steps, privileged_actor=cfg.env.obs.privileged_actor)
+    dummy = TensorDict({"actor": torch.zeros(1, lay.actor_dim), "critic": torch.zeros(1, lay.critic_dim)},
+                       batch_size=[1])  # fmt: skip
+    acfg = rsl_cfg(cfg)["actor"]
+    acfg.pop("class_name")
+    actor = MLPModel(dummy, {"actor": ["actor"], "critic": ["critic"]}, "actor", 29, **acfg)
+    actor.load_state_dict(state["actor_state_dict"])
+    actor.eval()
+    return actor, cfg, state
