@@ -8,7 +8,8 @@ import logging
 import sys
 
 # Each module defines register(subparsers); its commands set `func(args) -> int`.
-AREAS = ("textop.cli.motion", "textop.cli.gen")
+AREAS = ("textop.cli.motion", "textop.cli.gen", "textop.cli.retarget", "textop.cli.data", "textop.cli.track", "textop.cli.eval",
+         "textop.cli.run")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -18,6 +18,8 @@ def _common(p) -> None:
     p.add_argument("--cfg", type=float, default=None, help="classifier-free guidance scale (default 5)")
     p.add_argument("--gen-backend", default="torch", choices=["torch", "onnx"], help="generator inference")
     p.add_argument("--robot", default="sim", choices=["sim", "g1"], help="simulated G1 or the real one (DDS)")
+    physics_help = "on: physics + tracker; off: kinematic preview of the reference; auto: on if a policy exists"
+    p.add_argument("--physics", default="auto", choices=["auto", "on", "off"], help=physics_help)
     p.add_argument("--net", default=None, help="network interface wired to the G1 (with --robot g1)")
     p.add_argument("--record", default=None, help="run folder for the recording")
     p.add_argument("--api-port", type=int, default=None, help="serve the HTTP command API on this port")
@@ -66,7 +68,8 @@ def _options(args, **extra):
 
     return RunOptions(
         model=args.model, policy=args.policy, generator=args.generator, token=args.token, seed=args.seed,
-        cfg_scale=args.cfg, backend=args.gen_backend, robot=args.robot, net=args.net, record=args.record,
+        cfg_scale=args.cfg, backend=args.gen_backend, robot=args.robot, physics=args.physics, net=args.net,
+        record=args.record,
         api_port=args.api_port, host=args.host, **extra,
     )  # fmt: skip
 

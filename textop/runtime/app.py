@@ -31,6 +31,7 @@ class RunOptions:
     token: str | None = None
     policy: str | None = None  # tracker ONNX; default: the bundled one
     robot: str = "sim"  # sim | g1
+    physics: str = "auto"  # on | off (kinematic preview) | auto: on when a tracker policy is available
     net: str | None = None  # network interface of the G1
     web: bool = False
     host: str = "127.0.0.1"
@@ -55,9 +56,32 @@ def load_generator(opts: RunOptions):
     return StreamingGenerator(model, seed=opts.seed, cfg_scale=opts.cfg_scale, backend=opts.backend)
 
 
-def make_robot(opts: RunOptions):
+def resolve_physics(opts: RunOptions) -> bool:
+    """Whether to simulate physics with the tracker (True) or preview the reference kinematically."""
+    from textop.runtime.controller import bundled_policy_path
+
+    if opts.physics not in ("auto", "on", "off"):
+        raise ValueError(f"--physics must be auto, on or off, got {opts.physics!r}")
+    if opts.robot == "g1" or opts.physics == "on":
+        return True
+    if opts.physics == "off":
+        return False
+    if opts.policy or bundled_policy_path().exists():
+        return True
+    log.warning("no tracker policy bundled yet (textop/assets/tracker/policy.onnx) and none given with --policy: "
+                "showing the generated motion kinematically, without physics")  # fmt: skip
+    return False
+
+
+def make_robot(opts: RunOptions, physics: bool = True, pose=None):
     """(safety-wrapped backend, in-process sim or None, lock-step advance or None)."""
     from textop.runtime.safety import SafetyConfig, SafetyLayer
+
+    if not physics:
+        from textop.runtime.kinematic import KinematicBackend
+
+        kin = KinematicBackend(pose)
+        return SafetyLayer(kin, SafetyConfig(ramp_s=0.0, watchdog_hz=0.0), clock=lambda: kin.time), None, kin.advance
 
     if opts.robot == "g1":
         if not opts.net:
@@ -86,12 +110,18 @@ class Session:
 
         self.opts = opts
         self.board = CommandBoard(text=opts.initial_text)
-        self.robot, self.sim, advance = make_robot(opts)
         self.buffer = MotionBuffer()
         self.buffer.reset(default_pose_motion(3), text=opts.initial_text)  # the robot starts standing there
+        self.physics = resolve_physics(opts)
+        if self.physics:
+            self.controller = TrackerController(opts.policy)
+        else:
+            from textop.runtime.kinematic import ReferenceFollower
+
+            self.controller = ReferenceFollower()
+        self.robot, self.sim, advance = make_robot(opts, self.physics, pose=lambda: self.buffer.frame(self.buffer.current))
         self.generator = load_generator(opts)
         self.worker = GeneratorWorker(self.generator, self.buffer, self.board, seed=opts.seed)
-        self.controller = TrackerController(opts.policy)
         self.loop = ControlLoop(self.worker, self.controller, self.robot,
                                 LoopConfig(realtime=opts.realtime, seed=opts.seed), advance=advance)  # fmt: skip
         self.schedule = _schedule(opts.script)

@@ -1,0 +1,163 @@
+"""Milliseconds per generated primitive (5 denoiser steps with batched CFG + VAE decode).
+
+Rows: preset x backend (torch, ONNX Runtime fp32, ONNX int8 dynamic quantisation) x threads (1, 2).
+``model`` = the sampling graph alone; ``step`` = StreamingGenerator.step (adds text-cache lookup,
+feature decoding and Motion validation). Medians over --reps primitives after warm-up. The int8 rows
+also state the output error vs fp32 on the same inputs (normalised features and joint angles).
+Weights: the bundled/--model file for `cpu` when present, else random (speed does not depend on them).
+Usage: .venv/bin/python bench/generator.py [--reps 50] [--presets cpu paper] [--model PATH]
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+
+def median_ms(fn, reps: int, warm: int = 5) -> tuple[float, float]:
+    """(median wall ms, mean process-CPU ms): CPU time is what a loaded shared machine cannot distort
+    (for 1 thread it equals wall time on an idle core; for 2 threads it sums both)."""
+    for _ in range(warm):
+        fn()
+    ts = []
+    c0 = time.process_time()
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t0)
+    return 1e3 * float(np.median(ts)), 1e3 * (time.process_time() - c0) / reps
+
+
+def load(preset: str, model_path):
+    from textop.generator.config import get_preset
+    from textop.generator.model import MotionGenerator, bundled_model_path
+
+    if preset == "cpu":
+        path = Path(model_path) if model_path else bundled_model_path()
+        if path.is_file():
+            m = MotionGenerator.load(path)
+            if m.config.preset == "cpu":
+                return m, str(path)
+    torch.manual_seed(0)
+    return MotionGenerator(get_preset(preset)).eval(), "random weights"
+
+
+def behaviour(model_path, seeds: int = 3) -> None:
+    """The issue's acceptance checks on a trained model (default: the bundled one), printed."""
+    from textop.generator.model import MotionGenerator, bundled_model_path
+    from textop.generator.stream import StreamingGenerator, generate_schedule, parse_schedule
+    from textop.robot import body_index, fk_mujoco
+
+    torch.set_num_threads(1)
+    model = MotionGenerator.load(model_path or bundled_model_path())
+    run = lambda spec, seed: generate_schedule(StreamingGenerator(model, seed=seed), parse_schedule(spec))[0]  # noqa: E731
+    travel = lambda m: float(np.linalg.norm(m.root_pos[-1, :2] - m.root_pos[0, :2]))  # noqa: E731
+    for text in ("walk", "stand", "run"):
+        d = [travel(run(f"{text}:3", s)) for s in range(seeds)]
+        print(f"3 s of {text!r}: root moves {', '.join(f'{x:.2f}' for x in d)} m (seeds 0..{seeds - 1})")
+    wrists = body_index(["left_wrist_yaw_link", "right_wrist_yaw_link"])
+    for s in range(seeds):
+        m = run("stand:1, wave left hand:3", s)
+        pos, _ = fk_mujoco(m.root_pos, m.root_quat, m.dof_pos)
+        z = pos[50:, wrists, 2] - m.root_pos[50:, 2:3]
+        print(f"'wave left hand' seed {s}: wrist height above pelvis, mean L {z[:, 0].mean():.3f} m, "
+              f"R {z[:, 1].mean():.3f} m")  # fmt: skip
+    from textop.data.primitives import load_motion_folder
+
+    m = run("walk:1.5, stand:1.5, run:1.5, walk:1.5, dance:1.5", 1)
+    jump = np.abs(np.diff(m.dof_pos, axis=0)).max()
+    print(f"text switches: largest joint change between frames {jump:.3f} rad", end="")
+    data = Path(__file__).resolve().parents[1] / "runs" / "gen_data_lafan"
+    if data.is_dir():
+        ref = max(np.abs(np.diff(x.dof_pos, axis=0)).max() for x in load_motion_folder(data))
+        print(f" (dataset's largest: {ref:.3f} rad)")
+    else:
+        print()
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--reps", type=int, default=50)
+    ap.add_argument("--presets", nargs="+", default=["cpu", "paper"])
+    ap.add_argument("--model", default=None, help="model.pt for the cpu preset")
+    ap.add_argument("--threads", nargs="+", type=int, default=[1, 2])
+    ap.add_argument("--behaviour", action="store_true", help="acceptance checks of a trained model instead")
+    args = ap.parse_args()
+    if args.behaviour:
+        behaviour(args.model)
+        return
+
+    import onnxruntime as ort
+    from onnxruntime.quantization import QuantType, quantize_dynamic
+
+    logging.getLogger().setLevel(logging.ERROR)  # quantize_dynamic's pre-processing advice
+
+    from textop.generator.export import OnnxSampler, export_sampler
+    from textop.generator.stream import StreamingGenerator, sample_future
+    from textop.text.base import TextEncoder
+
+    class FixedText(TextEncoder):
+        name, dim = "fixed", 384
+
+        def _embed(self, texts):
+            return np.ones((len(texts), 384)) / np.sqrt(384)
+
+    tmp = Path(tempfile.mkdtemp(prefix="bench_gen_"))
+    print(f"machine: {os.cpu_count()} cpus, load average {os.getloadavg()[0]:.2f}, torch {torch.__version__}, "
+          f"onnxruntime {ort.__version__}")  # fmt: skip
+    print(f"{'preset':<7}{'weights':<9}{'backend':<10}{'threads':>7}{'model ms':>10}{'cpu ms':>8}{'step ms':>9}"
+          f"{'cpu ms':>8}  notes   (ms = median wall, cpu ms = process CPU per primitive)")  # fmt: skip
+    for preset in args.presets:
+        model, source = load(preset, args.model)
+        c = model.config
+        n_params = sum(p.numel() for p in model.parameters()) / 1e6
+        fp32 = export_sampler(model, tmp / f"{preset}.onnx")
+        int8 = tmp / f"{preset}.int8.onnx"
+        quantize_dynamic(str(fp32), str(int8), weight_type=QuantType.QInt8)
+        rng = np.random.default_rng(0)
+        hist = torch.from_numpy(rng.standard_normal((1, c.data.history, 69)).astype(np.float32)) * 0.5
+        text = torch.full((1, 384), 384**-0.5)
+        noises = torch.randn(c.diffusion.steps, 1, c.vae.latent_tokens, c.vae.latent_dim)
+        wlabel = "trained" if source != "random weights" else "random"
+        print(f"# {preset}: {n_params:.1f} M params, weights: {source}", flush=True)
+        for threads in args.threads:
+            torch.set_num_threads(threads)
+            with torch.inference_mode():
+                t_model = median_ms(lambda a=(model, hist, text, noises): sample_future(*a, 5.0), args.reps)
+            g = StreamingGenerator(model, text_encoder=FixedText())
+            t_step = median_ms(lambda g=g: g.step("walk"), args.reps)
+            print(f"{preset:<7}{wlabel:<9}{'torch':<10}{threads:>7}{t_model[0]:>10.2f}{t_model[1]:>8.2f}"
+                  f"{t_step[0]:>9.2f}{t_step[1]:>8.2f}  {n_params:.1f} M params")  # fmt: skip
+            for name, path in (("onnx", fp32), ("onnx-int8", int8)):
+                s = OnnxSampler(model, path, threads=threads)
+                h, tx, nz = hist.numpy(), text.numpy(), noises.numpy()
+                t_model = median_ms(lambda s=s, a=(h, tx, nz): s.run(*a, 5.0), args.reps)
+                g = StreamingGenerator(model, text_encoder=FixedText(), backend="onnx", onnx_path=path, threads=threads)
+                t_step = median_ms(lambda g=g: g.step("walk"), args.reps)
+                note = ""
+                if name == "onnx-int8":
+                    ref = OnnxSampler(model, fp32, threads=threads)
+                    errs, dof_err, mags = [], [], []
+                    for _ in range(20):
+                        hh = (rng.standard_normal(h.shape) * 0.5).astype(np.float32)
+                        nn_ = rng.standard_normal(nz.shape).astype(np.float32)
+                        a, b = ref.run(hh, tx, nn_, 5.0), s.run(hh, tx, nn_, 5.0)
+                        errs.append(np.abs(a - b).mean())
+                        mags.append(np.abs(a).mean())
+                        std = model.feat_std.numpy()[11:40]
+                        dof_err.append(np.abs((a - b)[..., 11:40] * std).max())
+                    note = (f"vs fp32: mean |err| {np.mean(errs):.4f} ({100 * np.mean(errs) / np.mean(mags):.1f} % "
+                            f"of mean |out|), max joint err {np.max(dof_err):.4f} rad")  # fmt: skip
+                print(f"{preset:<7}{wlabel:<9}{name:<10}{threads:>7}{t_model[0]:>10.2f}{t_model[1]:>8.2f}"
+                      f"{t_step[0]:>9.2f}{t_step[1]:>8.2f}  {note}")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,116 @@
+import numpy as np
+import pytest
+import torch
+
+from textop.generator.config import cpu_config
+from textop.generator.model import MotionGenerator
+from textop.generator.stream import (
+    StreamingGenerator,
+    TextScheduleError,
+    generate_schedule,
+    parse_schedule,
+)
+from textop.motion.motion import MotionError
+from textop.robot import joint_limits
+from textop.text.base import TextEncoder
+
+
+class HashEncoder(TextEncoder):
+    """Deterministic stand-in with the model's text width (keeps these tests free of MiniLM)."""
+
+    name, dim = "hash", 384
+
+    def _embed(self, texts):
+        return np.stack([np.random.default_rng(abs(hash(t)) % 2**32).standard_normal(384) for t in texts])
+
+
+@pytest.fixture(scope="module")
+def model():
+    torch.manual_seed(0)
+    return MotionGenerator(cpu_config()).eval()
+
+
+def _gen(model, **kw):
+    return StreamingGenerator(model, text_encoder=HashEncoder(), **kw)
+
+
+def _valid(m):
+    lim = joint_limits()
+    assert np.isfinite(m.root_pos).all() and np.isfinite(m.dof_pos).all()
+    np.testing.assert_allclose(np.linalg.norm(m.root_quat, axis=1), 1.0, atol=1e-6)
+    assert (m.dof_pos >= lim[:, 0] - 1e-9).all() and (m.dof_pos <= lim[:, 1] + 1e-9).all()
+    assert set(np.unique(m.contacts)) <= {0.0, 1.0}
+
+
+def test_step_shapes_and_validity(model):
+    g = _gen(model, seed=3)
+    for text in ("walk", "", "wave left hand", "walk"):  # switching text at every step
+        p = g.step(text)
+        assert p.features.shape == (8, 69) and p.motion.num_frames == 8
+        _valid(p.motion)
+    assert g.frame == 32 and g.history.shape == (2, 69)
+
+
+def test_seeded_and_global_pose_continuity(model, lafan_walk):
+    from textop.geometry import quat_to_euler, rotate_z
+
+    a, b, c = _gen(model, seed=1), _gen(model, seed=1), _gen(model, seed=2)
+    pa = [a.step("walk") for _ in range(2)]
+    pb = b.step("walk")
+    np.testing.assert_array_equal(pa[0].motion.dof_pos, pb.motion.dof_pos)
+    assert not np.allclose(pa[0].motion.dof_pos, c.step("walk").motion.dof_pos)
+    # the second primitive starts where the first one's last frame moves to (global integration)
+    m0, f0 = pa[0].motion, pa[0].features
+    yaw = quat_to_euler(m0.root_quat[-1])[2]
+    expect = m0.root_pos[-1] + rotate_z(np.asarray(yaw), f0[-1, 7:10])
+    np.testing.assert_allclose(pa[1].motion.root_pos[0, :2], expect[:2], atol=1e-6)
+    expect_yaw = yaw + f0[-1, 4]
+    got_yaw = quat_to_euler(pa[1].motion.root_quat[0])[2]
+    assert np.cos(got_yaw - expect_yaw) == pytest.approx(1.0, abs=1e-9)
+    # reset from a real motion: the stream continues from its last frame
+    init = lafan_walk.slice(100, 110)
+    a.reset(init)
+    first = a.step("walk").motion
+    np.testing.assert_allclose(first.root_pos[0, :2], init.root_pos[-1, :2], atol=1e-9)
+    with pytest.raises(MotionError, match="frames"):
+        a.reset(lafan_walk.slice(0, 2))
+
+
+def test_onnx_matches_torch(model, tmp_path):
+    pytest.importorskip("onnxruntime")
+    from textop.generator.export import export_sampler
+
+    path = export_sampler(model, tmp_path / "s.onnx")
+    t, o = _gen(model, seed=5), _gen(model, seed=5, backend="onnx", onnx_path=path)
+    for text in ("walk", "run", ""):
+        ft, fo = t.step(text).features, o.step(text).features
+        np.testing.assert_allclose(fo, ft, atol=1e-4, rtol=0)
+
+
+def test_schedule_parsing_and_generation(model):
+    assert parse_schedule("stand:2, walk forward:4,wave left hand:0.5") == [
+        ("stand", 2.0), ("walk forward", 4.0), ("wave left hand", 0.5)]  # fmt: skip
+    for bad in ("walk", "walk:0", "walk:-1", "walk:x", ":3", " , "):
+        with pytest.raises(TextScheduleError):
+            parse_schedule(bad)
+    m, ms = generate_schedule(_gen(model), parse_schedule("stand:0.32, walk:0.64"))
+    assert m.num_frames == 48 and m.labels == [(0, 16, "stand"), (16, 48, "walk")] and ms > 0
+    _valid(m)
+
+
+def test_reset_uses_the_models_rest_pose(model, labelled_clips):
+    from textop.data.primitives import PrimitiveDataset
+    from textop.generator.stream import rest_history
+
+    rest = rest_history(PrimitiveDataset(labelled_clips))
+    assert rest is not None and np.asarray(rest).shape == (2, 69)
+    model.meta["rest_history"] = rest
+    try:
+        g = _gen(model)
+        np.testing.assert_allclose(g.history, np.asarray(rest, np.float32))
+        assert g.next_pos[2] == pytest.approx(rest[-1][10], abs=1e-6)  # height of the rest frame
+        first = g.step("stand").motion
+        np.testing.assert_allclose(first.root_pos[0, :2], 0.0)  # starts at the origin
+        _valid(first)
+    finally:
+        del model.meta["rest_history"]

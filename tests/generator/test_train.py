@@ -1,0 +1,108 @@
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from textop.generator.train import Trainer, TrainError
+
+
+def _losses_one_by_one(trainer):
+    out = []
+    while trainer.stage != "done":
+        r = trainer.run(stop_after=1, progress=False)
+        out.append((r.stage, r.step, r.last_losses["loss"]))
+    return out
+
+
+def test_resume_reproduces_the_next_loss(tiny_config, labelled_clips, tmp_path):
+    a = Trainer(tiny_config, None, tmp_path / "a", motions=labelled_clips)
+    full = _losses_one_by_one(a)
+    assert [s for s, _, _ in full].count("vae") == 4
+    b = Trainer(tiny_config, None, tmp_path / "b", motions=labelled_clips)
+    b.run(stop_after=7, progress=False)  # 4 VAE + 3 LDM steps, then "killed"
+    del b
+    with pytest.raises(TrainError, match="--resume"):
+        Trainer(tiny_config, None, tmp_path / "b", motions=labelled_clips)
+    resumed = _losses_one_by_one(Trainer(tiny_config, None, tmp_path / "b", motions=labelled_clips, resume=True))
+    assert resumed[0][:2] == ("ldm", 4)
+    assert resumed == full[-len(resumed) :]  # bit-identical continuation
+    assert (tmp_path / "b" / "model.pt").is_file()
+    rows = [json.loads(line) for line in (tmp_path / "a" / "metrics.jsonl").read_text().splitlines()]
+    assert any("val_rec" in r for r in rows) and any(r["stage"] == "ldm" for r in rows)
+
+
+def test_vae_learns_real_motion(tiny_config, labelled_clips, tmp_path):
+    c = tiny_config
+    c.train.vae.steps, c.train.vae.teacher_steps, c.train.vae.lr = 80, 80, 2e-3
+    c.train.batch_size = 16
+    t = Trainer(c, None, tmp_path / "v", motions=labelled_clips)
+    t.val_b, t.val_ds = t.train_b, t.train_ds  # fit: reconstruction of the training windows
+    before = t.validate()["val_rec"]
+    t.run(stop_after=80, progress=False)
+    after = t.validate()["val_rec"]
+    assert after < 0.6 * before, (before, after)
+
+
+def test_geometric_loss_is_zero_on_identity():
+    from textop.generator.config import LossWeights
+    from textop.generator.losses import GeometricLoss
+
+    geo = GeometricLoss(LossWeights())
+    x = torch.zeros(2, 10, 69)
+    x[..., 10] = 0.75
+    x[..., 5:7] = 1.0
+    terms = geo(x, x.clone(), 2)
+    assert all(float(v) == 0.0 for v in terms.values())
+    y = x.clone()
+    y[:, 2:, 11] += 0.3  # bend a hip in the future frames
+    terms = geo(y, x, 2)
+    assert terms["dof"] > 0 and terms["body_trans"] > 0 and terms["contact"] > 0
+
+
+def test_ddp_two_processes(labelled_clips, tmp_path):
+    """torchrun, gloo on CPU, 2 processes: trains, checkpoints and resumes."""
+    from textop.motion.motion import save_motion
+
+    data = tmp_path / "data"
+    for m in labelled_clips:
+        save_motion(m, data / f"{m.source}.npz")
+    sets = ["train.batch_size=4", "data.stride=64", "vae.net.d_model=32", "vae.net.ff_dim=64", "vae.net.layers=3",
+            "vae.latent_dim=8", "denoiser.net.d_model=32", "denoiser.net.ff_dim=64", "denoiser.net.layers=2",
+            "train.vae.steps=2", "train.ldm.steps=2", "train.checkpoint_every=1"]  # fmt: skip
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", "29533",
+           "-m", "textop.cli.main", "gen", "train", "--data", str(data), "--out", str(tmp_path / "run"),
+           "--threads", "1", "--steps", "3"] + [a for s in sets for a in ("--set", s)]  # fmt: skip
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=240, env=env, cwd=Path(__file__).parents[2])
+    assert r.returncode == 0, r.stderr[-3000:]
+    ck = torch.load(tmp_path / "run" / "checkpoints" / "last.pt", weights_only=False)
+    assert ck["stage"] == "ldm" and ck["step"] == 1 and len(ck["rng"]) == 2
+    assert not torch.equal(ck["rng"][0]["gen"], ck["rng"][1]["gen"])  # ranks draw different samples
+    r = subprocess.run(cmd[:-len(sets) * 2 - 2] + ["--resume"], capture_output=True, text=True, timeout=240,
+                       env=env, cwd=Path(__file__).parents[2])  # fmt: skip
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert torch.load(tmp_path / "run" / "checkpoints" / "last.pt", weights_only=False)["stage"] == "done"
+
+
+def test_resume_with_overrides(tiny_config, labelled_clips, tmp_path):
+    Trainer(tiny_config, None, tmp_path / "r", motions=labelled_clips).run(stop_after=2, progress=False)
+    t = Trainer(None, None, tmp_path / "r", motions=labelled_clips, resume=True, overrides=["train.ldm.steps=9"])
+    assert t.config.train.ldm.steps == 9 and t.step == 2
+    with pytest.raises(TrainError, match="not the model"):
+        Trainer(None, None, tmp_path / "r", motions=labelled_clips, resume=True, overrides=["vae.latent_dim=4"])
+    with pytest.raises(ValueError, match="unknown config key"):
+        Trainer(None, None, tmp_path / "r", motions=labelled_clips, resume=True, overrides=["train.nope=1"])
+
+
+def test_finished_run_can_train_longer(tiny_config, labelled_clips, tmp_path):
+    Trainer(tiny_config, None, tmp_path / "f", motions=labelled_clips).run(progress=False)
+    done = Trainer(None, None, tmp_path / "f", motions=labelled_clips, resume=True)
+    assert done.stage == "done"
+    more = Trainer(None, None, tmp_path / "f", motions=labelled_clips, resume=True, overrides=["train.ldm.steps=8"])
+    assert (more.stage, more.step) == ("ldm", 6)
+    r = more.run(progress=False)
+    assert r.stage == "done" and (tmp_path / "f" / "model.pt").is_file()

@@ -1,0 +1,176 @@
+"""`textop gen ...` (train, label-takes, export) and `textop generate` (text stream -> Motion)."""
+
+from __future__ import annotations
+
+import logging
+
+log = logging.getLogger("textop.gen")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("gen", help="train and export the text-conditioned motion generator")
+    gsub = p.add_subparsers(dest="gen_command", metavar="ACTION", required=True)
+
+    tr = gsub.add_parser("train", help="train VAE then latent denoiser (torchrun for several processes)")
+    tr.add_argument("--preset", default="cpu", choices=["cpu", "paper"])
+    tr.add_argument("--data", help="folder of labelled textop .npz motions (not needed with --resume)")
+    tr.add_argument("--out", required=True, help="run folder, e.g. runs/NAME")
+    tr.add_argument("--resume", action="store_true", help="continue from OUT/checkpoints/last.pt")
+    tr.add_argument("--threads", type=int, default=None, help="torch threads per process")
+    tr.add_argument("--seed", type=int, default=None)
+    tr.add_argument("--steps", type=int, default=None, help="stop after this many steps (then --resume)")
+    tr.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a config value, e.g. train.batch_size=32 (repeatable); with --resume it "
+                    "changes the run's saved config, e.g. train.ldm.steps=6000 to train longer")  # fmt: skip
+    tr.set_defaults(func=cmd_train)
+
+    lab = gsub.add_parser("label-takes", help="labelled copies of LAFAN1-G1 motions (take name + 'stand')")
+    lab.add_argument("sources", nargs="+", help="textop .npz files or folders")
+    lab.add_argument("--out", required=True)
+    lab.set_defaults(func=cmd_label_takes)
+
+    bd = gsub.add_parser("bundle", help="copy a finished run's model.pt + model card into textop/assets/generator")
+    bd.add_argument("run", help="run folder with model.pt, metrics.jsonl, config.json")
+    bd.add_argument("--out", default=None, help="destination folder (default: the package's assets)")
+    bd.add_argument("--data-note", default=None, help="markdown paragraph on data sources and licenses")
+    bd.add_argument("--data", default=None, help="training data folder: adds a rest pose if the model lacks one")
+    bd.set_defaults(func=cmd_bundle)
+
+    ex = gsub.add_parser("export", help="export a model's sampler to ONNX")
+    ex.add_argument("--model", default=None, help="model.pt (default: bundled)")
+    ex.add_argument("--out", required=True, help="sampler.onnx")
+    ex.set_defaults(func=cmd_export)
+
+    g = sub.add_parser("generate", help="generate a labelled motion from a text stream")
+    g.add_argument("--text", required=True, help='"stand:2, walk forward:4, wave left hand:3" (seconds)')
+    g.add_argument("--out", required=True, help="output .npz")
+    g.add_argument("--seed", type=int, default=0)
+    g.add_argument("--cfg", type=float, default=None, help="guidance scale (default: the model's, 5)")
+    g.add_argument("--model", default=None, help="model.pt (default: the bundled model)")
+    g.add_argument("--backend", default="torch", choices=["torch", "onnx"])
+    g.add_argument("--threads", type=int, default=1)
+    g.set_defaults(func=cmd_generate)
+
+
+def cmd_train(args) -> int:
+    from textop.generator.config import apply_overrides, get_preset
+    from textop.generator.train import TrainError, train
+    from textop.motion.motion import MotionError
+
+    cfg = get_preset(args.preset)
+    if args.seed is not None:
+        cfg.train.seed = args.seed
+    try:
+        apply_overrides(cfg, args.set)
+    except ValueError as e:
+        log.error("%s", e)
+        return 2
+    if not args.resume and not args.data:
+        log.error("--data DIR is required (unless --resume)")
+        return 2
+    try:
+        res = train(cfg, args.data, args.out, resume=args.resume, threads=args.threads, stop_after=args.steps,
+                    overrides=args.set)  # fmt: skip
+    except (TrainError, MotionError) as e:
+        log.error("%s", e)
+        return 1
+    log.info("stopped at stage %s step %d: %s", res.stage, res.step,
+             {k: round(v, 5) for k, v in res.last_losses.items()})  # fmt: skip
+    return 0
+
+
+def cmd_label_takes(args) -> int:
+    from pathlib import Path
+
+    from textop.generator.prep import write_labelled_takes
+
+    files = []
+    for s in args.sources:
+        p = Path(s)
+        files += sorted(p.rglob("*.npz")) if p.is_dir() else [p]
+    written = write_labelled_takes(files, args.out)
+    log.info("wrote %d labelled motion(s) to %s", len(written), args.out)
+    return 0 if written else 1
+
+
+LAFAN_NOTE = (
+    "LAFAN1 retargeted to the G1 by Unitree (CSV, 30 fps, resampled to 50 Hz): takes dance1, fallAndGetUp2/3,\n"
+    "fightAndSports1, run2, sprint1, walk2, walk4 (subjects 1-4; 16 clips, ~54 min), split by source file\n"
+    "(10 % validation) and mirrored. Labels: the take name per clip (`textop gen label-takes`), with spans\n"
+    "where the body is still for >= 1 s relabelled `stand`. LAFAN1 (c) Ubisoft La Forge, **CC BY-NC-ND 4.0**:\n"
+    "non-commercial research use only; these weights are a model trained on it, not a copy of the data."
+)
+
+
+def cmd_bundle(args) -> int:
+    import shutil
+    from pathlib import Path
+
+    from textop.generator.card import write_card
+    from textop.generator.model import GeneratorFileError, MotionGenerator, bundled_model_path
+
+    run = Path(args.run)
+    out = Path(args.out) if args.out else bundled_model_path().parent
+    try:
+        model = MotionGenerator.load(run / "model.pt")
+    except GeneratorFileError as e:
+        log.error("%s", e)
+        return 1
+    if model.meta.get("stage") != "done":
+        log.warning("bundling a model whose training is not finished (stage %s)", model.meta.get("stage"))
+    out.mkdir(parents=True, exist_ok=True)
+    if "rest_history" not in model.meta and args.data:
+        from textop.data.primitives import build_datasets
+        from textop.generator.stream import rest_history
+
+        train_ds = build_datasets(args.data, model.config.data)[0]
+        model.save(out / "model.pt", meta={"rest_history": rest_history(train_ds)})
+    else:
+        shutil.copyfile(run / "model.pt", out / "model.pt")
+    card = write_card(run, out, args.data_note or LAFAN_NOTE)
+    log.info("bundled %s (%.1f MB) with %s", out / "model.pt", (out / "model.pt").stat().st_size / 1e6, card)
+    return 0
+
+
+def _load_model(path):
+    from textop.generator.model import GeneratorFileError, MotionGenerator, bundled_model_path
+
+    try:
+        return MotionGenerator.load(path or bundled_model_path())
+    except GeneratorFileError as e:
+        log.error("%s%s", e, "" if path else " (train one with `textop gen train` and pass --model)")
+        return None
+
+
+def cmd_export(args) -> int:
+    from textop.generator.export import export_sampler
+
+    model = _load_model(args.model)
+    if model is None:
+        return 1
+    export_sampler(model, args.out)
+    log.info("wrote %s", args.out)
+    return 0
+
+
+def cmd_generate(args) -> int:
+    import torch
+
+    from textop.generator.stream import StreamingGenerator, TextScheduleError, generate_schedule, parse_schedule
+    from textop.motion.motion import save_motion
+
+    torch.set_num_threads(max(1, args.threads))
+    try:
+        schedule = parse_schedule(args.text)
+    except TextScheduleError as e:
+        log.error("%s", e)
+        return 2
+    model = _load_model(args.model)
+    if model is None:
+        return 1
+    gen = StreamingGenerator(model, seed=args.seed, cfg_scale=args.cfg, backend=args.backend)
+    motion, timing = generate_schedule(gen, schedule)
+    save_motion(motion, args.out)
+    log.info("wrote %s: %d frames (%.1f s), %s; %.2f ms per primitive", args.out, motion.num_frames,
+             motion.duration, ", ".join(f"{t!r} {e - s} frames" for s, e, t in motion.labels), timing)  # fmt: skip
+    return 0

@@ -1,0 +1,197 @@
+"""Typed configs of the motion generator with two presets.
+
+``paper``: the exact values of TextOp's hyperparameter table (d512/FFN1024/4 heads, VAE 9 layers,
+LDM 8 layers, latent 1x128, batch 512, lr 1e-4, K=5, CFG 5). ``cpu``: a model that trains in one
+session on 2 CPU cores and samples a primitive in a few ms (see ``PRESETS`` for the reasoning).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import asdict, dataclass, field
+
+from textop.data.primitives import PrimitiveConfig
+
+
+@dataclass
+class TransformerConfig:
+    d_model: int = 512
+    ff_dim: int = 1024
+    heads: int = 4
+    layers: int = 9
+    dropout: float = 0.1
+
+
+@dataclass
+class VAEConfig:
+    net: TransformerConfig = field(default_factory=TransformerConfig)
+    latent_dim: int = 128
+    latent_tokens: int = 1
+    logvar_clamp: float = 10.0
+
+
+@dataclass
+class DenoiserConfig:
+    net: TransformerConfig = field(default_factory=lambda: TransformerConfig(layers=8))
+    text_dim: int = 384
+
+
+@dataclass
+class DiffusionConfig:
+    steps: int = 5
+    schedule: str = "cosine"
+    cosine_s: float = 0.008
+    max_beta: float = 0.999
+    variance: str = "beta"  # sigma_k^2 = beta_k as the paper; "posterior" = beta tilde
+    cfg_scale: float = 5.0
+
+
+@dataclass
+class LossWeights:
+    rec: float = 1.0
+    kl: float = 1e-4
+    simple: float = 1.0
+    body_trans: float = 0.05
+    body_rot: float = 0.01
+    dof: float = 0.03
+    dof_vel: float = 1e-5
+    contact: float = 0.01
+
+
+@dataclass
+class StageConfig:
+    """One training stage: steps, teacher-forcing prefix, then a linear ramp of the rollout probability."""
+
+    steps: int = 100_000
+    teacher_steps: int = 15_000
+    ramp_steps: int = 25_000
+    max_rollout: float = 1.0
+    lr: float = 1e-4
+    lr_final_fraction: float = 0.0  # linear anneal of lr to this fraction at the end of the stage
+
+    def rollout_prob(self, step: int) -> float:
+        if step < self.teacher_steps:
+            return 0.0
+        if self.ramp_steps <= 0:
+            return self.max_rollout
+        return self.max_rollout * min(1.0, (step - self.teacher_steps) / self.ramp_steps)
+
+    def lr_at(self, step: int) -> float:
+        frac = min(1.0, step / max(1, self.steps))
+        return self.lr * (1.0 - (1.0 - self.lr_final_fraction) * frac)
+
+
+@dataclass
+class TrainConfig:
+    batch_size: int = 512
+    grad_clip: float = 1.0
+    text_dropout: float = 0.1
+    vae: StageConfig = field(default_factory=lambda: StageConfig(100_000, 15_000, 25_000, 1.0))
+    ldm: StageConfig = field(default_factory=lambda: StageConfig(300_000, 50_000, 50_000, 0.8))
+    log_every: int = 50
+    val_every: int = 2000
+    checkpoint_every: int = 2000
+    seed: int = 0
+    workers_threads: int = 0  # torch threads per process; 0 = leave torch's default
+
+
+@dataclass
+class GeneratorConfig:
+    preset: str = "paper"
+    data: PrimitiveConfig = field(default_factory=PrimitiveConfig)
+    vae: VAEConfig = field(default_factory=VAEConfig)
+    denoiser: DenoiserConfig = field(default_factory=DenoiserConfig)
+    diffusion: DiffusionConfig = field(default_factory=DiffusionConfig)
+    loss: LossWeights = field(default_factory=LossWeights)
+    train: TrainConfig = field(default_factory=TrainConfig)
+    text_encoder: str = "minilm"
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> GeneratorConfig:
+        return _from_dict(cls, d)
+
+
+def apply_overrides(cfg: GeneratorConfig, items) -> GeneratorConfig:
+    """``["train.ldm.steps=6000", ...]`` -> set nested fields (values parsed as Python literals)."""
+    import ast
+
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise ValueError(f"expected KEY=VALUE, got {item!r}")
+        obj, parts = cfg, key.split(".")
+        for p in parts[:-1]:
+            obj = getattr(obj, p, None)
+            if obj is None or not dataclasses.is_dataclass(obj):
+                raise ValueError(f"unknown config key {key!r}")
+        if not hasattr(obj, parts[-1]):
+            raise ValueError(f"unknown config key {key!r}")
+        try:
+            v = ast.literal_eval(value)
+        except (ValueError, SyntaxError):
+            v = value
+        setattr(obj, parts[-1], v)
+    return cfg
+
+
+def _from_dict(cls, d):
+    """Nested dataclass from a dict (unknown keys raise, so stale configs fail loudly)."""
+    kwargs = {}
+    names = {f.name: f for f in dataclasses.fields(cls)}
+    for k, v in d.items():
+        if k not in names:
+            raise ValueError(f"unknown {cls.__name__} field {k!r}")
+        ftype = names[k].type
+        sub = _DATACLASSES.get(ftype if isinstance(ftype, str) else getattr(ftype, "__name__", ""))
+        kwargs[k] = _from_dict(sub, v) if sub is not None and isinstance(v, dict) else v
+    return cls(**kwargs)
+
+
+_DATACLASSES = {
+    c.__name__: c
+    for c in (TransformerConfig, VAEConfig, DenoiserConfig, DiffusionConfig, LossWeights, StageConfig,
+              TrainConfig, PrimitiveConfig)
+}  # fmt: skip
+
+
+def paper_config() -> GeneratorConfig:
+    return GeneratorConfig(preset="paper")
+
+
+def cpu_config() -> GeneratorConfig:
+    """Small enough to train in a session on a 2-core machine shared by several people (we get
+    ~0.3 of a core) and to sample a primitive in ~1-2 ms. d=96/FFN 192 makes a token-layer ~28x
+    cheaper than the paper's d=512/FFN 1024; 3 VAE layers (1 in + 1 middle + 1 out, one skip) and
+    3 LDM layers keep the architecture (distribution tokens, skips, token layout) intact. Latent
+    1x48 is plenty for 8 frames of the small, 7-text corpus and easy for a small denoiser. Batch 32
+    and lr 3e-4 because the budget is ~7.5x10^3 steps, not the paper's 4x10^5; the curricula keep
+    the paper's proportions (teacher forcing, then a linear rollout ramp). One torch thread: with 2
+    threads on a loaded 2-core machine OpenMP thrashes (measured 10x slower).
+    """
+    net_vae = TransformerConfig(d_model=96, ff_dim=192, heads=4, layers=3, dropout=0.1)
+    net_ldm = TransformerConfig(d_model=96, ff_dim=192, heads=4, layers=3, dropout=0.1)
+    return GeneratorConfig(
+        preset="cpu",
+        vae=VAEConfig(net=net_vae, latent_dim=48),
+        denoiser=DenoiserConfig(net=net_ldm),
+        train=TrainConfig(
+            batch_size=32,
+            vae=StageConfig(steps=1500, teacher_steps=250, ramp_steps=600, max_rollout=1.0, lr=3e-4,
+                            lr_final_fraction=0.1),
+            ldm=StageConfig(steps=6000, teacher_steps=500, ramp_steps=1000, max_rollout=0.8, lr=3e-4,
+                            lr_final_fraction=0.1),
+            log_every=10, val_every=250, checkpoint_every=50,
+        ),
+    )  # fmt: skip
+
+
+PRESETS = {"paper": paper_config, "cpu": cpu_config}
+
+
+def get_preset(name: str) -> GeneratorConfig:
+    if name not in PRESETS:
+        raise ValueError(f"unknown preset {name!r}; choose from {', '.join(PRESETS)}")
+    return PRESETS[name]()

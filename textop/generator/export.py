@@ -1,0 +1,84 @@
+"""ONNX export of one whole primitive: K denoiser calls with batched CFG + the VAE decoder, unrolled.
+
+One graph per primitive keeps ONNX Runtime's per-call overhead to one call; the random draws come in
+as an input (``noises``) so the torch and ONNX paths give the same output for the same seed.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import tempfile
+import warnings
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from textop.generator.model import MotionGenerator
+
+log = logging.getLogger(__name__)
+
+
+class PrimitiveSampler(nn.Module):
+    """(history_n (1,H,69), text (1,D), noises (K,1,L,Z), cfg (1,)) -> future_n (1,F,69)."""
+
+    def __init__(self, model: MotionGenerator):
+        super().__init__()
+        self.model = model
+
+    def forward(self, history, text, noises, cfg):
+        from textop.generator.stream import sample_future
+
+        return sample_future(self.model, history, text, noises, cfg)
+
+
+def _dummy(model: MotionGenerator):
+    c = model.config
+    return (
+        torch.zeros(1, c.data.history, 69),
+        torch.zeros(1, c.denoiser.text_dim),
+        torch.zeros(c.diffusion.steps, 1, c.vae.latent_tokens, c.vae.latent_dim),
+        torch.tensor([c.diffusion.cfg_scale]),
+    )
+
+
+def export_sampler(model: MotionGenerator, path: str | os.PathLike) -> Path:
+    """Write the unrolled sampler as one self-contained .onnx file (atomically)."""
+    from textop.motion.motion import atomic_write
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    sampler = PrimitiveSampler(model.eval()).eval()
+
+    def write(tmp):
+        with torch.no_grad(), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            torch.onnx.export(sampler, _dummy(model), str(tmp), input_names=["history", "text", "noises", "cfg"],
+                              output_names=["future"], opset_version=17, dynamo=False)  # fmt: skip
+
+    atomic_write(path, write)
+    return path
+
+
+class OnnxSampler:
+    """ONNX Runtime session of the sampler; exported on first use to a temp file when no path is given."""
+
+    def __init__(self, model: MotionGenerator, path=None, threads: int | None = None):
+        import onnxruntime as ort
+
+        if path is None:
+            self._tmp = tempfile.TemporaryDirectory(prefix="textop_onnx_")
+            path = export_sampler(model, Path(self._tmp.name) / "sampler.onnx")
+        opts = ort.SessionOptions()
+        opts.intra_op_num_threads = threads or 1
+        opts.inter_op_num_threads = 1
+        opts.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+        self.session = ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
+        self.path = Path(path)
+
+    def run(self, history_n: np.ndarray, text: np.ndarray, noises: np.ndarray, cfg: float) -> np.ndarray:
+        feeds = {"history": history_n.astype(np.float32), "text": text.astype(np.float32),
+                 "noises": noises.astype(np.float32), "cfg": np.array([cfg], dtype=np.float32)}  # fmt: skip
+        return self.session.run(None, feeds)[0]

@@ -1,0 +1,199 @@
+"""Streaming sampler: 2 history frames + the current text -> the next 8 frames, forever.
+
+State between steps: the last 2 generated feature frames (the next history) and the absolute root
+pose (xy, yaw) of the next frame to generate, so global position integrates across primitives and
+the text can change at any step without touching the history. Joint angles of the decoded motion
+are clamped to the G1's hard limits (a safety net: the features themselves are left as generated).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from textop.generator.diffusion import sample
+from textop.generator.model import MotionGenerator
+from textop.geometry import quat_to_euler, rotate_z
+from textop.motion.features import DPOS, DYAW, decode, motion_to_features
+from textop.motion.motion import Motion, MotionError
+from textop.robot import DEFAULT_DOF_POS, DEFAULT_ROOT_HEIGHT, joint_limits
+
+
+@dataclass
+class Primitive:
+    features: np.ndarray  # (8, 69) raw (denormalised) features
+    motion: Motion  # the 8 frames, world frame
+    ms: float  # wall time of this step (text lookup + sampling + decode)
+
+
+def default_pose_motion(frames: int = 3, height: float | None = None) -> Motion:
+    """The knees-bent standing pose held still, at the origin facing +x."""
+    h = DEFAULT_ROOT_HEIGHT if height is None else height
+    return Motion(
+        fps=50.0,
+        root_pos=np.tile([0.0, 0.0, h], (frames, 1)),
+        root_quat=np.tile([1.0, 0.0, 0.0, 0.0], (frames, 1)),
+        dof_pos=np.tile(DEFAULT_DOF_POS, (frames, 1)),
+        contacts=np.ones((frames, 2)),
+        source="default_pose",
+    )
+
+
+class StreamingGenerator:
+    """``reset(motion or None)`` then ``step(text) -> Primitive``; ``backend`` 'torch' or 'onnx'."""
+
+    def __init__(self, model: MotionGenerator, seed: int = 0, cfg_scale: float | None = None,
+                 backend: str = "torch", text_encoder=None, onnx_path=None, threads: int | None = None):  # fmt: skip
+        self.model = model.eval()
+        cfg = model.config
+        self.history_len, self.future_len = cfg.data.history, cfg.data.future
+        self.cfg_scale = cfg.diffusion.cfg_scale if cfg_scale is None else float(cfg_scale)
+        self.seed = seed
+        self.backend = backend
+        if text_encoder is None:
+            from textop.text import get_encoder
+
+            text_encoder = get_encoder(cfg.text_encoder)
+        self.text_encoder = text_encoder
+        if text_encoder.dim != cfg.denoiser.text_dim:
+            raise ValueError(f"text encoder gives {text_encoder.dim}-d, model expects {cfg.denoiser.text_dim}-d")
+        self._sched = model.schedule
+        self._noise_shape = (1, cfg.vae.latent_tokens, cfg.vae.latent_dim)
+        self._limits = joint_limits()
+        self._session = None
+        if backend == "onnx":
+            from textop.generator.export import OnnxSampler
+
+            self._session = OnnxSampler(model, onnx_path, threads=threads)
+        elif backend != "torch":
+            raise ValueError(f"backend must be 'torch' or 'onnx', got {backend!r}")
+        self.reset()
+
+    # ---------------------------------------------------------------- state
+    def reset(self, initial: Motion | None = None, seed: int | None = None) -> None:
+        """Start from the last frames of ``initial`` (>= history + 1 frames) or, without one, from the
+        model's rest pose (a real standing moment of its training data, so the first primitives are not
+        spent leaving an unfamiliar pose) or the G1 default pose for models that have none."""
+        self.frame = 0
+        self.gen = torch.Generator().manual_seed(self.seed if seed is None else seed)
+        rest = self.model.meta.get("rest_history") if initial is None else None
+        if rest is not None:
+            self.history = np.asarray(rest, dtype=np.float32)[-self.history_len :]
+            self.next_pos = np.array([0.0, 0.0, float(self.history[-1, 10])])
+            self.next_yaw = 0.0
+            return
+        m = default_pose_motion(self.history_len + 1) if initial is None else initial
+        if m.num_frames < self.history_len + 1:
+            raise MotionError(f"initial motion needs >= {self.history_len + 1} frames, got {m.num_frames}")
+        if abs(m.fps - 50.0) > 1e-6:
+            raise MotionError(f"initial motion must be 50 Hz, got {m.fps}")
+        feats, _ = motion_to_features(m.slice(m.num_frames - self.history_len - 1, m.num_frames))
+        self.history = feats[-self.history_len :].astype(np.float32)
+        self.next_pos = m.root_pos[-1].copy()
+        self.next_yaw = float(quat_to_euler(m.root_quat[-1])[2])
+
+    # ---------------------------------------------------------------- sampling
+    @torch.inference_mode()
+    def sample_features(self, history_raw: np.ndarray, text_emb: np.ndarray, noises: torch.Tensor) -> np.ndarray:
+        """Normalised model call: raw history (H, 69) + embedding (D,) -> raw future (F, 69)."""
+        m = self.model
+        hist = m.normalize(torch.from_numpy(history_raw)[None])
+        if self._session is not None:
+            fut = self._session.run(hist.numpy(), text_emb[None], noises.numpy(), self.cfg_scale)
+            return m.denormalize(torch.from_numpy(fut))[0].numpy()
+        fut = sample_future(m, hist, torch.from_numpy(text_emb)[None], noises, self.cfg_scale)
+        return m.denormalize(fut)[0].numpy()
+
+    def step(self, text: str) -> Primitive:
+        t0 = time.perf_counter()
+        emb = self.text_encoder.encode([text])[0]
+        noises = torch.randn((self._sched.steps, *self._noise_shape), generator=self.gen)
+        fut = self.sample_features(self.history, emb, noises).astype(np.float64)
+        pos, quat, dof, contacts = decode(fut, self.next_pos, np.asarray(self.next_yaw))
+        dof = np.clip(dof, self._limits[:, 0], self._limits[:, 1])
+        last_yaw = self.next_yaw + float(fut[:-1, DYAW].sum())
+        self.next_pos = pos[-1] + rotate_z(np.asarray(last_yaw), fut[-1, DPOS])
+        self.next_pos[2] = pos[-1, 2]
+        self.next_yaw = last_yaw + float(fut[-1, DYAW][0])
+        self.history = fut[-self.history_len :].astype(np.float32)
+        labels = [(0, len(pos), text.strip())] if text.strip() else []
+        contacts = (contacts > 0.5).astype(np.float64)
+        motion = Motion(50.0, pos, quat, dof, contacts, labels=labels, source="textop.generator")
+        self.frame += len(pos)
+        return Primitive(fut, motion, (time.perf_counter() - t0) * 1e3)
+
+
+def sample_future(model: MotionGenerator, hist_n, text, noises, cfg_scale: float):
+    """Torch path: K-step CFG sampling of z0 then VAE decode; all tensors normalised, batch 1."""
+    den, vae = model.denoiser, model.vae
+    text = text.to(hist_n.dtype)
+    null = torch.zeros_like(text)
+    b = hist_n.shape[0]
+
+    def pred(z, k, txt):
+        n = z.shape[0]
+        h = hist_n if n == b else hist_n.expand(n, -1, -1)
+        return den(z, torch.full((n,), k, dtype=torch.long), h, txt)
+
+    z0 = sample(model.schedule, pred, noises.shape[1:], text, null, cfg_scale, noises=noises)
+    return vae.decode(hist_n, z0 * vae.latent_std)
+
+
+def rest_history(dataset, text: str = "stand", history: int = 2) -> list | None:
+    """Raw feature frames of the middle of the first ``text`` span of a PrimitiveDataset (None if none)."""
+    for feats, labels in zip(dataset.clip_features, dataset.clip_labels, strict=True):
+        for s, e, t in labels:
+            if t == text and e - s > history + 2:
+                mid = (s + e) // 2
+                return feats[mid : mid + history].tolist()
+    return None
+
+
+# -------------------------------------------------------------------- text schedules
+class TextScheduleError(ValueError):
+    pass
+
+
+def parse_schedule(spec: str) -> list[tuple[str, float]]:
+    """'stand:2, walk forward:4' -> [('stand', 2.0), ('walk forward', 4.0)] (seconds > 0)."""
+    out = []
+    for part in spec.split(","):
+        part = part.strip()
+        if not part:
+            continue
+        text, sep, secs = part.rpartition(":")
+        if not sep or not text.strip():
+            raise TextScheduleError(f"expected 'text:seconds', got {part!r}")
+        try:
+            s = float(secs)
+        except ValueError:
+            raise TextScheduleError(f"bad duration {secs!r} in {part!r}") from None
+        if not math.isfinite(s) or s <= 0:
+            raise TextScheduleError(f"duration must be > 0 s, got {secs!r} in {part!r}")
+        out.append((text.strip(), s))
+    if not out:
+        raise TextScheduleError("empty text schedule")
+    return out
+
+
+def generate_schedule(gen: StreamingGenerator, schedule, initial: Motion | None = None) -> tuple[Motion, float]:
+    """Run a text schedule from reset; returns the labelled Motion and mean ms per primitive."""
+    gen.reset(initial)
+    parts, labels, times, n = [], [], [], 0
+    for text, secs in schedule:
+        steps = max(1, round(secs * 50.0 / gen.future_len))
+        start = n
+        for _ in range(steps):
+            p = gen.step(text)
+            parts.append(p.motion)
+            times.append(p.ms)
+            n += p.motion.num_frames
+        labels.append((start, n, text))
+    cat = lambda k: np.concatenate([getattr(p, k) for p in parts])  # noqa: E731
+    motion = Motion(fps=50.0, root_pos=cat("root_pos"), root_quat=cat("root_quat"), dof_pos=cat("dof_pos"),
+                    contacts=cat("contacts"), labels=labels, source="textop generate")  # fmt: skip
+    return motion, float(np.mean(times[1:] if len(times) > 1 else times))

@@ -1,0 +1,488 @@
+"""Two-stage training: the VAE (rec + KL + geometric), then the latent denoiser on the frozen VAE
+(simple + rec + geometric), each with a self-rollout curriculum over N_prim consecutive primitives.
+
+Every random draw (batches, rollout masks, diffusion steps and noise, text dropout) comes from one
+seeded ``torch.Generator`` per process; it, the global torch RNG (dropout), the model and the
+optimizer go into each checkpoint, so ``resume`` continues exactly where the checkpoint was taken.
+Multi-process via ``torchrun`` (DDP; gloo on CPU): each rank draws its own share of the batch.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import random
+import signal
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from textop.generator.config import GeneratorConfig
+from textop.generator.diffusion import q_sample
+from textop.generator.losses import GeometricLoss, huber, kl_loss
+from textop.generator.model import MotionGenerator
+
+log = logging.getLogger(__name__)
+
+CHECKPOINT_FORMAT = 1
+
+
+class TrainError(RuntimeError):
+    pass
+
+
+# ---------------------------------------------------------------------------------------------- data
+class TextTable:
+    """All distinct texts of the corpus embedded once; row 0 is the null ('') condition."""
+
+    def __init__(self, texts, embeddings: np.ndarray):
+        self.texts = list(texts)
+        self.index = {t: i for i, t in enumerate(self.texts)}
+        self.emb = torch.as_tensor(embeddings, dtype=torch.float32)
+
+    @classmethod
+    def build(cls, datasets, encoder_name: str) -> TextTable:
+        from textop.text import get_encoder
+
+        texts = [""] + sorted({t for ds in datasets for ts in ds.texts for t in ts if t})
+        return cls(texts, get_encoder(encoder_name).encode(texts))
+
+    def lookup(self, texts) -> np.ndarray:
+        return np.array([[self.index[t] for t in ts] for ts in texts], dtype=np.int64)
+
+
+class Batcher:
+    """Random windows (B, window, 69) raw + text indices (B, N_prim) from a PrimitiveDataset."""
+
+    def __init__(self, dataset, table: TextTable):
+        self.ds = dataset
+        self.text_idx = table.lookup(dataset.texts) if len(dataset) else np.zeros((0, 0), np.int64)
+
+    def get(self, idx: np.ndarray):
+        feats = np.stack([self.ds[int(i)]["features"] for i in idx])
+        return torch.from_numpy(feats), torch.from_numpy(self.text_idx[idx])
+
+    def sample(self, batch: int, gen: torch.Generator):
+        idx = torch.randint(len(self.ds), (batch,), generator=gen).numpy()
+        return self.get(idx)
+
+
+# ---------------------------------------------------------------------------------------- objectives
+def _windows(x, k: int, history: int, future: int):
+    s = k * future
+    return x[:, s : s + history], x[:, s + history : s + history + future]
+
+
+class VAEObjective(nn.Module):
+    """Loss over N_prim consecutive primitives; history of primitive k>0 is, where ``rollout[:, k]``,
+    the last frames the VAE reconstructed for primitive k-1 (detached)."""
+
+    def __init__(self, gen: MotionGenerator, geo: GeometricLoss):
+        super().__init__()
+        self.vae = gen.vae
+        self.__dict__["g"] = gen  # not a submodule: DDP must only see the trained parameters
+        self.geo = geo
+        self.cfg = gen.config
+
+    def forward(self, windows, rollout, eps):
+        d, w = self.cfg.data, self.cfg.loss
+        x = self.g.normalize(windows)
+        terms: dict[str, torch.Tensor] = {}
+        prev = None
+        for k in range(d.num_primitives):
+            hist, fut = _windows(x, k, d.history, d.future)
+            if prev is not None:
+                m = rollout[:, k, None, None]
+                hist = torch.where(m, prev, hist)
+            mu, logvar = self.vae.encode(torch.cat([hist, fut], 1))
+            z = mu + torch.exp(0.5 * logvar) * eps[:, k]
+            pred = self.vae.decode(hist, z)
+            prev = pred[:, -d.history :].detach()
+            parts = {"rec": huber(pred, fut), "kl": kl_loss(mu, logvar)}
+            parts.update(
+                self.geo(self.g.denormalize(torch.cat([hist, pred], 1)), self.g.denormalize(torch.cat([hist, fut], 1)),
+                         d.history)
+            )  # fmt: skip
+            for n, v in parts.items():
+                terms[n] = terms.get(n, 0.0) + v / d.num_primitives
+        total = w.rec * terms["rec"] + w.kl * terms["kl"] + self.geo.total(terms)
+        return total, terms
+
+
+class LDMObjective(nn.Module):
+    """Denoiser loss on the frozen VAE: Huber on z0 ('simple'), decoded features ('rec') and FK terms."""
+
+    def __init__(self, gen: MotionGenerator, geo: GeometricLoss):
+        super().__init__()
+        self.denoiser = gen.denoiser
+        self.__dict__["g"] = gen  # not a submodule: DDP must only see the trained parameters
+        self.geo = geo
+        self.cfg = gen.config
+
+    def forward(self, windows, text, k_steps, noise, rollout):
+        d, w = self.cfg.data, self.cfg.loss
+        vae, sched = self.g.vae, self.g.schedule
+        x = self.g.normalize(windows)
+        terms: dict[str, torch.Tensor] = {}
+        prev = None
+        for k in range(d.num_primitives):
+            hist, fut = _windows(x, k, d.history, d.future)
+            if prev is not None:
+                hist = torch.where(rollout[:, k, None, None], prev, hist)
+            with torch.no_grad():
+                z0 = vae.encode(torch.cat([hist, fut], 1))[0] / vae.latent_std
+            zk = q_sample(sched, z0, k_steps[:, k], noise[:, k])
+            z0_hat = self.denoiser(zk, k_steps[:, k], hist, text[:, k])
+            pred = vae.decode(hist, z0_hat * vae.latent_std)
+            prev = pred[:, -d.history :].detach()
+            parts = {"simple": huber(z0_hat, z0), "rec": huber(pred, fut)}
+            parts.update(
+                self.geo(self.g.denormalize(torch.cat([hist, pred], 1)), self.g.denormalize(torch.cat([hist, fut], 1)),
+                         d.history)
+            )  # fmt: skip
+            for n, v in parts.items():
+                terms[n] = terms.get(n, 0.0) + v / d.num_primitives
+        total = w.simple * terms["simple"] + w.rec * terms["rec"] + self.geo.total(terms)
+        return total, terms
+
+
+# --------------------------------------------------------------------------------------------- driver
+@dataclass
+class TrainResult:
+    out: Path
+    stage: str
+    step: int
+    last_losses: dict
+
+
+def _dist_info():
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    rank = int(os.environ.get("RANK", "0"))
+    return rank, world
+
+
+class Trainer:
+    STAGES = ("vae", "ldm")
+
+    def __init__(self, config: GeneratorConfig, data, out, resume: bool = False, threads: int | None = None,
+                 motions=None, overrides=()):  # fmt: skip
+        self.rank, self.world = _dist_info()
+        if self.world > 1 and not torch.distributed.is_initialized():
+            torch.distributed.init_process_group("gloo")
+        if threads:
+            torch.set_num_threads(threads)
+        self.out = Path(out)
+        self.ckpt_path = self.out / "checkpoints" / "last.pt"
+        self.model_path = self.out / "model.pt"
+        if resume:
+            if not self.ckpt_path.is_file():
+                raise TrainError(f"--resume: no checkpoint at {self.ckpt_path}")
+            ck = torch.load(self.ckpt_path, map_location="cpu", weights_only=False)
+            config = GeneratorConfig.from_dict(ck["config"])
+            if overrides:
+                from textop.generator.config import apply_overrides
+
+                saved = GeneratorConfig.from_dict(ck["config"])
+                apply_overrides(config, overrides)
+                if (config.vae, config.denoiser, config.data) != (saved.vae, saved.denoiser, saved.data):
+                    raise TrainError("--resume can change training settings only, not the model or data layout")
+                log.info("resuming with overrides %s", list(overrides))
+        elif self.ckpt_path.is_file():
+            raise TrainError(f"{self.out} already has a checkpoint: pass --resume or choose another --out")
+        self.config = cfg = config
+        if cfg.train.batch_size % self.world:
+            raise TrainError(f"batch {cfg.train.batch_size} not divisible by {self.world} processes")
+        self.local_batch = cfg.train.batch_size // self.world
+
+        from textop.data.primitives import build_datasets
+
+        if data is None and motions is None:
+            data = ck.get("data") if resume else None
+            if data is None:
+                raise TrainError("no training data given (--data DIR)")
+        self.data = str(data) if data is not None else None
+        train_ds, val_ds, stats = build_datasets(motions if motions is not None else data, cfg.data)
+        self.train_ds, self.val_ds = train_ds, val_ds
+        if resume:
+            self.table = TextTable(ck["texts"], ck["text_emb"])
+        else:
+            self.table = TextTable.build([train_ds, val_ds], cfg.text_encoder)
+        self.train_b = Batcher(train_ds, self.table)
+        self.val_b = Batcher(val_ds, self.table) if len(val_ds) else None
+
+        torch.manual_seed(cfg.train.seed)
+        self.model = MotionGenerator(cfg, stats)
+        if self.table.emb.shape[1] != cfg.denoiser.text_dim:
+            raise TrainError(
+                f"text encoder {cfg.text_encoder!r} gives {self.table.emb.shape[1]}-d embeddings, "
+                f"config expects text_dim={cfg.denoiser.text_dim}"
+            )
+        self.geo = GeometricLoss(cfg.loss, fps=50.0)
+        self.gen = torch.Generator().manual_seed(cfg.train.seed * 1000 + self.rank)
+        self.stage, self.step = "vae", 0
+        self.opt = None
+        if resume:
+            self._restore(ck)
+        else:
+            self._new_stage("vae")
+        self.writer = None
+        self._stop = False
+        self.last_losses: dict = {}
+
+    # ---- stage / checkpoint helpers
+    def _stage_cfg(self, stage=None):
+        return getattr(self.config.train, stage or self.stage)
+
+    def _new_stage(self, stage: str):
+        self.stage, self.step = stage, 0
+        if stage == "vae":
+            params = list(self.model.vae.parameters())
+            self.objective = VAEObjective(self.model, self.geo)
+        else:
+            for p in self.model.vae.parameters():
+                p.requires_grad_(False)
+            params = list(self.model.denoiser.parameters())
+            self.objective = LDMObjective(self.model, self.geo)
+        self.opt = torch.optim.Adam(params, lr=self._stage_cfg().lr)
+        self.wrapped = self.objective
+        if self.world > 1:
+            self.wrapped = nn.parallel.DistributedDataParallel(self.objective)
+
+    def _restore(self, ck):
+        if ck.get("format") != CHECKPOINT_FORMAT:
+            raise TrainError(f"{self.ckpt_path}: unknown checkpoint format")
+        self.model.load_state_dict(ck["model"])
+        step = ck["step"]
+        if ck["stage"] == "done":
+            ldm_done = GeneratorConfig.from_dict(ck["config"]).train.ldm.steps
+            if self.config.train.ldm.steps <= ldm_done or ck.get("optimizer") is None:
+                self.stage, self.step = "done", 0
+                return
+            ck, step = {**ck, "stage": "ldm"}, ldm_done  # --set train.ldm.steps=N asked for a longer LDM stage
+            log.info("continuing the finished LDM stage from step %d to %d", step, self.config.train.ldm.steps)
+        self._new_stage(ck["stage"])
+        self.step = step
+        self.opt.load_state_dict(ck["optimizer"])
+        rng = ck["rng"][self.rank] if self.rank < len(ck["rng"]) else ck["rng"][0]
+        self.gen.set_state(rng["gen"])
+        torch.set_rng_state(rng["torch"])
+        np.random.set_state(rng["numpy"])  # noqa: NPY002 - restoring whatever a library drew
+        random.setstate(rng["python"])
+
+    def _rng_state(self):
+        return {"gen": self.gen.get_state(), "torch": torch.get_rng_state(), "numpy": np.random.get_state(),  # noqa: NPY002
+                "python": random.getstate()}  # fmt: skip
+
+    def checkpoint(self):
+        rng = [self._rng_state()]
+        if self.world > 1:
+            rng = [None] * self.world
+            torch.distributed.all_gather_object(rng, self._rng_state())
+        if self.rank != 0:
+            return
+        from textop.motion.motion import atomic_write
+
+        ck = {
+            "format": CHECKPOINT_FORMAT,
+            "config": self.config.to_dict(),
+            "stage": self.stage,
+            "step": self.step,
+            "model": self.model.state_dict(),
+            "optimizer": self.opt.state_dict() if self.opt is not None else None,
+            "rng": rng,
+            "texts": self.table.texts,
+            "text_emb": self.table.emb.numpy(),
+            "data": self.data,
+            "time": time.time(),
+        }
+        self.ckpt_path.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write(self.ckpt_path, lambda tmp: torch.save(ck, tmp))
+        if self.stage in ("ldm", "done"):
+            self.save_model()
+
+    def save_model(self):
+        from textop.generator.stream import rest_history
+
+        if self.rank == 0:
+            self.model.save(self.model_path, meta={
+                "stage": self.stage, "stage_step": self.step, "texts": self.table.texts[1:],
+                "rest_history": rest_history(self.train_ds),
+                "train_summary": {k: v for k, v in self.train_ds.summary().items() if k != "primitive_texts"},
+            })  # fmt: skip
+
+    # ---- one optimisation step
+    def _draw(self):
+        cfg, n, b = self.config, self.config.data.num_primitives, self.local_batch
+        windows, tidx = self.train_b.sample(b, self.gen)
+        p = self._stage_cfg().rollout_prob(self.step)
+        rollout = torch.rand(b, n, generator=self.gen) < p
+        if self.stage == "vae":
+            eps = torch.randn(b, n, cfg.vae.latent_tokens, cfg.vae.latent_dim, generator=self.gen)
+            return (windows, rollout, eps), p
+        text = self.table.emb[tidx]
+        keep = torch.rand(b, n, generator=self.gen) >= cfg.train.text_dropout
+        text = text * keep[..., None]
+        k = torch.randint(1, cfg.diffusion.steps + 1, (b, n), generator=self.gen)
+        noise = torch.randn(b, n, cfg.vae.latent_tokens, cfg.vae.latent_dim, generator=self.gen)
+        return (windows, text, k, noise, rollout), p
+
+    def train_step(self) -> dict:
+        sc = self._stage_cfg()
+        for g in self.opt.param_groups:
+            g["lr"] = sc.lr_at(self.step)
+        self.objective.train()
+        if self.stage == "ldm":
+            self.model.vae.eval()  # frozen: no dropout
+        args, p = self._draw()
+        loss, terms = self.wrapped(*args)
+        self.opt.zero_grad(set_to_none=True)
+        loss.backward()
+        gn = nn.utils.clip_grad_norm_([q for g in self.opt.param_groups for q in g["params"]],
+                                      self.config.train.grad_clip)  # fmt: skip
+        self.opt.step()
+        self.step += 1
+        out = {"loss": float(loss.detach()), **{k: float(v.detach()) for k, v in terms.items()}}
+        out.update(rollout_p=p, lr=self.opt.param_groups[0]["lr"], grad_norm=float(gn))
+        return out
+
+    # ---- validation and latent statistics
+    @torch.no_grad()
+    def validate(self, n: int = 256) -> dict:
+        if self.val_b is None:
+            return {}
+        g = torch.Generator().manual_seed(12345)
+        idx = torch.randint(len(self.val_ds), (n,), generator=g).numpy()
+        windows, tidx = self.val_b.get(idx)
+        d = self.config.data
+        self.model.eval()
+        x = self.model.normalize(windows)
+        hist, fut = _windows(x, 0, d.history, d.future)
+        vae = self.model.vae
+        mu, _ = vae.encode(torch.cat([hist, fut], 1))
+        out = {}
+        if self.stage == "vae":
+            pred = vae.decode(hist, mu)
+        else:
+            text = self.table.emb[tidx[:, 0]]
+            k = torch.full((n,), self.config.diffusion.steps)
+            noise = torch.randn(mu.shape, generator=g)
+            z0 = mu / vae.latent_std
+            zk = q_sample(self.model.schedule, z0, k, noise)
+            z0_hat = self.model.denoiser(zk, k, hist, text)
+            out["val_simple_kmax"] = float(huber(z0_hat, z0))
+            pred = vae.decode(hist, z0_hat * vae.latent_std)
+        raw_p, raw_g = self.model.denormalize(pred), self.model.denormalize(fut)
+        from textop.motion.features import DOF
+
+        out["val_rec"] = float(huber(pred, fut))
+        out["val_dof_mae_rad"] = float((raw_p[..., DOF] - raw_g[..., DOF]).abs().mean())
+        return out
+
+    @torch.no_grad()
+    def compute_latent_std(self, batches: int = 16):
+        """Std of VAE means over training primitives: the denoiser works on z / std (unit scale)."""
+        g = torch.Generator().manual_seed(self.config.train.seed + 777)
+        self.model.eval()
+        d = self.config.data
+        mus = []
+        for _ in range(batches):
+            windows, _ = self.train_b.sample(min(256, self.config.train.batch_size), g)
+            x = self.model.normalize(windows)
+            hist, fut = _windows(x, 0, d.history, d.future)
+            mus.append(self.model.vae.encode(torch.cat([hist, fut], 1))[0])
+        std = torch.cat(mus).std()
+        if self.world > 1:
+            torch.distributed.broadcast(std, 0)
+        self.model.vae.latent_std.copy_(std)
+        log.info("latent std = %.4f", float(std))
+
+    # ---- main loop
+    def _log(self, metrics: dict, gstep: int):
+        if self.rank != 0:
+            return
+        if self.writer is None:
+            try:
+                from torch.utils.tensorboard import SummaryWriter
+
+                self.writer = SummaryWriter(str(self.out / "tb"))
+            except ImportError:  # tensorboard is optional
+                self.writer = False
+        if self.writer:
+            for k, v in metrics.items():
+                self.writer.add_scalar(f"{self.stage}/{k}", v, gstep)
+        with open(self.out / "metrics.jsonl", "a") as f:
+            f.write(json.dumps({"stage": self.stage, "step": self.step, "global_step": gstep, **metrics}) + "\n")
+
+    def _on_signal(self, signum, frame):
+        log.warning("signal %d: checkpointing after this step", signum)
+        self._stop = True
+
+    def run(self, stop_after: int | None = None, progress: bool = True) -> TrainResult:
+        """Train until both stages are done, or until ``stop_after`` more steps (tests, slicing)."""
+        from tqdm import tqdm
+
+        self.out.mkdir(parents=True, exist_ok=True)
+        if self.rank == 0:
+            (self.out / "config.json").write_text(json.dumps(self.config.to_dict(), indent=2))
+        old = None
+        if self.world == 1:
+            try:
+                old = signal.signal(signal.SIGTERM, self._on_signal)
+            except ValueError:  # not the main thread
+                old = None
+        done_steps = 0
+        try:
+            while self.stage != "done":
+                sc = self._stage_cfg()
+                offset = 0 if self.stage == "vae" else self.config.train.vae.steps
+                bar = tqdm(total=sc.steps, initial=self.step, desc=self.stage, disable=not progress or self.rank != 0,
+                           dynamic_ncols=True, mininterval=2.0)  # fmt: skip
+                while self.step < sc.steps:
+                    m = self.train_step()
+                    self.last_losses = m
+                    done_steps += 1
+                    bar.update(1)
+                    tc = self.config.train
+                    if self.step % tc.log_every == 0 or self.step == sc.steps:
+                        self._log(m, offset + self.step)
+                        bar.set_postfix({k: f"{m[k]:.4g}" for k in ("loss", "rec", "rollout_p") if k in m})
+                    if self.step % tc.val_every == 0 and self.rank == 0:
+                        v = self.validate()
+                        self._log(v, offset + self.step)
+                        self.model.train()
+                    if self.step % tc.checkpoint_every == 0:
+                        self.checkpoint()
+                    stop = self._stop or (stop_after is not None and done_steps >= stop_after)
+                    if stop:
+                        if self.step % tc.checkpoint_every != 0:
+                            self.checkpoint()
+                        bar.close()
+                        return TrainResult(self.out, self.stage, self.step, m)
+                bar.close()
+                if self.stage == "vae":
+                    self.compute_latent_std()
+                    self._log(self.validate(), offset + self.step)
+                    self._new_stage("ldm")
+                else:
+                    self.stage, self.step = "done", 0
+                    self.checkpoint()
+                    self.save_model()
+                    self._log(self.validate(), offset + sc.steps)
+                self.checkpoint()
+        finally:
+            if old is not None:
+                signal.signal(signal.SIGTERM, old)
+            if self.writer:
+                self.writer.flush()
+        return TrainResult(self.out, self.stage, self.step, self.last_losses)
+
+
+def train(config: GeneratorConfig, data, out, resume: bool = False, threads: int | None = None,
+          stop_after: int | None = None, progress: bool = True, motions=None, overrides=()) -> TrainResult:  # fmt: skip
+    trainer = Trainer(config, data, out, resume=resume, threads=threads, motions=motions, overrides=overrides)
+    return trainer.run(stop_after, progress)
