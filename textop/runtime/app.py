@@ -37,6 +37,7 @@ class RunOptions:
     host: str = "127.0.0.1"
     port: int = 8080
     api_port: int | None = None
+    ui_fps: float = 20.0  # 3D view updates per second
     seed: int = 0
     cfg_scale: float | None = None
     backend: str = "torch"  # generator inference: torch | onnx
@@ -110,6 +111,7 @@ class Session:
 
         self.opts = opts
         self.board = CommandBoard(text=opts.initial_text)
+        self.board.listeners.append(self._accepted)  # commands from script, stdin, web and API alike
         self.buffer = MotionBuffer()
         self.buffer.reset(default_pose_motion(3), text=opts.initial_text)  # the robot starts standing there
         self.physics = resolve_physics(opts)
@@ -119,7 +121,9 @@ class Session:
             from textop.runtime.kinematic import ReferenceFollower
 
             self.controller = ReferenceFollower()
-        self.robot, self.sim, advance = make_robot(opts, self.physics, pose=lambda: self.buffer.frame(self.buffer.current))
+        self.robot, self.sim, advance = make_robot(
+            opts, self.physics, pose=lambda: self.buffer.frame(self.buffer.current)
+        )
         self.generator = load_generator(opts)
         self.worker = GeneratorWorker(self.generator, self.buffer, self.board, seed=opts.seed)
         self.loop = ControlLoop(self.worker, self.controller, self.robot,
@@ -149,13 +153,14 @@ class Session:
 
     def submit(self, text: str, source: str) -> None:
         try:
-            cmd = self.board.submit(text, source=source)
+            self.board.submit(text, source=source)
         except CommandError as e:
             log.error("command refused: %s", e)
             self.event("command_refused", text=str(text)[:80], error=str(e), source=source)
-            return
-        log.info("command #%d: %s", cmd.seq, cmd.text)
-        self.event("command", seq=cmd.seq, text=cmd.text, source=source)
+
+    def _accepted(self, cmd) -> None:
+        log.info("command #%d: %s (%s)", cmd.seq, cmd.text, cmd.source)
+        self.event("command", seq=cmd.seq, text=cmd.text, source=cmd.source)
 
     def _watch(self, info: dict) -> None:
         state = info["state"]
@@ -206,8 +211,7 @@ class Session:
 
             self.ui = WebUI(self.board, host=opts.host, port=opts.port,
                             quick_commands=opts.quick_commands or QUICK_COMMANDS,
-                            on_estop=self.robot.estop, on_stop=self.loop.stop)  # fmt: skip
-            self.ui.submit = lambda text, source: self.submit(text, source)  # log and record UI commands too
+                            on_estop=self.robot.estop, on_stop=self.loop.stop, fps=opts.ui_fps)  # fmt: skip
             self.loop.hooks.append(self.ui.hook)
             log.info("web page: %s", self.ui.url)
         if opts.api_port is not None:

@@ -44,6 +44,7 @@ class CommandBoard:
     history: list[Command] = field(default_factory=list)
 
     def __post_init__(self):
+        self.listeners: list = []  # called with each accepted Command (logging, recording)
         self._lock = threading.Lock()
         self.seq = 0
         self.history.append(Command(self.text, time.monotonic(), 0, "initial"))
@@ -55,7 +56,9 @@ class CommandBoard:
             cmd = Command(clean, time.monotonic(), self.seq, source)
             self.text = clean
             self.history.append(cmd)
-            return cmd
+        for fn in self.listeners:
+            fn(cmd)
+        return cmd
 
     def current(self) -> Command:
         with self._lock:

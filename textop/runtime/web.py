@@ -48,6 +48,12 @@ class WebUI:
         self._running = True
         self._period = 1.0 / fps
         self._build_gui(quick_commands)
+
+        @self.server.on_client_connect
+        def _(client) -> None:  # a view of the robot from its front-left, at a comfortable distance
+            client.camera.position = (2.2, 2.2, 1.4)
+            client.camera.look_at = (0.0, 0.0, 0.7)
+
         self._thread = threading.Thread(target=self._loop, name="web-ui", daemon=True)
         self._thread.start()
 
@@ -83,6 +89,7 @@ class WebUI:
             cmd = self.board.submit(text, source=source)
         except CommandError as e:
             self.message.content = f"**Refused:** {e}"
+            log.error("web command refused: %s", e)
             return
         self.message.content = f"Sent **{cmd.text}** (#{cmd.seq})"
 
