@@ -156,6 +156,9 @@ class ControlLoop:
         state = self._wait_state()
         if cfg.realtime:
             self.worker.start()
+            t_wait = time.monotonic() + 2.0  # let the first primitives arrive before the clock starts
+            while self.buffer.ahead() < self.controller.window + 1 and time.monotonic() < t_wait:
+                time.sleep(0.002)
         else:
             self._fill()
         self.controller.reset(state, self.buffer.window(self.controller.window))

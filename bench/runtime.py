@@ -1,0 +1,94 @@
+"""Runtime figures: text-encode, generator-step and tracker-step latency (mean / p99), and the
+command -> motion onset with buffer underruns over a real-time headless run.
+
+Run: .venv/bin/python bench/runtime.py [--seconds 60] [--policy P.onnx] [--gen-backend torch|onnx]
+Without a policy (none bundled yet) the run uses the kinematic preview: onset and underruns are then
+the generator/buffer path's, the tracker row is skipped.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+import uuid
+
+import numpy as np
+
+
+def stats(ms) -> str:
+    ms = np.asarray(ms)
+    return f"mean {ms.mean():7.2f} ms   p99 {np.percentile(ms, 99):7.2f} ms   (n={len(ms)})"
+
+
+def main() -> None:
+    import torch
+
+    from textop.generator.model import MotionGenerator, bundled_model_path
+    from textop.generator.stream import StreamingGenerator
+    from textop.runtime.app import RunOptions, Session
+    from textop.text import get_encoder
+
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seconds", type=float, default=60.0)
+    ap.add_argument("--policy", default=None)
+    ap.add_argument("--gen-backend", default="torch", choices=["torch", "onnx"])
+    args = ap.parse_args()
+    torch.set_num_threads(1)
+
+    enc = get_encoder("minilm")
+    enc.encode(["warm up"])
+    fresh = []
+    for i in range(30):
+        t0 = time.perf_counter()
+        enc.encode([f"walk forward {uuid.uuid4().hex[:6]} {i}"])
+        fresh.append((time.perf_counter() - t0) * 1e3)
+    cached = []
+    for _ in range(200):
+        t0 = time.perf_counter()
+        enc.encode(["walk forward 0"])
+        cached.append((time.perf_counter() - t0) * 1e3)
+    print(f"text encode (new text)     {stats(fresh)}")
+    print(f"text encode (cached)       {stats(cached)}")
+
+    gen = StreamingGenerator(MotionGenerator.load(bundled_model_path()), backend=args.gen_backend)
+    gen.reset()
+    steps = []
+    for i in range(60):
+        t0 = time.perf_counter()
+        gen.step("walk" if i % 20 < 10 else "stand")
+        steps.append((time.perf_counter() - t0) * 1e3)
+    print(f"generator step ({args.gen_backend:5s})     {stats(steps[5:])}")
+
+    opts = RunOptions(duration=args.seconds, headless=True, policy=args.policy,
+                      physics="on" if args.policy else "off", backend=args.gen_backend)  # fmt: skip
+    session = Session(opts)
+    texts = ["walk forward", "stand", "wave left hand", "turn left", "run", "stand"]
+    period = args.seconds / (len(texts) + 1)
+
+    sent = set()
+
+    def until(t: float) -> bool:
+        k = int(t / period)
+        if 1 <= k <= len(texts) and k not in sent:
+            sent.add(k)
+            session.submit(texts[k - 1], "bench")
+        return False
+
+    session.start_interfaces()
+    stats_ = session.loop.run(duration_s=args.seconds, until=until)
+    session.close()
+    if args.policy:
+        print(f"tracker step               {stats(stats_.tracker_ms)}")
+    else:
+        print("tracker step               skipped (no policy: kinematic preview)")
+    on = np.array(stats_.onsets_s)
+    print(f"command -> motion onset    mean {on.mean() * 1e3:7.1f} ms   max {on.max() * 1e3:7.1f} ms   (n={len(on)})")
+    b = session.buffer.stats()
+    tick_p99 = np.percentile(stats_.tick_ms, 99)
+    under = f"{b['underruns']} buffer underruns ({b['synthetic_frames']} frames)"
+    print(f"{args.seconds:.0f}-s real-time run: {stats_.ticks} ticks, {stats_.overruns} late, {under}, tick p99 {tick_p99:.2f} ms")
+    print(f"generator step in the loop {stats(session.worker.step_ms)}")
+
+
+if __name__ == "__main__":
+    main()
