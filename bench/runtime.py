@@ -86,9 +86,8 @@ def main() -> None:
     b = session.buffer.stats()
     tick_p99 = np.percentile(stats_.tick_ms, 99)
     under = f"{b['underruns']} buffer underruns ({b['synthetic_frames']} frames)"
-    print(
-        f"{args.seconds:.0f}-s real-time run: {stats_.ticks} ticks, {stats_.overruns} late, {under}, tick p99 {tick_p99:.2f} ms"
-    )
+    head = f"{args.seconds:.0f}-s real-time run: {stats_.ticks} ticks, {stats_.overruns} late"
+    print(f"{head}, {under}, tick p99 {tick_p99:.2f} ms")
     print(f"generator step in the loop {stats(session.worker.step_ms)}")
 
 

@@ -24,7 +24,7 @@ class BufferConfig:
     fps: float = 50.0
     hold_s: float = 0.2  # on underrun: hold the last frame this long...
     ease_s: float = 0.6  # ...then ease to standing over this long (standing within hold + ease <= 1 s)
-    keep_on_text_change: int = 3  # queued frames kept when the text changes (covers one generator call)
+    keep_on_text_change: int = 5  # queued frames kept when the text changes (covers a slow generator call)
     max_past: int = 500  # past frames kept for history/recording access
 
 
