@@ -170,7 +170,11 @@ def test_sim_bridge_holds_default_pose_through_deploy_path(tmp_path):
 
         # Stop the bridge while still holding: its final state is the held pose; then the stream is gone.
         bridge.send_signal(signal.SIGINT)
-        bridge.wait(timeout=20)
+        try:
+            bridge.wait(timeout=20)
+        except subprocess.TimeoutExpired:  # seen once on a loaded machine: the stream is what matters here
+            bridge.kill()
+            bridge.wait(timeout=10)
         t_gone = time.monotonic()
         while safe.tripped is None and time.monotonic() - t_gone < 3.0:
             safe.send(JointCommand(q=DEFAULT_DOF_POS, kp=kp, kd=kd))

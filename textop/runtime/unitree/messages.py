@@ -21,18 +21,9 @@ from textop.robot import JOINT_NAMES
 
 NUM_MOTOR_SLOTS = 35  # unitree_hg messages carry 35 motor slots; the 29-DoF G1 uses the first 29
 
-# The G1's motor array order (unitree_hg, 29 DoF, ankles/waist in PR mode); "" = unused slot.
-MOTOR_SLOT_NAMES: tuple[str, ...] = (
-    "left_hip_pitch_joint", "left_hip_roll_joint", "left_hip_yaw_joint",
-    "left_knee_joint", "left_ankle_pitch_joint", "left_ankle_roll_joint",
-    "right_hip_pitch_joint", "right_hip_roll_joint", "right_hip_yaw_joint",
-    "right_knee_joint", "right_ankle_pitch_joint", "right_ankle_roll_joint",
-    "waist_yaw_joint", "waist_roll_joint", "waist_pitch_joint",
-    "left_shoulder_pitch_joint", "left_shoulder_roll_joint", "left_shoulder_yaw_joint",
-    "left_elbow_joint", "left_wrist_roll_joint", "left_wrist_pitch_joint", "left_wrist_yaw_joint",
-    "right_shoulder_pitch_joint", "right_shoulder_roll_joint", "right_shoulder_yaw_joint",
-    "right_elbow_joint", "right_wrist_roll_joint", "right_wrist_pitch_joint", "right_wrist_yaw_joint",
-) + ("",) * 6  # fmt: skip
+# The G1's motor array order (unitree_hg, 29 DoF, ankles/waist in PR mode) is the MJCF joint order;
+# the 6 slots after it are unused. Kept as its own table so a different robot order is one edit.
+MOTOR_SLOT_NAMES: tuple[str, ...] = JOINT_NAMES + ("",) * 6
 
 # JOINT_NAMES index -> motor slot (so slot_array[MOTOR_SLOT] is in JOINT_NAMES order).
 MOTOR_SLOT = np.array([MOTOR_SLOT_NAMES.index(n) for n in JOINT_NAMES], dtype=np.int64)
