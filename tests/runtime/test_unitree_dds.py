@@ -170,9 +170,12 @@ def test_sim_bridge_holds_default_pose_through_deploy_path(tmp_path):
 
         # Stop the bridge while still holding: its final state is the held pose; then the stream is gone.
         bridge.send_signal(signal.SIGINT)
-        try:
-            bridge.wait(timeout=20)
-        except subprocess.TimeoutExpired:  # seen once on a loaded machine: the stream is what matters here
+        t_stop = time.monotonic()
+        while bridge.poll() is None and time.monotonic() - t_stop < 20:  # keep holding until it is gone
+            safe.read_state()
+            safe.send(JointCommand(q=DEFAULT_DOF_POS, kp=kp, kd=kd))
+            time.sleep(0.02)
+        if bridge.poll() is None:  # seen on a loaded machine: a slow shutdown; the lost stream is the point
             bridge.kill()
             bridge.wait(timeout=10)
         t_gone = time.monotonic()
