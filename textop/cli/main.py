@@ -8,8 +8,15 @@ import logging
 import sys
 
 # Each module defines register(subparsers); its commands set `func(args) -> int`.
-AREAS = ("textop.cli.motion", "textop.cli.gen", "textop.cli.retarget", "textop.cli.data", "textop.cli.track", "textop.cli.eval",
-         "textop.cli.run")
+AREAS = (
+    "textop.cli.motion",
+    "textop.cli.retarget",
+    "textop.cli.data",
+    "textop.cli.gen",
+    "textop.cli.track",
+    "textop.cli.run",
+    "textop.cli.eval",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
