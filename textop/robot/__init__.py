@@ -24,6 +24,7 @@ from textop.robot.g1 import (  # noqa: F401
     AssetNotFoundError,
     asset_dir,
     body_index,
+    g1_spec,
     g1_xml,
     joint_limits,
     load_model,

@@ -175,13 +175,11 @@ def body_index(names) -> np.ndarray:
     return np.array(out, dtype=np.int64)
 
 
-@lru_cache(maxsize=8)
-def load_model(floor: bool = False, actuators: bool = False, timestep: float = 0.005):
-    """Compile the G1 MjModel.
+def g1_spec(floor: bool = False, actuators: bool = False, timestep: float = 0.005):
+    """The G1 as an MjSpec, for callers that add to it before compiling (training sensors, scenes).
 
     ``floor`` adds a ground plane and light; ``actuators`` adds 29 position actuators with the
     armature-based PD gains and effort limits (joint armature set accordingly), in JOINT_NAMES order.
-    Cached: treat the returned model as read-only, or copy it (``copy.copy``) before changing it.
     """
     import mujoco
 
@@ -202,7 +200,16 @@ def load_model(floor: bool = False, actuators: bool = False, timestep: float = 0
             act.forcelimited = True
             act.forcerange = [-EFFORT_LIMIT[i], EFFORT_LIMIT[i]]
             act.ctrllimited = False
-    model = spec.compile()
+    return spec
+
+
+@lru_cache(maxsize=8)
+def load_model(floor: bool = False, actuators: bool = False, timestep: float = 0.005):
+    """Compile the G1 MjModel (see ``g1_spec``).
+
+    Cached: treat the returned model as read-only, or copy it (``copy.copy``) before changing it.
+    """
+    model = g1_spec(floor, actuators, timestep).compile()
     names = [model.joint(i).name for i in range(1, model.njnt)]
     if tuple(names) != JOINT_NAMES:
         raise AssetNotFoundError(f"unexpected joint order in {g1_xml()}: {names}")

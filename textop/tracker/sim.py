@@ -15,17 +15,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
-from textop.robot import (
-    ARMATURE,
-    BODY_NAMES,
-    DAMPING,
-    EFFORT_LIMIT,
-    END_EFFECTORS,
-    FEET_BODIES,
-    JOINT_NAMES,
-    STIFFNESS,
-    g1_xml,
-)  # fmt: skip
+from textop.robot import BODY_NAMES, END_EFFECTORS, FEET_BODIES, g1_spec
 from textop.tracker.config import SimConfig
 
 STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -36,19 +26,16 @@ UNDESIRED_BODIES: tuple[str, ...] = tuple(b for b in BODY_NAMES if b not in END_
 def build_model(cfg: SimConfig) -> mujoco.MjModel:
     """G1 + floor + 29 PD position actuators (armature gains, effort limits) + contact sensors.
 
-    Mirrors ``textop.robot.load_model(floor=True, actuators=True)`` and adds what training needs:
+    ``textop.robot.g1_spec(floor=True, actuators=True)`` plus what training needs:
     mjlab's contact setup (feet condim 3 with priority, other geoms frictionless condim 1), the
     solver settings of mjlab's tracking task, and per-body contact sensors.
     """
-    spec = mujoco.MjSpec.from_file(str(g1_xml()))
-    spec.option.timestep = cfg.sim_dt
+    spec = g1_spec(floor=True, actuators=True, timestep=cfg.sim_dt)
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL
     spec.option.solver = mujoco.mjtSolver.mjSOL_NEWTON
     spec.option.iterations = cfg.iterations
     spec.option.ls_iterations = cfg.ls_iterations
-    spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05], rgba=[0.5, 0.55, 0.6, 1])
-    spec.worldbody.add_light(pos=[0, 0, 3], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
     # Visual meshes are dead weight for training (tens of MB per model copy, and one copy per env):
     # drop them; every body has an explicit <inertial>, so masses do not change.
     for g in list(spec.geoms):
@@ -66,13 +53,6 @@ def build_model(cfg: SimConfig) -> mujoco.MjModel:
             g.condim = 1
         if not cfg.self_collisions:
             g.contype, g.conaffinity = 2, 1  # robot geoms collide with the floor (1/1) only
-    for i, name in enumerate(JOINT_NAMES):
-        spec.joint(name).armature = float(ARMATURE[i])
-        act = spec.add_actuator(name=name.replace("_joint", ""), target=name)
-        act.trntype = mujoco.mjtTrn.mjTRN_JOINT
-        act.set_to_position(kp=float(STIFFNESS[i]), kv=float(DAMPING[i]))
-        act.forcelimited = True
-        act.forcerange = [-EFFORT_LIMIT[i], EFFORT_LIMIT[i]]
     # Contact sensors: net force on each foot, "found" on every other body.
     for b in FEET_BODIES:
         spec.add_sensor(
@@ -85,10 +65,7 @@ def build_model(cfg: SimConfig) -> mujoco.MjModel:
             objname=b, intprm=[1 | 2, 3, 1],
         )  # fmt: skip
     model = spec.compile()
-    names = [model.joint(i).name for i in range(1, model.njnt)]
-    if tuple(names) != JOINT_NAMES:
-        raise RuntimeError(f"unexpected joint order in {g1_xml()}: {names}")
-    return model
+    return model  # joint order: checked once for the asset by textop.robot.load_model
 
 
 @dataclass
