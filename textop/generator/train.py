@@ -73,6 +73,15 @@ class Batcher:
 
 
 # ---------------------------------------------------------------------------------------- objectives
+def _accumulate(terms: dict, parts: dict, geo, gen, hist, pred, fut, d) -> None:
+    """Add one primitive's losses (its own + the FK terms on denormalised frames) to the per-sample mean."""
+    parts.update(
+        geo(gen.denormalize(torch.cat([hist, pred], 1)), gen.denormalize(torch.cat([hist, fut], 1)), d.history)
+    )
+    for n, v in parts.items():
+        terms[n] = terms.get(n, 0.0) + v / d.num_primitives
+
+
 def _windows(x, k: int, history: int, future: int):
     s = k * future
     return x[:, s : s + history], x[:, s + history : s + history + future]
@@ -104,12 +113,7 @@ class VAEObjective(nn.Module):
             pred = self.vae.decode(hist, z)
             prev = pred[:, -d.history :].detach()
             parts = {"rec": huber(pred, fut), "kl": kl_loss(mu, logvar)}
-            parts.update(
-                self.geo(self.g.denormalize(torch.cat([hist, pred], 1)), self.g.denormalize(torch.cat([hist, fut], 1)),
-                         d.history)
-            )  # fmt: skip
-            for n, v in parts.items():
-                terms[n] = terms.get(n, 0.0) + v / d.num_primitives
+            _accumulate(terms, parts, self.geo, self.g, hist, pred, fut, d)
         total = w.rec * terms["rec"] + w.kl * terms["kl"] + self.geo.total(terms)
         return total, terms
 
@@ -141,12 +145,7 @@ class LDMObjective(nn.Module):
             pred = vae.decode(hist, z0_hat * vae.latent_std)
             prev = pred[:, -d.history :].detach()
             parts = {"simple": huber(z0_hat, z0), "rec": huber(pred, fut)}
-            parts.update(
-                self.geo(self.g.denormalize(torch.cat([hist, pred], 1)), self.g.denormalize(torch.cat([hist, fut], 1)),
-                         d.history)
-            )  # fmt: skip
-            for n, v in parts.items():
-                terms[n] = terms.get(n, 0.0) + v / d.num_primitives
+            _accumulate(terms, parts, self.geo, self.g, hist, pred, fut, d)
         total = w.simple * terms["simple"] + w.rec * terms["rec"] + self.geo.total(terms)
         return total, terms
 
