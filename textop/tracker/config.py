@@ -132,6 +132,31 @@ class SamplingConfig:
 
 
 @dataclass
+class AssistConfig:
+    """Training crutch: PD forces pulling the pelvis and the torso toward their reference positions
+    (two points, so they also hold the orientation, through a lever arm rather than a stiff torque
+    that a 50 Hz update cannot hold stable), scaled by a factor that starts at ``start`` and shrinks while episodes succeed (none at deployment).
+
+    On two CPU cores PPO sees ~1e7 samples, not the paper's 1e10; unassisted, every episode ends in a
+    fall within ~0.7 s and the policy learns almost nothing about tracking. Supported, it learns the
+    motions first and balance as the support fades (mean episode length above ``lower_above`` of the
+    maximum lowers the factor by ``rate``; below ``raise_below`` raises it back). Below ``off_below`` the assist is switched
+    off for good.
+    """
+
+    enabled: bool = False
+    start: float = 1.0
+    kp_pelvis: float = 2000.0  # N/m
+    kd_pelvis: float = 200.0  # N s/m
+    kp_torso: float = 1000.0  # N/m, horizontal only
+    kd_torso: float = 100.0  # N s/m
+    lower_above: float = 0.5
+    raise_below: float = 0.2
+    rate: float = 0.99
+    off_below: float = 0.02
+
+
+@dataclass
 class EnvConfig:
     num_envs: int = 256
     sim: SimConfig = field(default_factory=SimConfig)
@@ -141,6 +166,7 @@ class EnvConfig:
     dr: DomainRandConfig = field(default_factory=DomainRandConfig)
     reset: ResetConfig = field(default_factory=ResetConfig)
     sampling: SamplingConfig = field(default_factory=SamplingConfig)
+    assist: AssistConfig = field(default_factory=AssistConfig)
     action_clip: float = 100.0
 
 
@@ -194,6 +220,12 @@ def preset(name: str) -> TrainConfig:
         cfg.ppo.critic_hidden = (512, 256, 128)
         cfg.ppo.init_std = 0.5  # action-rate penalty grows with std^2; 1.0 swamps the tracking terms
         cfg.env.rewards.only_positive = True
+        cfg.env.assist.enabled = True
+        # Small batches (192 envs x 24 steps) and std 0.5: the adaptive KL schedule pins the rate at
+        # its 1e-5 floor from the first update, so the cpu preset uses a fixed rate.
+        cfg.ppo.schedule = "fixed"
+        cfg.ppo.learning_rate = 3.0e-4
+        cfg.torch_threads = 2  # the update runs while the physics threads wait
         return cfg
     if name == "filter":
         # The paper's data-filtering tracker: privileged observations, no DR, relaxed terminations
@@ -205,6 +237,7 @@ def preset(name: str) -> TrainConfig:
         cfg.env.dr.enabled = False
         cfg.env.terminations.pelvis_height = False
         cfg.env.terminations.ee_height = False
+        cfg.env.assist.enabled = False
         return cfg
     raise ValueError(f"unknown tracker preset {name!r}; choose 'paper', 'cpu' or 'filter'")
 

@@ -116,6 +116,7 @@ class TrackingEnv:
         self.last_foot_contact = np.zeros((n, 2), dtype=bool)
         self.episode_sums = {k: np.zeros(n) for k in REWARD_TERMS}
         self.episode_return = np.zeros(n)
+        self.assist = cfg.assist.start if cfg.assist.enabled else 0.0
         self.auto_reset = True  # False: done envs keep running (evaluation decides what to do)
         self.reset(np.arange(n))
         self._obs = self.compute_observations()
@@ -141,7 +142,7 @@ class TrackingEnv:
         a = np.clip(np.asarray(actions.detach().cpu(), dtype=np.float64), -self.cfg.action_clip, self.cfg.action_clip)
         self.action = a
         target = self.default_pos + ACTION_SCALE * a
-        self.sim.step(target)
+        self.sim.step(target, self.assist_wrench() if self.assist > 0 else None)
         self.frame += 1
         self.episode_length += 1
         s = self.sim.read()
@@ -178,6 +179,32 @@ class TrackingEnv:
         self._obs = self.compute_observations()
         extras = {"time_outs": torch.from_numpy(time_out), "episodes": episodes}
         return (self._obs, torch.from_numpy(reward.astype(np.float32)), torch.from_numpy(done), extras)
+
+    # --- training assist -------------------------------------------------------------------------------
+    def assist_wrench(self) -> np.ndarray:
+        """World-frame forces (N, nbody, 6) toward the reference frame being moved to, times ``assist``."""
+        ac, st = self.cfg.assist, self.sim.read()
+        ref = self.lib.frame(self.lib.rows(self.clip, self.frame + 1))
+        p, t = self.anchor_idx, self._torso_id - 1  # body arrays skip MuJoCo's world body
+        xfrc = np.zeros((self.num_envs, self.sim.base_model.nbody, 6))
+        xfrc[:, p + 1, :3] = ac.kp_pelvis * (ref["body_pos"][:, p] - st.body_pos[:, p]) - ac.kd_pelvis * st.body_lin_vel[:, p]
+        xfrc[:, t + 1, :2] = (ac.kp_torso * (ref["body_pos"][:, t, :2] - st.body_pos[:, t, :2])
+                              - ac.kd_torso * st.body_lin_vel[:, t, :2])  # fmt: skip
+        return self.assist * xfrc
+
+    def update_assist(self, mean_episode_length: float) -> float:
+        """One curriculum step from the recent mean episode length (steps); returns the new factor."""
+        ac = self.cfg.assist
+        if self.assist <= 0.0:
+            return 0.0
+        frac = mean_episode_length / self.max_episode_length
+        if frac > ac.lower_above:
+            self.assist *= ac.rate
+        elif frac < ac.raise_below:
+            self.assist = min(ac.start, self.assist / ac.rate)
+        if self.assist < ac.off_below:
+            self.assist = 0.0
+        return self.assist
 
     # --- resets, DR, pushes -------------------------------------------------------------------------
     def reset(self, ids: np.ndarray, clip: np.ndarray | None = None, frame: np.ndarray | None = None) -> None:

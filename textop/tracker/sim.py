@@ -104,6 +104,7 @@ class BatchSim:
         self._qpos_adr = 1  # state = [time, qpos, qvel, act...]
         self._qvel_adr = 1 + m.nq
         self._ctrl = np.zeros((num_envs, self.cfg.decimation, m.nu))
+        self._ctrl_xfrc = np.zeros((num_envs, self.cfg.decimation, m.nu + 6 * m.nbody))
         self._out_state = np.zeros((num_envs, self.cfg.decimation, self.nstate))
         self._out_sens = np.zeros((num_envs, self.cfg.decimation, m.nsensordata))
         self.sensordata = np.zeros((num_envs, m.nsensordata))
@@ -147,12 +148,20 @@ class BatchSim:
         self.sensordata[ids] = 0.0
 
     # --- stepping -----------------------------------------------------------------------------------
-    def step(self, targets: np.ndarray) -> None:
-        """Advance every env one policy step holding joint position targets (N,29)."""
-        self._ctrl[:] = targets[:, None, :]
+    def step(self, targets: np.ndarray, xfrc: np.ndarray | None = None) -> None:
+        """Advance every env one policy step holding joint position targets (N,29) and, optionally,
+        external world-frame wrenches at the bodies' COMs (N, nbody, 6: force, torque; the training assist)."""
+        if xfrc is None:
+            ctrl, spec = self._ctrl, mujoco.mjtState.mjSTATE_CTRL
+            ctrl[:] = targets[:, None, :]
+        else:
+            ctrl, spec = self._ctrl_xfrc, mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_XFRC_APPLIED
+            nu = self.base_model.nu
+            ctrl[:, :, :nu] = targets[:, None, :]
+            ctrl[:, :, nu:] = xfrc.reshape(len(xfrc), 1, -1)
         self._pool.rollout(
-            self.models, self._datas, self.state, self._ctrl, nstep=self.cfg.decimation, skip_checks=True,
-            state=self._out_state, sensordata=self._out_sens,
+            self.models, self._datas, self.state, ctrl, control_spec=spec, nstep=self.cfg.decimation,
+            skip_checks=True, state=self._out_state, sensordata=self._out_sens,
         )  # fmt: skip
         self.state[:] = self._out_state[:, -1]
         self.sensordata[:] = self._out_sens[:, -1]

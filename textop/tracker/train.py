@@ -119,6 +119,23 @@ def update_normalizers(alg, observations: list) -> None:
         alg.critic.update_normalization(batch)
 
 
+def warm_up_normalizers(alg, env: TrackingEnv, steps: int):
+    """Fill the observation statistics from one rollout of the initial policy before the first update.
+
+    Otherwise the first rollout runs on raw observations (values up to tens of rad/s) and the first
+    PPO step moves the policy so far (KL ~0.5) that the adaptive schedule drives the learning rate to
+    its 1e-5 floor, where it stays.
+    """
+    seen = []
+    with torch.inference_mode():
+        obs = env.get_observations()
+        for _ in range(steps):
+            obs, _, _, _ = env.step(alg.actor(obs, stochastic_output=True))
+            seen.append(obs)
+    update_normalizers(alg, seen)
+    return obs
+
+
 class RunDir:
     """runs/NAME: config.json, checkpoints/model_*.pt, tb/, metrics.jsonl, train.log."""
 
@@ -146,7 +163,7 @@ def save_checkpoint(run: RunDir, alg, env: TrackingEnv, it: int, stats: dict, ke
     run.ckpt_dir.mkdir(parents=True, exist_ok=True)
     state = {
         **alg.save(), "iter": it, "stats": stats, "sampler": env.sampler.state_dict(), "rng": _rng_state(env),
-        "learning_rate": alg.learning_rate, "clips": [c.name for c in env.lib.clips],
+        "learning_rate": alg.learning_rate, "assist": env.assist, "clips": [c.name for c in env.lib.clips],
     }  # fmt: skip
     path = run.ckpt_dir / f"model_{it}.pt"
     atomic_write(path, lambda tmp: torch.save(state, tmp, pickle_protocol=pickle.HIGHEST_PROTOCOL))
@@ -225,6 +242,7 @@ def train(motions, out: str | os.PathLike, cfg: TrainConfig | None = None, resum
         alg.load(state, None, strict=True)
         alg.learning_rate = state.get("learning_rate", alg.learning_rate)
         env.sampler.load_state_dict(state["sampler"])
+        env.assist = state.get("assist", env.assist)
         if rank == 0:
             torch.set_rng_state(state["rng"]["torch"])
             env.rng.bit_generator.state = state["rng"]["numpy_env"]
@@ -239,6 +257,8 @@ def train(motions, out: str | os.PathLike, cfg: TrainConfig | None = None, resum
     metrics = open(run.path / "metrics.jsonl", "a") if main_rank else open(os.devnull, "w")
     window = {k: deque(maxlen=200) for k in ("return", "length", "success")}
     obs = env.get_observations()
+    if ckpt is None:
+        obs = warm_up_normalizers(alg, env, cfg.ppo.steps_per_env)
     alg.train_mode()
     bar = tqdm(range(start_it, total), initial=start_it, total=total, disable=not (progress and main_rank),
                dynamic_ncols=True,
@@ -275,6 +295,8 @@ def train(motions, out: str | os.PathLike, cfg: TrainConfig | None = None, resum
             if multi:
                 _sync_normalizers(alg)
             t2 = time.perf_counter()
+            if env.assist > 0 and len(window["length"]) >= window["length"].maxlen // 2:
+                env.update_assist(float(np.mean(window["length"])))
             stats["steps"] += n_per_it
             stats["wall_s"] += t2 - t0
             row = {
@@ -284,7 +306,7 @@ def train(motions, out: str | os.PathLike, cfg: TrainConfig | None = None, resum
                 "ep_len": float(np.mean(window["length"])) if window["length"] else 0.0,
                 "success": float(np.mean(window["success"])) if window["success"] else 0.0,
                 "fps": n_per_it / (t2 - t0), "collect_s": t1 - t0, "learn_s": t2 - t1, "lr": alg.learning_rate,
-                "action_std": float(alg.get_policy().output_std.detach().mean()),
+                "assist": env.assist, "action_std": float(alg.get_policy().output_std.detach().mean()),
                 **{f"loss_{k}": v for k, v in losses.items()},
             }  # fmt: skip
             for k, v in row.items():
@@ -292,11 +314,12 @@ def train(motions, out: str | os.PathLike, cfg: TrainConfig | None = None, resum
                     writer.add_scalar(f"train/{k}", v, it)
             metrics.write(json.dumps(row) + "\n")
             metrics.flush()
-            bar.set_postfix(rew=f"{row['reward']:.3f}", ep_len=f"{row['ep_len']:.0f}", succ=f"{row['success']:.2f}",
+            bar.set_postfix(rew=f"{row['reward']:.3f}", ep_len=f"{row['ep_len']:.0f}", succ=f"{row['success']:.2f}", assist=f"{env.assist:.2f}",
                             fps=f"{row['fps']:.0f}")  # fmt: skip
             if not progress and main_rank and it % 10 == 0:
-                log.info("it %d  steps %d  reward %.4f  ep_len %.1f  success %.2f  fps %.0f  lr %.1e", it,
-                         row["steps"], row["reward"], row["ep_len"], row["success"], row["fps"], row["lr"])  # fmt: skip
+                log.info("it %d  steps %d  reward %.4f  ep_len %.1f  success %.2f  assist %.3f  fps %.0f  lr %.1e", it,
+                         row["steps"], row["reward"], row["ep_len"], row["success"], row["assist"], row["fps"],
+                         row["lr"])  # fmt: skip
             if main_rank and ((it + 1) % cfg.save_interval == 0 or it == total - 1 or stop.requested):
                 last = save_checkpoint(run, alg, env, it, stats, cfg.keep_checkpoints)
             if stop.requested:
