@@ -134,14 +134,14 @@ class SamplingConfig:
 @dataclass
 class AssistConfig:
     """Training crutch: PD forces pulling the pelvis and the torso toward their reference positions
-    (two points, so they also hold the orientation, through a lever arm rather than a stiff torque
-    that a 50 Hz update cannot hold stable), scaled by a factor that starts at ``start`` and shrinks while episodes succeed (none at deployment).
+    (two points also hold the orientation, through a lever arm rather than a stiff torque that a
+    50 Hz update cannot keep stable), times a factor that fades during training (none at deployment).
 
     On two CPU cores PPO sees ~1e7 samples, not the paper's 1e10; unassisted, every episode ends in a
     fall within ~0.7 s and the policy learns almost nothing about tracking. Supported, it learns the
-    motions first and balance as the support fades (mean episode length above ``lower_above`` of the
-    maximum lowers the factor by ``rate``; below ``raise_below`` raises it back). Below ``off_below`` the assist is switched
-    off for good.
+    motions first and balance as the support fades: a mean episode length above ``lower_above`` of
+    the maximum lowers the factor by ``rate``, below ``raise_below`` raises it back, and under
+    ``off_below`` the assist is switched off for good.
     """
 
     enabled: bool = False

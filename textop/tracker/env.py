@@ -187,7 +187,8 @@ class TrackingEnv:
         ref = self.lib.frame(self.lib.rows(self.clip, self.frame + 1))
         p, t = self.anchor_idx, self._torso_id - 1  # body arrays skip MuJoCo's world body
         xfrc = np.zeros((self.num_envs, self.sim.base_model.nbody, 6))
-        xfrc[:, p + 1, :3] = ac.kp_pelvis * (ref["body_pos"][:, p] - st.body_pos[:, p]) - ac.kd_pelvis * st.body_lin_vel[:, p]
+        xfrc[:, p + 1, :3] = (ac.kp_pelvis * (ref["body_pos"][:, p] - st.body_pos[:, p])
+                              - ac.kd_pelvis * st.body_lin_vel[:, p])  # fmt: skip
         xfrc[:, t + 1, :2] = (ac.kp_torso * (ref["body_pos"][:, t, :2] - st.body_pos[:, t, :2])
                               - ac.kd_torso * st.body_lin_vel[:, t, :2])  # fmt: skip
         return self.assist * xfrc

@@ -314,8 +314,8 @@ def train(motions, out: str | os.PathLike, cfg: TrainConfig | None = None, resum
                     writer.add_scalar(f"train/{k}", v, it)
             metrics.write(json.dumps(row) + "\n")
             metrics.flush()
-            bar.set_postfix(rew=f"{row['reward']:.3f}", ep_len=f"{row['ep_len']:.0f}", succ=f"{row['success']:.2f}", assist=f"{env.assist:.2f}",
-                            fps=f"{row['fps']:.0f}")  # fmt: skip
+            bar.set_postfix(rew=f"{row['reward']:.3f}", ep_len=f"{row['ep_len']:.0f}", succ=f"{row['success']:.2f}",
+                            assist=f"{env.assist:.2f}", fps=f"{row['fps']:.0f}")  # fmt: skip
             if not progress and main_rank and it % 10 == 0:
                 log.info("it %d  steps %d  reward %.4f  ep_len %.1f  success %.2f  assist %.3f  fps %.0f  lr %.1e", it,
                          row["steps"], row["reward"], row["ep_len"], row["success"], row["assist"], row["fps"],
