@@ -1,4 +1,4 @@
-"""`textop eval ...`: train the text-motion evaluator (reports to come)."""
+"""`textop eval ...`: train the text-motion evaluator; the paper's tables as a report."""
 
 from __future__ import annotations
 
@@ -18,6 +18,53 @@ def register(sub) -> None:
     tr.add_argument("--val-fraction", type=float, default=0.15, help="share of source files held out")
     tr.add_argument("--seed", type=int, default=0)
     tr.set_defaults(func=cmd_train_evaluator)
+    rp = esub.add_parser("report", help="generation, representation-ablation and tracking tables (Markdown + HTML)")
+    rp.add_argument("--out", required=True, help="report folder, e.g. reports/NAME")
+    rp.add_argument(
+        "--data",
+        default=None,
+        help="labelled .npz motions (default: LAFAN1-G1 from ../shared, labelled as for the bundled model)",
+    )
+    rp.add_argument("--generator", default="default", help="generator model.pt ('default': the bundled one)")
+    rp.add_argument("--evaluator", default="default", help="evaluator.pt or folder ('default': the bundled one)")
+    rp.add_argument("--policy", default="default", help="tracker policy.onnx ('default': the bundled one)")
+    rp.add_argument(
+        "--ablation",
+        action="append",
+        default=[],
+        metavar="NAME=MODEL.pt",
+        help="another generator for the representation table (repeatable)",
+    )
+    rp.add_argument("--replications", type=int, default=3, help="seeds per number (mean ± 95 %% CI)")
+    rp.add_argument("--seed", type=int, default=0)
+    rp.add_argument("--max-segments", type=int, default=64, help="validation segments / transitions per seed")
+    rp.add_argument("--window", type=float, default=10.0, help="seconds per dataset tracking window")
+    rp.add_argument("--max-windows", type=int, default=32, help="dataset tracking windows (spread over categories)")
+    rp.add_argument("--stream-seconds", type=float, default=20.0, help="length of each generated text stream")
+    rp.add_argument("--streams", type=int, default=8, help="generated text streams per seed")
+    rp.add_argument("--threads", type=int, default=2)
+    rp.set_defaults(func=cmd_report)
+
+
+def cmd_report(args) -> int:
+    from textop.eval.report import ReportConfig, run_report
+    from textop.generator.model import GeneratorFileError
+    from textop.motion.motion import MotionError
+
+    cfg = ReportConfig(out=args.out, data=args.data, generator=args.generator, evaluator=args.evaluator,
+                       policy=args.policy, ablation=args.ablation, replications=args.replications, seed=args.seed,
+                       max_segments=args.max_segments, window_s=args.window, max_windows=args.max_windows,
+                       stream_s=args.stream_seconds, streams=args.streams, threads=args.threads)  # fmt: skip
+    if cfg.replications < 1 or cfg.streams < 1 or cfg.max_segments < 2:
+        log.error("--replications and --streams must be >= 1, --max-segments >= 2")
+        return 2
+    try:
+        page = run_report(cfg)
+    except (FileNotFoundError, ValueError, GeneratorFileError, MotionError) as e:
+        log.error("%s", e)
+        return 1
+    log.info("open %s", page)
+    return 0
 
 
 def cmd_train_evaluator(args) -> int:

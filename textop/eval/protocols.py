@@ -93,11 +93,16 @@ class GenerationResult:
     jerk_curves: dict = field(default_factory=dict)  # name -> mean per-frame jerk around the switch
 
 
+def _fid(x, y) -> float:
+    """FID, or NaN when either set is too small to fit a Gaussian (reported as '–')."""
+    return M.fid(x, y) if min(len(x), len(y)) >= 2 else float("nan")
+
+
 def _text_motion_scores(ev, real_emb, gen_emb, texts, seed) -> dict:
     t = ev.embed_texts(texts)
     out = {
-        "FID": M.fid(real_emb, gen_emb),
-        "Diversity": M.diversity(gen_emb, seed=seed),
+        "FID": _fid(real_emb, gen_emb),
+        "Diversity": M.diversity(gen_emb, seed=seed) if len(gen_emb) >= 2 else float("nan"),
         "MM-Dist": M.mm_dist(t, gen_emb),
     }
     if len(texts) >= M.R_PRECISION_BATCH:
@@ -148,12 +153,13 @@ def evaluate_generation(generator, evaluator, val_motions, replications: int = 3
                 windows.append(g.slice(switch - TRANSITION_HALF, switch + TRANSITION_HALF))
             pos = _body_positions(windows)
             emb = evaluator.embed_motions([motion_to_features(w)[0] for w in windows])
-            tr_reps.append({"FID": M.fid(real_tr, emb), "Diversity": M.diversity(emb, seed=s),
+            div = M.diversity(emb, seed=s) if len(emb) >= 2 else float("nan")
+            tr_reps.append({"FID": _fid(real_tr, emb), "Diversity": div,
                             "PJ": M.peak_jerk(pos), "AUJ": M.area_under_jerk(pos, j_avg)})  # fmt: skip
             curves.append(M.jerk_curve(pos).mean(0))
             ha, hb = half_split(len(trans), s)
-            half_fid = M.fid(real_tr[ha], real_tr[hb]) if min(len(ha), len(hb)) >= 2 else float("nan")
-            ds_tr.append({"FID": half_fid, "Diversity": M.diversity(real_tr, seed=s),
+            ds_tr.append({"FID": _fid(real_tr[ha], real_tr[hb]),
+                          "Diversity": M.diversity(real_tr, seed=s) if len(real_tr) >= 2 else float("nan"),
                           "PJ": M.peak_jerk(real_pos), "AUJ": M.area_under_jerk(real_pos, j_avg)})  # fmt: skip
     res.segment, res.dataset_segment = _summarise(seg_reps), _summarise(ds_seg)
     if trans:

@@ -40,6 +40,8 @@ class OnnxPolicy:
     def __init__(self, path: str | os.PathLike, threads: int = 1):
         import onnxruntime as ort
 
+        if not Path(path).is_file():
+            raise FileNotFoundError(f"no tracker policy at {path}")
         opts = ort.SessionOptions()
         opts.intra_op_num_threads = threads
         opts.inter_op_num_threads = 1
@@ -91,8 +93,8 @@ def eval_env_config(policy: OnnxPolicy, num_envs: int, dr: bool, longest_s: floa
 
 
 def run_policy(policy: OnnxPolicy, motions: list[tuple[str, Motion]], dr: bool = False, seed: int = 0,
-               record_qpos: int | None = None, **terminations):  # fmt: skip
-    """Roll out every clip; returns per-clip (pol_pos, ref_pos, fell) and optionally one clip's qpos.
+               **terminations):  # fmt: skip
+    """Roll out every clip; returns per-clip (name, pol_pos, ref_pos, fell), each clip's executed qpos, the library.
 
     ``terminations`` override TerminationConfig fields (e.g. ``ee_height=False`` for relaxed checks).
     """
@@ -107,7 +109,7 @@ def run_policy(policy: OnnxPolicy, motions: list[tuple[str, Motion]], dr: bool =
         obs = env.observe()
         pol = [[env.sim.xpos[i].copy()] for i in ids]
         ref = [[lib.body_pos[lib.clip_start[i]].astype(np.float64)] for i in ids]
-        qpos = [env.sim.qpos[record_qpos].copy()] if record_qpos is not None else None
+        qpos = [[env.sim.qpos[i].copy()] for i in ids]
         active = np.ones(n, dtype=bool)
         fell = np.zeros(n, dtype=bool)
         for _ in range(int(lib.clip_length.max()) - 1):
@@ -119,16 +121,20 @@ def run_policy(policy: OnnxPolicy, motions: list[tuple[str, Motion]], dr: bool =
             for i in np.flatnonzero(active):
                 pol[i].append(env.sim.xpos[i].copy())
                 ref[i].append(lib.body_pos[rows[i]].astype(np.float64))
-            if qpos is not None and active[record_qpos]:
-                qpos.append(env.sim.qpos[record_qpos].copy())
+                qpos[i].append(env.sim.qpos[i].copy())
             fell |= terminated & active
             active &= ~done
             if not active.any():
                 break
         results = [(lib.clips[i].name, np.stack(pol[i]), np.stack(ref[i]), bool(fell[i])) for i in ids]
-        return results, (np.stack(qpos) if qpos is not None else None), lib
+        return results, [np.stack(q) for q in qpos], lib
     finally:
         env.close()
+
+
+def executed_motion(qpos: np.ndarray, fps: float = 50.0) -> Motion:
+    """The motion the simulated robot actually performed (recorded qpos rows)."""
+    return Motion(fps=fps, root_pos=qpos[:, :3], root_quat=qpos[:, 3:7], dof_pos=qpos[:, 7:], source="executed")
 
 
 def evaluate(policy: str | os.PathLike = "default", motions=None, dr: bool = False, window_s: float | None = None,
@@ -147,7 +153,7 @@ def evaluate(policy: str | os.PathLike = "default", motions=None, dr: bool = Fal
     if not clips:
         raise ValueError("no motions to evaluate")
     log.info("evaluating %s on %d clip(s), DR %s", path.name, len(clips), "on" if dr else "off")
-    results, qpos, lib = run_policy(pol, clips, dr=dr, seed=seed, record_qpos=0 if video else None)
+    results, qpos, lib = run_policy(pol, clips, dr=dr, seed=seed)
     per_clip = {}
     for name, p, r, fell in results:
         per_clip[name] = M.clip_metrics(p, r, fell)
@@ -156,7 +162,6 @@ def evaluate(policy: str | os.PathLike = "default", motions=None, dr: bool = Fal
     if video:
         from textop.motion.render import render_motion
 
-        executed = Motion(fps=lib.fps, root_pos=qpos[:, :3], root_quat=qpos[:, 3:7], dof_pos=qpos[:, 7:])
-        render_motion(executed, video, ghost=clips[0][1].slice(0, len(qpos)))
+        render_motion(executed_motion(qpos[0], lib.fps), video, ghost=clips[0][1].slice(0, len(qpos[0])))
         report["video"] = str(video)
     return report

@@ -1,0 +1,528 @@
+"""`textop eval report`: the paper's generation, representation and tracking tables on our models and data.
+
+Sections (each a function returning plain dicts, so the JSON is the source of every table):
+- generation: segment and transition protocols (``textop.eval.protocols``) for our generator and every
+  ablation model, with the real-vs-real "Dataset" row;
+- tracking on dataset motions: 10-s windows of the labelled motions, DR off and on, per motion category;
+- tracking on generated motions: 20-s text streams sampled from the training labels (durations
+  proportional to their spans, the paper's augmentation protocol), tracked with DR off and on, plus the
+  motion quality (FID, R@k, MM-Dist) of what the robot executed.
+Then Markdown + HTML with the paper's numbers beside ours (a different dataset and evaluator: compare
+relations, not values) and plots. Every number is a mean and 95 % CI over replications with fixed seeds.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import logging
+import shlex
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from textop.eval import metrics as M
+from textop.motion.motion import Motion, atomic_write
+
+log = logging.getLogger(__name__)
+
+GEN_METRICS = ("FID", "Diversity", "R@1", "R@2", "R@3", "MM-Dist")
+TRANS_METRICS = ("FID", "Diversity", "PJ", "AUJ")
+TRACK_METRICS = ("succ", "g_mpjpe", "mpjpe", "e_acc", "e_vel")
+TRACK_HEAD = ("Succ", "g-MPJPE", "MPJPE", "E_acc", "E_vel")
+
+# The paper's tables (BABEL-trained evaluator on its AMASS-derived G1 data; ours differ in both).
+PAPER_REPRESENTATION = {
+    "Dataset": ([0.000, 9.150, 0.357, 0.556, 0.684, 3.729], [0.000, 8.138, 0.005, 0.000]),
+    "DART+Retarget": ([4.837, 8.012, 0.230, 0.372, 0.486, 5.746], [5.249, 7.939, 0.007, 0.123]),
+    "BeyondMimic": ([20.550, 5.930, 0.134, 0.231, 0.320, 7.578], [41.414, 4.209, 0.077, 0.231]),
+    "HumanML3D": ([6.599, 8.236, 0.197, 0.344, 0.453, 6.292], [9.310, 7.676, 0.134, 0.340]),
+    "RobotMDM": ([5.134, 8.210, 0.262, 0.427, 0.556, 5.076], [6.514, 7.602, 0.032, 0.150]),
+    "TextOp": ([3.072, 9.220, 0.300, 0.481, 0.607, 4.272], [3.238, 8.226, 0.015, 0.125]),
+}
+PAPER_TRACK_GENERATED = {  # TextOp-M+G (generated text streams, MuJoCo sim2sim)
+    "TextOp-M+G": ([0.993, 113.552, 34.665, 1.906, 4.872], [3.454, 8.386, 0.273, 0.453, 0.574, 4.645]),
+    "TextOp-M": ([0.992, 130.532, 34.526, 1.935, 4.979], [3.615, 8.381, 0.281, 0.452, 0.575, 4.648]),
+}
+PAPER_TRACK_DATASET = {"TextOp-M+G (SnapMoGen)": [0.814, 394.705, 79.057, 0.892, 3.859],
+                       "TextOp-M (SnapMoGen)": [0.823, 340.145, 74.761, 0.960, 4.020]}  # fmt: skip
+
+
+@dataclass
+class ReportConfig:
+    out: str
+    data: str | None = None  # labelled motions (textop .npz); None: prepared from ../shared LAFAN1-G1
+    generator: str = "default"
+    evaluator: str = "default"
+    policy: str = "default"
+    ablation: list[str] = field(default_factory=list)  # NAME=MODEL.pt
+    replications: int = 3
+    seed: int = 0
+    max_segments: int = 64
+    window_s: float = 10.0
+    max_windows: int = 32
+    stream_s: float = 20.0
+    streams: int = 8
+    threads: int = 2
+
+
+# --- data -------------------------------------------------------------------------------------------
+def prepare_default_data(cache: Path) -> Path:
+    """Labelled LAFAN1-G1 takes (as the bundled generator was trained), imported once into ``cache``."""
+    from textop.generator.prep import write_labelled_takes
+    from textop.motion.io import read_motions
+    from textop.motion.motion import save_motion
+
+    here = Path.cwd().resolve()
+    candidates = [p / "shared" / "data" / "g1_lafan1_unitree" for p in (here, *here.parents)]
+    src = next((c for c in candidates if c.is_dir()), None)
+    if src is None:
+        raise FileNotFoundError(
+            "no --data given and no ../shared/data/g1_lafan1_unitree to prepare it from; pass --data FOLDER of "
+            "labelled .npz motions (e.g. from `textop gen label-takes`)"
+        )
+    labelled = cache / "labelled"
+    if labelled.is_dir() and any(labelled.glob("*.npz")):
+        return labelled
+    raw = cache / "imported"
+    raw.mkdir(parents=True, exist_ok=True)
+    files = []
+    for f in sorted(src.glob("*.csv*")):
+        for name, m in read_motions(f):
+            dst = raw / f"{name}.npz"
+            m.source = m.source or name
+            save_motion(m, dst)
+            files.append(dst)
+    write_labelled_takes(files, labelled)
+    log.info("prepared %d labelled LAFAN1-G1 motions in %s", len(files), labelled)
+    return labelled
+
+
+def load_split(data: Path, val_fraction: float) -> tuple[list[Motion], list[Motion]]:
+    from textop.data.primitives import load_motion_folder, split_by_source
+
+    motions = [m for m in load_motion_folder(data) if m.labels]
+    if not motions:
+        raise ValueError(f"no labelled motions in {data}")
+    return split_by_source(motions, val_fraction)
+
+
+# --- generation ---------------------------------------------------------------------------------------
+def _ci(d: dict) -> dict:
+    return {k: [float(v[0]), float(v[1])] for k, v in d.items()}
+
+
+def generation_section(models: dict, evaluator, val: list[Motion], cfg: ReportConfig) -> dict:
+    from textop.eval.protocols import evaluate_generation
+    from textop.generator.stream import StreamingGenerator
+
+    out = {"methods": {}, "dataset": None, "jerk_curves": {}}
+    for name, model in models.items():
+        t0 = time.perf_counter()
+        gen = StreamingGenerator(model, seed=cfg.seed)
+        res = evaluate_generation(gen, evaluator, val, replications=cfg.replications, seed=cfg.seed,
+                                  max_segments=cfg.max_segments, progress=True)  # fmt: skip
+        out["methods"][name] = {"segment": _ci(res.segment), "transition": _ci(res.transition),
+                                "counts": res.counts, "seconds": round(time.perf_counter() - t0, 1)}  # fmt: skip
+        if out["dataset"] is None:
+            out["dataset"] = {"segment": _ci(res.dataset_segment), "transition": _ci(res.dataset_transition)}
+        if res.jerk_curves:
+            out["jerk_curves"][name] = res.jerk_curves["generated"].tolist()
+            out["jerk_curves"]["Dataset"] = res.jerk_curves["dataset"].tolist()
+            out["j_avg"] = float(res.jerk_curves["j_avg"])
+        log.info("generation %s: %s", name, {k: round(v[0], 3) for k, v in out["methods"][name]["segment"].items()})
+    return out
+
+
+# --- tracking -------------------------------------------------------------------------------------------
+def _category(m: Motion) -> str:
+    texts = [t for _, _, t in m.labels if t != "stand"]
+    return max(set(texts), key=texts.count) if texts else "stand"
+
+
+def dataset_windows(motions: list[Motion], window_s: float, max_windows: int, seed: int) -> list[tuple[str, Motion]]:
+    """Consecutive ``window_s`` windows of every clip, at most ``max_windows`` spread over categories."""
+    from textop.tracker.evaluate import windows
+
+    items = windows([(f"{_category(m)}|{m.source or i}", m) for i, m in enumerate(motions)], window_s,
+                    min_s=window_s * 0.5)  # fmt: skip
+    if len(items) <= max_windows:
+        return items
+    by_cat: dict[str, list] = {}
+    for it in items:
+        by_cat.setdefault(it[0].split("|")[0], []).append(it)
+    rng = np.random.default_rng(seed)
+    picked, cats = [], sorted(by_cat)
+    while len(picked) < max_windows and any(by_cat.values()):
+        for c in cats:
+            if by_cat[c] and len(picked) < max_windows:
+                picked.append(by_cat[c].pop(int(rng.integers(len(by_cat[c])))))
+    return picked
+
+
+def _error_curve(results) -> list[float]:
+    """Mean root-relative link error (mm) per frame over the clips still running."""
+    longest = max(len(p) for _, p, _, _ in results)
+    acc, cnt = np.zeros(longest), np.zeros(longest)
+    for _, p, r, _ in results:
+        d = np.linalg.norm((p - p[:, :1]) - (r - r[:, :1]), axis=-1).mean(axis=1) * 1000.0
+        acc[: len(d)] += d
+        cnt[: len(d)] += 1
+    return (acc / np.maximum(cnt, 1)).tolist()
+
+
+def track(policy, clips: list[tuple[str, Motion]], dr: bool, seed: int) -> tuple[dict, dict, list, list]:
+    """(overall metrics, per-category metrics, error curve, executed qpos per clip)."""
+    from textop.tracker import metrics as TM
+    from textop.tracker.evaluate import run_policy
+
+    results, qpos, _ = run_policy(policy, clips, dr=dr, seed=seed)
+    per = [TM.clip_metrics(p, r, fell) for _, p, r, fell in results]
+    cats: dict[str, list] = {}
+    for (name, *_), c in zip(results, per, strict=True):
+        cats.setdefault(name.split("|")[0], []).append(c)
+    return TM.summarize(per), {k: TM.summarize(v) for k, v in cats.items()}, _error_curve(results), qpos
+
+
+def _summarise_reps(reps: list[dict]) -> dict:
+    return {k: list(M.mean_ci([r[k] for r in reps])) for k in (*TRACK_METRICS, "falls", "clips")}
+
+
+def tracking_dataset_section(policy, motions: list[Motion], cfg: ReportConfig) -> dict:
+    clips = dataset_windows(motions, cfg.window_s, cfg.max_windows, cfg.seed)
+    out = {"windows": len(clips), "window_s": cfg.window_s}
+    for dr in (False, True):
+        reps, cats, curve = [], {}, None
+        for r in range(cfg.replications if dr else 1):  # without DR the rollout is deterministic
+            overall, per_cat, curve_r, _ = track(policy, clips, dr, cfg.seed + r)
+            reps.append(overall)
+            for k, v in per_cat.items():
+                cats.setdefault(k, []).append(v)
+            curve = curve_r if curve is None else curve
+        out["dr_on" if dr else "dr_off"] = {"overall": _summarise_reps(reps),
+                                            "categories": {k: _summarise_reps(v) for k, v in cats.items()},
+                                            "error_curve": curve}  # fmt: skip
+        log.info("tracking dataset DR %s: %s", "on" if dr else "off",
+                 {k: round(v[0], 3) for k, v in out["dr_on" if dr else "dr_off"]["overall"].items()})  # fmt: skip
+    return out
+
+
+def sample_stream(train: list[Motion], seconds: float, rng: np.random.Generator) -> list[tuple[str, float]]:
+    """Texts drawn from the training label spans, each lasting in proportion to its span, totalling ``seconds``."""
+    spans = [(t, (e - s) / m.fps) for m in train for s, e, t in m.labels if e - s >= 25]
+    if not spans:
+        raise ValueError("no label spans of at least 0.5 s in the training motions")
+    picked, total = [], 0.0
+    while total < seconds:
+        t, d = spans[int(rng.integers(len(spans)))]
+        d = float(np.clip(d, 1.0, seconds / 2))
+        if picked and picked[-1][0] == t:
+            continue
+        picked.append((t, d))
+        total += d
+    scale = seconds / total
+    return [(t, d * scale) for t, d in picked]
+
+
+def tracking_generated_section(policy, model, evaluator, train: list[Motion], val: list[Motion],
+                               cfg: ReportConfig) -> dict:  # fmt: skip
+    from textop.eval.protocols import segments
+    from textop.generator.stream import StreamingGenerator, generate_schedule
+    from textop.motion.features import motion_to_features
+
+    real_segs = segments(val)
+    real_emb = evaluator.embed_motions([motion_to_features(s.motion)[0] for s in real_segs])
+    out = {"streams": cfg.streams, "stream_s": cfg.stream_s}
+    for dr in (False, True):
+        reps, quality, curve = [], [], None
+        for r in range(cfg.replications):
+            seed = cfg.seed + r
+            rng = np.random.default_rng(seed)
+            gen = StreamingGenerator(model, seed=seed)
+            clips = []
+            for k in range(cfg.streams):
+                motion, _ = generate_schedule(gen, sample_stream(train, cfg.stream_s, rng))
+                clips.append((f"stream{k}", motion))
+            overall, _, curve_r, qpos = track(policy, clips, dr, seed)
+            reps.append(overall)
+            curve = curve_r if curve is None else curve
+            quality.append(_executed_quality(evaluator, clips, qpos, real_emb, seed))
+        key = "dr_on" if dr else "dr_off"
+        out[key] = {"overall": _summarise_reps(reps), "error_curve": curve,
+                    "quality": {k: list(M.mean_ci([q[k] for q in quality])) for k in quality[0]}}  # fmt: skip
+        log.info("tracking generated DR %s: %s", "on" if dr else "off",
+                 {k: round(v[0], 3) for k, v in out[key]["overall"].items()})  # fmt: skip
+    return out
+
+
+def _executed_quality(evaluator, clips, qpos, real_emb, seed) -> dict:
+    """FID/Diversity/R@k/MM-Dist of what the robot did, cut into each text's span (<= 200 frames)."""
+    from textop.motion.features import motion_to_features
+    from textop.tracker.evaluate import executed_motion
+
+    feats, texts = [], []
+    for (_, ref), q in zip(clips, qpos, strict=True):
+        done = executed_motion(q, ref.fps)
+        for s, e, t in ref.labels:
+            e = min(e, done.num_frames, s + 201)
+            if e - s >= 30:
+                feats.append(motion_to_features(done.slice(s, e))[0])
+                texts.append(t)
+    if len(feats) < 2:
+        return {k: float("nan") for k in GEN_METRICS}
+    emb = evaluator.embed_motions(feats)
+    temb = evaluator.embed_texts(texts)
+    res = {"FID": M.fid(real_emb, emb), "Diversity": M.diversity(emb, seed=seed), "MM-Dist": M.mm_dist(temb, emb)}
+    if len(texts) >= M.R_PRECISION_BATCH:
+        r = M.r_precision(temb, emb, seed=seed)
+        res.update({"R@1": float(r[0]), "R@2": float(r[1]), "R@3": float(r[2])})
+    else:
+        res.update({"R@1": float("nan"), "R@2": float("nan"), "R@3": float("nan")})
+    return res
+
+
+# --- orchestration ----------------------------------------------------------------------------------------
+def _load_models(cfg: ReportConfig) -> dict:
+    from textop.generator.model import MotionGenerator, bundled_model_path
+
+    models = {"Ours": MotionGenerator.load(bundled_model_path() if cfg.generator == "default" else cfg.generator)}
+    for spec in cfg.ablation:
+        name, sep, path = spec.partition("=")
+        if not sep or not name or not path:
+            raise ValueError(f"--ablation expects NAME=MODEL.pt, got {spec!r}")
+        models[name] = MotionGenerator.load(path)
+    return models
+
+
+def run_report(cfg: ReportConfig, argv: list[str] | None = None) -> Path:
+    """Compute every section, write results.json, report.md, report.html and plots into ``cfg.out``."""
+    import torch
+
+    from textop.eval.evaluator import Evaluator
+    from textop.tracker.evaluate import OnnxPolicy, bundled_policy
+
+    torch.set_num_threads(max(1, cfg.threads))
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    t_start = time.perf_counter()
+    data = Path(cfg.data) if cfg.data else prepare_default_data(out / "_data")
+    models = _load_models(cfg)
+    ours = models["Ours"]
+    train, val = load_split(data, ours.config.data.val_fraction)
+    log.info("data %s: %d train / %d validation motions", data, len(train), len(val))
+    evaluator = Evaluator.load(None if cfg.evaluator == "default" else cfg.evaluator)
+    results: dict = {"config": asdict(cfg), "command": _command(argv), "data": str(data),
+                     "train_motions": len(train), "val_motions": len(val)}  # fmt: skip
+    results["generation"] = generation_section(models, evaluator, val, cfg)
+    try:
+        policy_path = bundled_policy() if cfg.policy == "default" else Path(cfg.policy)
+        policy = OnnxPolicy(policy_path)
+    except (FileNotFoundError, ValueError) as e:
+        log.warning("tracking tables skipped: %s", e)
+        results["tracking_note"] = str(e)
+        policy = None
+    if policy is not None:
+        results["policy"] = str(policy_path)
+        results["tracking_dataset"] = tracking_dataset_section(policy, train + val, cfg)
+        results["tracking_generated"] = tracking_generated_section(policy, ours, evaluator, train, val, cfg)
+    results["seconds"] = round(time.perf_counter() - t_start, 1)
+    text = json.dumps(results, indent=1, default=float)
+    atomic_write(out / "results.json", lambda tmp: Path(tmp).write_text(text))
+    write_report(results, out)
+    log.info("report in %s (%.1f min)", out, results["seconds"] / 60)
+    return out / "report.html"
+
+
+def _command(argv) -> str:
+    args = sys.argv[1:] if argv is None else argv
+    return "textop " + " ".join(shlex.quote(a) for a in args)
+
+
+# --- rendering -----------------------------------------------------------------------------------------------
+def _fmt(v, digits: int = 3) -> str:
+    if v is None:
+        return "–"
+    if isinstance(v, (list, tuple)):
+        m, c = v
+        if not np.isfinite(m):
+            return "–"
+        return f"{m:.{digits}f}" + (f" ± {c:.{digits}f}" if np.isfinite(c) else "")
+    return "–" if not np.isfinite(v) else f"{v:.{digits}f}"
+
+
+def _paper(values) -> list[str]:
+    return [f"*{v:.3f}*" for v in values]
+
+
+def tables(results: dict) -> list[tuple[str, list[str], list[list[str]], str]]:
+    """(title, header, rows, caption) of every table; rows in Markdown cell syntax."""
+    out = []
+    g = results["generation"]
+    head = ["Method", *[f"seg {k}" for k in GEN_METRICS], *[f"trans {k}" for k in TRANS_METRICS]]
+    rows = []
+    if g["dataset"]:
+        rows.append(["Dataset (ours, real vs real)", *[_fmt(g["dataset"]["segment"].get(k)) for k in GEN_METRICS],
+                     *[_fmt(g["dataset"]["transition"].get(k)) for k in TRANS_METRICS]])  # fmt: skip
+    for name, res in g["methods"].items():
+        rows.append([name, *[_fmt(res["segment"].get(k)) for k in GEN_METRICS],
+                     *[_fmt(res["transition"].get(k)) for k in TRANS_METRICS]])  # fmt: skip
+    for name, (seg, tr) in PAPER_REPRESENTATION.items():
+        rows.append([f"*paper: {name}*", *_paper(seg), *_paper(tr)])
+    counts = next(iter(g["methods"].values()))["counts"]
+    out.append(("Generation and representation ablation", head, rows,
+                f"Segment protocol on {counts.get('segments')} validation segments (<= 200 frames), transition "
+                f"protocol on {counts.get('transitions')} text switches (±15 frames); mean ± 95 % CI over "
+                f"{results['config']['replications']} seeds. Italic rows: the paper's numbers (its data and "
+                "BABEL evaluator — compare relations such as generated vs real R@3, not values)."))  # fmt: skip
+    if "tracking_dataset" in results:
+        t = results["tracking_dataset"]
+        rows = []
+        for key, label in (("dr_off", "DR off"), ("dr_on", "DR on")):
+            o = t[key]["overall"]
+            rows.append([f"all ({label})", *[_fmt(o[k], 3 if k == "succ" else 1) for k in TRACK_METRICS],
+                         _fmt(o["falls"], 1)])  # fmt: skip
+            for cat, o in sorted(t[key]["categories"].items()):
+                rows.append([f"{cat} ({label})", *[_fmt(o[k], 3 if k == "succ" else 1) for k in TRACK_METRICS],
+                             _fmt(o["falls"], 1)])  # fmt: skip
+        for name, v in PAPER_TRACK_DATASET.items():
+            rows.append([f"*paper: {name}*", *_paper(v), "–"])
+        out.append(("Tracking on dataset motions", ["Motions", *TRACK_HEAD, "falls"], rows,
+                    f"{t['windows']} windows of {t['window_s']:g} s from the labelled motions; errors in mm "
+                    "(E_vel mm/frame, E_acc mm/frame²)."))  # fmt: skip
+    if "tracking_generated" in results:
+        t = results["tracking_generated"]
+        rows = []
+        for key, label in (("dr_off", "DR off"), ("dr_on", "DR on")):
+            o, q = t[key]["overall"], t[key]["quality"]
+            rows.append([f"Ours ({label})", *[_fmt(o[k], 3 if k == "succ" else 1) for k in TRACK_METRICS],
+                         *[_fmt(q.get(k)) for k in GEN_METRICS]])  # fmt: skip
+        for name, (tr, q) in PAPER_TRACK_GENERATED.items():
+            rows.append([f"*paper: {name}*", *_paper(tr), *_paper(q)])
+        out.append(
+            (
+                "Tracking on generated motions",
+                ["Method", *TRACK_HEAD, *GEN_METRICS],
+                rows,
+                f"{t['streams']} text streams of {t['stream_s']:g} s per seed (texts from the training labels, "
+                "durations proportional to their spans); motion quality of the executed motion per text span.",
+            )
+        )
+    return out
+
+
+def plots(results: dict, out: Path) -> list[tuple[str, str]]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    made = []
+    g = results["generation"]
+    names = list(g["methods"])
+    keys = [("segment", "FID"), ("segment", "R@3"), ("segment", "MM-Dist"), ("transition", "PJ"),
+            ("transition", "AUJ")]  # fmt: skip
+    fig, axes = plt.subplots(1, len(keys), figsize=(3.2 * len(keys), 3.2))
+    for ax, (part, k) in zip(axes, keys, strict=True):
+        labels, vals, errs = [], [], []
+        for n in ["Dataset", *names]:
+            src = g["dataset"] if n == "Dataset" else g["methods"][n]
+            v = (src or {}).get(part, {}).get(k)
+            if v is not None and np.isfinite(v[0]):
+                labels.append(n)
+                vals.append(v[0])
+                errs.append(v[1])
+        ax.bar(
+            range(len(vals)),
+            vals,
+            yerr=errs,
+            capsize=3,
+            color=["#888"] + ["C0", "C1", "C2", "C3", "C4"][: len(vals) - 1],
+        )
+        ax.set_xticks(range(len(vals)), labels, rotation=30, ha="right", fontsize=8)
+        ax.set_title(f"{part} {k}", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(out / "generation_bars.png", dpi=110)
+    plt.close(fig)
+    made.append(("generation_bars.png", "Generation metrics per method (bars: mean, whiskers: 95 % CI)."))
+    if g.get("jerk_curves"):
+        fig, ax = plt.subplots(figsize=(6, 3.2))
+        for n, curve in g["jerk_curves"].items():
+            x = np.arange(len(curve)) - len(curve) / 2
+            ax.plot(x, curve, label=n, color="k" if n == "Dataset" else None, lw=2 if n == "Dataset" else 1.2)
+        if "j_avg" in g:
+            ax.axhline(g["j_avg"], ls=":", color="gray", label="dataset jerk level")
+        ax.axvline(0, color="gray", lw=0.5)
+        ax.set_xlabel("frame relative to the text switch")
+        ax.set_ylabel("max joint jerk")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(out / "transition_jerk.png", dpi=110)
+        plt.close(fig)
+        made.append(("transition_jerk.png", "Jerk around text switches: generated vs dataset."))
+    curves = []
+    for sec, label in (("tracking_dataset", "dataset"), ("tracking_generated", "generated")):
+        for key in ("dr_off", "dr_on"):
+            if sec in results:
+                curves.append((f"{label}, {key.replace('_', ' ')}", results[sec][key]["error_curve"]))
+    if curves:
+        fig, ax = plt.subplots(figsize=(6, 3.2))
+        for n, c in curves:
+            ax.plot(np.arange(len(c)) / 50.0, c, label=n)
+        ax.axhline(300, ls=":", color="gray", label="failure threshold (0.3 m)")
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel("root-relative link error (mm)")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(out / "tracking_error.png", dpi=110)
+        plt.close(fig)
+        made.append(("tracking_error.png", "Tracking error over time, mean over the clips still running."))
+    return made
+
+
+def _md_table(head, rows) -> str:
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def _html_cell(c: str) -> str:
+    if c.startswith("*") and c.endswith("*"):
+        return f"<td class='paper'>{html.escape(c.strip('*'))}</td>"
+    return f"<td>{html.escape(c)}</td>"
+
+
+def write_report(results: dict, out: Path) -> None:
+    tabs = tables(results)
+    figs = plots(results, out)
+    intro = (f"Command: `{results['command']}` (seed {results['config']['seed']}, "
+             f"{results['config']['replications']} replications). Data: `{results['data']}` "
+             f"({results['train_motions']} train / {results['val_motions']} validation motions). "
+             f"Wall time {results['seconds'] / 60:.1f} min.")  # fmt: skip
+    note = results.get("tracking_note")
+    md = ["# textop evaluation report", "", intro, ""]
+    if note:
+        md += [f"Tracking tables skipped: {note}", ""]
+    for title, head, rows, caption in tabs:
+        md += [f"## {title}", "", _md_table(head, rows), "", caption, ""]
+    for f, caption in figs:
+        md += [f"![{caption}]({f})", "", caption, ""]
+    atomic_write(out / "report.md", lambda tmp: Path(tmp).write_text("\n".join(md)))
+    body = [f"<h1>textop evaluation report</h1><p>{html.escape(intro)}</p>"]
+    if note:
+        body.append(f"<p class='warn'>Tracking tables skipped: {html.escape(note)}</p>")
+    for title, head, rows, caption in tabs:
+        body.append(f"<h2>{html.escape(title)}</h2><table><tr>" + "".join(f"<th>{html.escape(h)}</th>" for h in head)
+                    + "</tr>" + "".join("<tr>" + "".join(_html_cell(c) for c in r) + "</tr>" for r in rows)
+                    + f"</table><p class='cap'>{html.escape(caption)}</p>")  # fmt: skip
+    for f, caption in figs:
+        body.append(f"<figure><img src='{f}' alt='{html.escape(caption)}'><figcaption>{html.escape(caption)}"
+                    "</figcaption></figure>")  # fmt: skip
+    style = ("body{font-family:sans-serif;max-width:1400px;margin:2em auto;color:#222}table{border-collapse:collapse;"
+             "font-size:13px}td,th{border:1px solid #ccc;padding:3px 6px;text-align:right}td:first-child,th:first-child"
+             "{text-align:left}td.paper{color:#777;font-style:italic}.cap{color:#555;font-size:13px}"
+             "img{max-width:100%}.warn{color:#a40}")  # fmt: skip
+    page = f"<!doctype html><meta charset='utf-8'><title>textop report</title><style>{style}</style>" + "".join(body)
+    atomic_write(out / "report.html", lambda tmp: Path(tmp).write_text(page))
