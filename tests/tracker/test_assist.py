@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import torch
 
 from textop.tracker.config import EnvConfig, preset
@@ -43,13 +44,14 @@ def test_assist_holds_up_a_robot_that_does_nothing(make_env):
     assert heights[0.0] < 0.5 < heights[1.0]
 
 
-def test_assist_curriculum_fades_raises_and_switches_off(make_env):
+def test_assist_curriculum_fades_holds_and_switches_off(make_env):
     env = make_env(1)
     ac = env.cfg.assist
-    ac.enabled, env.assist = True, 1.0
-    long_ep, short_ep = env.max_episode_length * 0.9, env.max_episode_length * 0.1
-    assert env.update_assist(long_ep) == ac.rate
-    assert env.update_assist(short_ep) == 1.0  # back up, never above the start
-    env.assist = ac.off_below * 1.001
-    assert env.update_assist(long_ep) == 0.0
+    ac.enabled, env.assist, ac.decay_iterations = True, 1.0, 10
+    long_ep, short_ep = env.max_episode_length * 0.9, env.max_episode_length * ac.hold_below * 0.5
+    assert env.update_assist(long_ep) == pytest.approx(0.9)
+    assert env.update_assist(short_ep) == pytest.approx(0.9)  # held while the policy catches up
+    for _ in range(20):
+        env.update_assist(long_ep)
+    assert env.assist == 0.0
     assert env.update_assist(short_ep) == 0.0  # off for good

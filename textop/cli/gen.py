@@ -5,6 +5,7 @@ from __future__ import annotations
 import logging
 
 log = logging.getLogger("textop.gen")
+REPRESENTATION_NAMES = ("ours", "beyondmimic", "humanml3d", "robotmdm")  # textop.motion.representations
 
 
 def register(sub) -> None:
@@ -18,6 +19,9 @@ def register(sub) -> None:
     tr.add_argument("--resume", action="store_true", help="continue from OUT/checkpoints/last.pt")
     tr.add_argument("--threads", type=int, default=None, help="torch threads per process")
     tr.add_argument("--seed", type=int, default=None)
+    tr.add_argument("--representation", default=None, choices=REPRESENTATION_NAMES,
+                    help="per-frame motion feature for a new run (default: ours, the 69-d TextOp feature; the "
+                    "others are the paper's baselines); stored in the run config, so --resume keeps it")  # fmt: skip
     tr.add_argument("--steps", type=int, default=None, help="stop after this many steps (then --resume)")
     tr.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="override a config value, e.g. train.batch_size=32 (repeatable); with --resume it "
@@ -60,6 +64,8 @@ def cmd_train(args) -> int:
     cfg = get_preset(args.preset)
     if args.seed is not None:
         cfg.train.seed = args.seed
+    if args.representation is not None:  # an override, so --resume refuses a different one
+        args.set = [*args.set, f"data.representation={args.representation}"]
     try:
         apply_overrides(cfg, args.set)
     except ValueError as e:

@@ -1,7 +1,8 @@
 """Training samples of consecutive overlapping motion primitives (2 history + 8 future frames each).
 
 A sample is a window of ``history + future * num_primitives`` feature frames (34 for the paper's
-N_prim = 4); primitive k covers window frames [8k, 8k + 10): history [8k, 8k + 2), future
+N_prim = 4) of the configured representation (``textop.motion.representations``; our 69-d feature by
+default); primitive k covers window frames [8k, 8k + 10): history [8k, 8k + 2), future
 [8k + 2, 8k + 10). Each primitive carries the text of the label covering most of its future
 frames ('' where none: the null condition of classifier-free guidance).
 """
@@ -18,9 +19,10 @@ from pathlib import Path
 
 import numpy as np
 
-from textop.motion.features import FEATURE_DIM, FeatureStats, motion_to_features
+from textop.motion.features import FeatureStats
 from textop.motion.mirror import mirror_motion
 from textop.motion.motion import Motion, MotionError, atomic_write, load_motion
+from textop.motion.representations import get_representation
 
 log = logging.getLogger(__name__)
 
@@ -33,6 +35,7 @@ class PrimitiveConfig:
     stride: int = 4  # feature frames between the starts of consecutive samples
     mirror: bool = True
     val_fraction: float = 0.1
+    representation: str = "ours"  # per-frame feature: ours, beyondmimic, humanml3d, robotmdm
 
     @property
     def window(self) -> int:
@@ -76,6 +79,7 @@ class PrimitiveDataset:
 
     def __init__(self, motions: Sequence[Motion], config: PrimitiveConfig | None = None):
         self.config = cfg = config or PrimitiveConfig()
+        self.representation = rep = get_representation(cfg.representation)
         clips = list(motions)
         if cfg.mirror:
             clips += [mirror_motion(m) for m in motions]
@@ -86,7 +90,7 @@ class PrimitiveDataset:
         for motion in clips:
             if motion.num_frames - 1 < cfg.window:
                 continue
-            feats, _ = motion_to_features(motion)
+            feats = rep.encode(motion)
             c = len(self.clip_features)
             self.clip_features.append(feats.astype(np.float32))
             self.clip_sources.append(motion.source)
@@ -117,11 +121,19 @@ class PrimitiveDataset:
         }
 
     def all_features(self) -> np.ndarray:
-        return np.concatenate(self.clip_features) if self.clip_features else np.zeros((0, FEATURE_DIM))
+        return np.concatenate(self.clip_features) if self.clip_features else np.zeros((0, self.representation.dim))
 
     def stats(self, std_floor: float | None = None) -> FeatureStats:
-        """Normalisation statistics over every feature frame of this dataset (compute on train only)."""
-        return FeatureStats.compute(self.all_features(), std_floor)
+        """Normalisation statistics over every feature frame of this dataset (compute on train only).
+
+        Window-relative representations (beyondmimic) are measured as the model sees them: over
+        primitives (history + future frames, every ``future`` frames) each rebased to its first frame."""
+        rep = self.representation
+        if not rep.window_relative:
+            return FeatureStats.compute(self.all_features(), std_floor)
+        n, step = self.config.history + self.config.future, self.config.future
+        wins = [rep.rebase(f[s : s + n]) for f in self.clip_features for s in range(0, len(f) - n + 1, step)]
+        return FeatureStats.compute(np.concatenate(wins) if wins else np.zeros((0, rep.dim)), std_floor)
 
     def summary(self) -> dict:
         frames = sum(len(f) + 1 for f in self.clip_features)

@@ -57,6 +57,11 @@ def plot_curves(rows: list[dict], keys: list[str], path: Path, title: str, size=
     return path
 
 
+def _rep_note(model) -> str:
+    rep = model.representation
+    return "69-d TextOp features" if rep.name == "ours" else f"{rep.dim}-d {rep.name} representation"
+
+
 def write_card(run: Path, out_dir: Path, data_note: str) -> Path:
     """Curves + README.md for a finished run into ``out_dir`` (beside the bundled model.pt)."""
     run, out_dir = Path(run), Path(out_dir)
@@ -75,7 +80,7 @@ def write_card(run: Path, out_dir: Path, data_note: str) -> Path:
     lines = [
         "# textop default motion generator (`cpu` preset)",
         "",
-        "VAE + latent diffusion text-to-motion generator for the Unitree G1 (69-d TextOp features, 50 Hz,",
+        f"VAE + latent diffusion text-to-motion generator for the Unitree G1 ({_rep_note(model)}, 50 Hz,",
         "2 history + 8 future frames per primitive). Trained with `textop gen train --preset cpu`.",
         "",
         "## Data",

@@ -22,7 +22,8 @@ log = logging.getLogger(__name__)
 
 
 class PrimitiveSampler(nn.Module):
-    """(history_n (1,H,69), text (1,D), noises (K,1,L,Z), cfg (1,)) -> future_n (1,F,69)."""
+    """(history_n (1,H,D), text (1,T), noises (K,1,L,Z), cfg (1,)) -> future_n (1,F,D); D = the representation's
+    width (69 for ours)."""
 
     def __init__(self, model: MotionGenerator):
         super().__init__()
@@ -37,7 +38,7 @@ class PrimitiveSampler(nn.Module):
 def _dummy(model: MotionGenerator):
     c = model.config
     return (
-        torch.zeros(1, c.data.history, 69),
+        torch.zeros(1, c.data.history, model.representation.dim),
         torch.zeros(1, c.denoiser.text_dim),
         torch.zeros(c.diffusion.steps, 1, c.vae.latent_tokens, c.vae.latent_dim),
         torch.tensor([c.diffusion.cfg_scale]),

@@ -1,4 +1,8 @@
-"""``MotionGenerator``: VAE + denoiser + feature statistics + config, saved as one inference file."""
+"""``MotionGenerator``: VAE + denoiser + feature statistics + config, saved as one inference file.
+
+The per-frame representation is ``config.data.representation`` (files without it: ``ours``); it fixes
+the feature width of the networks and of the statistics.
+"""
 
 from __future__ import annotations
 
@@ -13,6 +17,7 @@ from textop.generator.config import GeneratorConfig
 from textop.generator.diffusion import Schedule
 from textop.generator.models import Denoiser, MotionVAE
 from textop.motion.features import FeatureStats
+from textop.motion.representations import get_representation
 
 MODEL_FORMAT = 1
 
@@ -26,10 +31,12 @@ class MotionGenerator(nn.Module):
         super().__init__()
         self.config = config
         d = config.data
-        self.vae = MotionVAE(config.vae, d.history, d.future)
-        self.denoiser = Denoiser(config.denoiser, config.vae.latent_dim, config.vae.latent_tokens, d.history)
-        mean = np.zeros(69) if stats is None else stats.mean
-        std = np.ones(69) if stats is None else stats.std
+        self.representation = rep = get_representation(d.representation)
+        self.vae = MotionVAE(config.vae, d.history, d.future, feat_dim=rep.dim)
+        self.denoiser = Denoiser(config.denoiser, config.vae.latent_dim, config.vae.latent_tokens, d.history,
+                                 feat_dim=rep.dim)  # fmt: skip
+        mean = np.zeros(rep.dim) if stats is None else stats.mean
+        std = np.ones(rep.dim) if stats is None else stats.std
         self.register_buffer("feat_mean", torch.as_tensor(mean, dtype=torch.float32))
         self.register_buffer("feat_std", torch.as_tensor(std, dtype=torch.float32))
         self.schedule = Schedule.from_config(config.diffusion)

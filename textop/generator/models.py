@@ -2,7 +2,8 @@
 
 Own small post-norm transformer layer (plain matmul attention) instead of nn.TransformerEncoderLayer:
 its fused CPU fast path is not exportable to ONNX and costs more than it saves on 5-12 tokens.
-All modules take batch-first tensors of NORMALISED features.
+All modules take batch-first tensors of NORMALISED features, ``feat_dim`` wide (69 for our representation,
+the width of ``textop.motion.representations`` for the baselines).
 """
 
 from __future__ import annotations
@@ -78,28 +79,28 @@ class MotionVAE(nn.Module):
     """Encoder: [mu, logvar tokens] + (history + future) frames -> N(mu, exp(logvar)) over latent tokens.
     Decoder: [z tokens] + history frames + future queries -> future frames (normalised features)."""
 
-    def __init__(self, cfg: VAEConfig, history: int = 2, future: int = 8):
+    def __init__(self, cfg: VAEConfig, history: int = 2, future: int = 8, feat_dim: int = FEATURE_DIM):
         super().__init__()
-        self.cfg, self.history, self.future = cfg, history, future
+        self.cfg, self.history, self.future, self.feat_dim = cfg, history, future, feat_dim
         d, n_lat = cfg.net.d_model, cfg.latent_tokens
-        self.frame_in = nn.Linear(FEATURE_DIM, d)
+        self.frame_in = nn.Linear(feat_dim, d)
         self.dist_tokens = nn.Parameter(torch.randn(2 * n_lat, d) * 0.02)
         self.enc_pos = nn.Parameter(torch.empty(2 * n_lat + history + future, d).uniform_(-0.1, 0.1))
         self.encoder = SkipTransformer(cfg.net)
         self.to_mu = nn.Linear(d, cfg.latent_dim)
         self.to_logvar = nn.Linear(d, cfg.latent_dim)
         self.z_in = nn.Linear(cfg.latent_dim, d)
-        self.hist_in = nn.Linear(FEATURE_DIM, d)
+        self.hist_in = nn.Linear(feat_dim, d)
         self.queries = nn.Parameter(torch.zeros(future, d))
         self.dec_pos = nn.Parameter(torch.empty(n_lat + history + future, d).uniform_(-0.1, 0.1))
         self.decoder = SkipTransformer(cfg.net)
-        self.frame_out = nn.Linear(d, FEATURE_DIM)
+        self.frame_out = nn.Linear(d, feat_dim)
         for m in (self.encoder, self.decoder):
             _xavier(m)
         self.register_buffer("latent_std", torch.ones(()))  # set after VAE training; the LDM sees z / std
 
     def encode(self, frames):
-        """frames (B, H+F, 69) -> mu, logvar (B, L, latent_dim)."""
+        """frames (B, H+F, D) -> mu, logvar (B, L, latent_dim)."""
         b, n_lat = frames.shape[0], self.cfg.latent_tokens
         x = torch.cat([self.dist_tokens.expand(b, -1, -1), self.frame_in(frames)], dim=1) + self.enc_pos
         h = self.encoder(x)
@@ -108,7 +109,7 @@ class MotionVAE(nn.Module):
         return mu, logvar
 
     def decode(self, history, z):
-        """history (B, H, 69), z (B, L, latent_dim) -> future (B, F, 69)."""
+        """history (B, H, D), z (B, L, latent_dim) -> future (B, F, D)."""
         b = history.shape[0]
         x = torch.cat([self.z_in(z), self.hist_in(history), self.queries.expand(b, -1, -1)], dim=1)
         h = self.decoder(x + self.dec_pos)
@@ -127,13 +128,14 @@ class Denoiser(nn.Module):
     """Tokens [timestep, text, history frames, noisy latent(s)] + sinusoidal positions -> z0 from the
     latent tokens. Timesteps k are 1..K."""
 
-    def __init__(self, cfg: DenoiserConfig, latent_dim: int, latent_tokens: int = 1, history: int = 2):
+    def __init__(self, cfg: DenoiserConfig, latent_dim: int, latent_tokens: int = 1, history: int = 2,
+                 feat_dim: int = FEATURE_DIM):  # fmt: skip
         super().__init__()
         self.cfg, self.latent_dim, self.latent_tokens = cfg, latent_dim, latent_tokens
         d = cfg.net.d_model
         self.t_mlp = nn.Sequential(nn.Linear(d, d), nn.SiLU(), nn.Linear(d, d))
         self.text_in = nn.Linear(cfg.text_dim, d)
-        self.hist_in = nn.Linear(FEATURE_DIM, d)
+        self.hist_in = nn.Linear(feat_dim, d)
         self.z_in = nn.Linear(latent_dim, d)
         self.register_buffer("pos", sinusoidal(torch.arange(2 + history + latent_tokens), d), persistent=False)
         self.layers = nn.ModuleList(
@@ -143,7 +145,7 @@ class Denoiser(nn.Module):
         _xavier(self)
 
     def forward(self, z_k, k, history, text):
-        """z_k (B, L, latent), k (B,) ints in 1..K, history (B, H, 69), text (B, text_dim)."""
+        """z_k (B, L, latent), k (B,) ints in 1..K, history (B, H, D), text (B, text_dim)."""
         d = self.cfg.net.d_model
         t = self.t_mlp(sinusoidal(k, d))[:, None]
         x = torch.cat([t, self.text_in(text)[:, None], self.hist_in(history), self.z_in(z_k)], dim=1) + self.pos

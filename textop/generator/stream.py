@@ -4,6 +4,12 @@ State between steps: the last 2 generated feature frames (the next history) and 
 pose (xy, yaw) of the next frame to generate, so global position integrates across primitives and
 the text can change at any step without touching the history. Joint angles of the decoded motion
 are clamped to the G1's hard limits (a safety net: the features themselves are left as generated).
+
+Features are in the model's representation (``model.representation``, ours by default). For a
+window-relative one (beyondmimic) the history is rebased to its own first frame, the future comes out
+in that frame too, so the state is instead the world pose of the history's first frame and each
+primitive is decoded together with its history; its joint angles come from IK, warm-started at the
+previous primitive's last frame.
 """
 
 from __future__ import annotations
@@ -22,10 +28,12 @@ from textop.motion.features import DPOS, DYAW, decode, motion_to_features
 from textop.motion.motion import Motion, MotionError
 from textop.robot import DEFAULT_DOF_POS, DEFAULT_ROOT_HEIGHT, joint_limits
 
+_OURS = "ours"
+
 
 @dataclass
 class Primitive:
-    features: np.ndarray  # (8, 69) raw (denormalised) features
+    features: np.ndarray  # (8, D) raw (denormalised) features of the model's representation
     motion: Motion  # the 8 frames, world frame
     ms: float  # wall time of this step (text lookup + sampling + decode)
 
@@ -49,6 +57,7 @@ class StreamingGenerator:
     def __init__(self, model: MotionGenerator, seed: int = 0, cfg_scale: float | None = None,
                  backend: str = "torch", text_encoder=None, onnx_path=None, threads: int | None = None):  # fmt: skip
         self.model = model.eval()
+        self.rep = model.representation
         cfg = model.config
         self.history_len, self.future_len = cfg.data.history, cfg.data.future
         self.cfg_scale = cfg.diffusion.cfg_scale if cfg_scale is None else float(cfg_scale)
@@ -81,25 +90,39 @@ class StreamingGenerator:
         self.frame = 0
         self.gen = torch.Generator().manual_seed(self.seed if seed is None else seed)
         rest = self.model.meta.get("rest_history") if initial is None else None
+        self.dof_guess = DEFAULT_DOF_POS.copy()  # IK warm start (representations without joint angles)
+        h = self.history_len
         if rest is not None:
-            self.history = np.asarray(rest, dtype=np.float32)[-self.history_len :]
-            self.next_pos = np.array([0.0, 0.0, float(self.history[-1, 10])])
+            self.history = np.asarray(rest, dtype=np.float32)[-h:]
+            if self.rep.name == _OURS:
+                self.next_pos = np.array([0.0, 0.0, float(self.history[-1, 10])])
+            else:
+                self.history = self.rep.rebase(self.history).astype(np.float32)
+                self.next_pos = np.array([0.0, 0.0, float(self.rep.root_height(self.history)[-1])])
             self.next_yaw = 0.0
             return
-        m = default_pose_motion(self.history_len + 1) if initial is None else initial
-        if m.num_frames < self.history_len + 1:
-            raise MotionError(f"initial motion needs >= {self.history_len + 1} frames, got {m.num_frames}")
+        m = default_pose_motion(h + 1) if initial is None else initial
+        if m.num_frames < h + 1:
+            raise MotionError(f"initial motion needs >= {h + 1} frames, got {m.num_frames}")
         if abs(m.fps - 50.0) > 1e-6:
             raise MotionError(f"initial motion must be 50 Hz, got {m.fps}")
-        feats, _ = motion_to_features(m.slice(m.num_frames - self.history_len - 1, m.num_frames))
-        self.history = feats[-self.history_len :].astype(np.float32)
+        tail = m.slice(m.num_frames - h - 1, m.num_frames)
+        if self.rep.name == _OURS:
+            feats, _ = motion_to_features(tail)
+        else:
+            feats = self.rep.rebase(self.rep.encode(tail))
+        self.history = feats[-h:].astype(np.float32)
         self.next_pos = m.root_pos[-1].copy()
         self.next_yaw = float(quat_to_euler(m.root_quat[-1])[2])
+        self.dof_guess = m.dof_pos[-1].copy()
+        if self.rep.window_relative:  # the state is the pose of the history's first frame
+            self.next_pos = m.root_pos[-h - 1].copy()
+            self.next_yaw = float(quat_to_euler(m.root_quat[-h - 1])[2])
 
     # ---------------------------------------------------------------- sampling
     @torch.inference_mode()
     def sample_features(self, history_raw: np.ndarray, text_emb: np.ndarray, noises: torch.Tensor) -> np.ndarray:
-        """Normalised model call: raw history (H, 69) + embedding (D,) -> raw future (F, 69)."""
+        """Normalised model call: raw history (H, D) + embedding (E,) -> raw future (F, D)."""
         m = self.model
         hist = m.normalize(torch.from_numpy(history_raw)[None])
         if self._session is not None:
@@ -113,18 +136,41 @@ class StreamingGenerator:
         emb = self.text_encoder.encode([text])[0]
         noises = torch.randn((self._sched.steps, *self._noise_shape), generator=self.gen)
         fut = self.sample_features(self.history, emb, noises).astype(np.float64)
-        pos, quat, dof, contacts = decode(fut, self.next_pos, np.asarray(self.next_yaw))
-        dof = np.clip(dof, self._limits[:, 0], self._limits[:, 1])
-        last_yaw = self.next_yaw + float(fut[:-1, DYAW].sum())
-        self.next_pos = pos[-1] + rotate_z(np.asarray(last_yaw), fut[-1, DPOS])
-        self.next_pos[2] = pos[-1, 2]
-        self.next_yaw = last_yaw + float(fut[-1, DYAW][0])
-        self.history = fut[-self.history_len :].astype(np.float32)
+        if self.rep.name == _OURS:
+            pos, quat, dof, contacts = decode(fut, self.next_pos, np.asarray(self.next_yaw))
+            dof = np.clip(dof, self._limits[:, 0], self._limits[:, 1])
+            last_yaw = self.next_yaw + float(fut[:-1, DYAW].sum())
+            self.next_pos = pos[-1] + rotate_z(np.asarray(last_yaw), fut[-1, DPOS])
+            self.next_pos[2] = pos[-1, 2]
+            self.next_yaw = last_yaw + float(fut[-1, DYAW][0])
+            self.history = fut[-self.history_len :].astype(np.float32)
+        else:
+            pos, quat, dof, contacts = self._decode_other(fut)
         labels = [(0, len(pos), text.strip())] if text.strip() else []
-        contacts = (contacts > 0.5).astype(np.float64)
+        contacts = None if contacts is None else (contacts > 0.5).astype(np.float64)
         motion = Motion(50.0, pos, quat, dof, contacts, labels=labels, source="textop.generator")
         self.frame += len(pos)
         return Primitive(fut, motion, (time.perf_counter() - t0) * 1e3)
+
+    def _decode_other(self, fut):
+        """Decode a primitive of a baseline representation and advance the state (see the module doc)."""
+        rep, h = self.rep, self.history_len
+        if rep.window_relative:
+            full = np.concatenate([self.history.astype(np.float64), fut])
+            d = rep.decode_arrays(full, self.next_pos, np.asarray(self.next_yaw), dof_guess=self.dof_guess)
+            pos, quat, dof = d.root_pos[h:], d.root_quat[h:], d.dof_pos[h:]
+            contacts = None if d.contacts is None else d.contacts[h:]
+            self.next_pos = pos[-h].copy()
+            self.next_yaw = float(quat_to_euler(quat[-h])[2])
+            self.history = rep.rebase(fut[-h:]).astype(np.float32)
+        else:
+            d = rep.decode_arrays(fut, self.next_pos, np.asarray(self.next_yaw), dof_guess=self.dof_guess)
+            pos, quat, dof, contacts = d.root_pos, d.root_quat, d.dof_pos, d.contacts
+            self.next_pos, self.next_yaw = rep.next_pose(fut, d, self.next_yaw)
+            self.history = fut[-h:].astype(np.float32)
+        dof = np.clip(dof, self._limits[:, 0], self._limits[:, 1])
+        self.dof_guess = dof[-1].copy()
+        return pos, quat, dof, None if contacts is None else np.asarray(contacts)
 
 
 def sample_future(model: MotionGenerator, hist_n, text, noises, cfg_scale: float):
@@ -144,12 +190,17 @@ def sample_future(model: MotionGenerator, hist_n, text, noises, cfg_scale: float
 
 
 def rest_history(dataset, text: str = "stand", history: int = 2) -> list | None:
-    """Raw feature frames of the middle of the first ``text`` span of a PrimitiveDataset (None if none)."""
+    """Raw feature frames of the middle of the first ``text`` span of a PrimitiveDataset (None if none);
+    rebased to their first frame for window-relative representations."""
+    rep = getattr(dataset, "representation", None)
     for feats, labels in zip(dataset.clip_features, dataset.clip_labels, strict=True):
         for s, e, t in labels:
             if t == text and e - s > history + 2:
                 mid = (s + e) // 2
-                return feats[mid : mid + history].tolist()
+                frames = feats[mid : mid + history]
+                if rep is not None and rep.window_relative:
+                    frames = rep.rebase(frames)
+                return frames.tolist()
     return None
 
 

@@ -5,6 +5,10 @@ Every random draw (batches, rollout masks, diffusion steps and noise, text dropo
 seeded ``torch.Generator`` per process; it, the global torch RNG (dropout), the model and the
 optimizer go into each checkpoint, so ``resume`` continues exactly where the checkpoint was taken.
 Multi-process via ``torchrun`` (DDP; gloo on CPU): each rank draws its own share of the batch.
+
+The per-frame representation is ``config.data.representation``. For window-relative ones
+(beyondmimic: root pose relative to the window's first frame) every primitive's (history + future)
+is rebased to its first frame before normalising, and a rolled-out history is rebased the same way.
 """
 
 from __future__ import annotations
@@ -57,7 +61,7 @@ class TextTable:
 
 
 class Batcher:
-    """Random windows (B, window, 69) raw + text indices (B, N_prim) from a PrimitiveDataset."""
+    """Random windows (B, window, D) raw + text indices (B, N_prim) from a PrimitiveDataset."""
 
     def __init__(self, dataset, table: TextTable):
         self.ds = dataset
@@ -87,6 +91,24 @@ def _windows(x, k: int, history: int, future: int):
     return x[:, s : s + history], x[:, s + history : s + history + future]
 
 
+def _primitive(gen: MotionGenerator, windows, x, k: int, d):
+    """Normalised (history, future) of primitive k; window-relative representations rebase it first."""
+    rep = gen.representation
+    if not rep.window_relative:
+        return _windows(x, k, d.history, d.future)
+    s = k * d.future
+    w = gen.normalize(rep.rebase(windows[:, s : s + d.history + d.future]))
+    return w[:, : d.history], w[:, d.history :]
+
+
+def _next_history(gen: MotionGenerator, pred, history: int):
+    """The last frames of a prediction as the next primitive's (normalised, detached) history."""
+    prev = pred[:, -history:].detach()
+    if gen.representation.window_relative:
+        prev = gen.normalize(gen.representation.rebase(gen.denormalize(prev)))
+    return prev
+
+
 class VAEObjective(nn.Module):
     """Loss over N_prim consecutive primitives; history of primitive k>0 is, where ``rollout[:, k]``,
     the last frames the VAE reconstructed for primitive k-1 (detached)."""
@@ -104,14 +126,14 @@ class VAEObjective(nn.Module):
         terms: dict[str, torch.Tensor] = {}
         prev = None
         for k in range(d.num_primitives):
-            hist, fut = _windows(x, k, d.history, d.future)
+            hist, fut = _primitive(self.g, windows, x, k, d)
             if prev is not None:
                 m = rollout[:, k, None, None]
                 hist = torch.where(m, prev, hist)
             mu, logvar = self.vae.encode(torch.cat([hist, fut], 1))
             z = mu + torch.exp(0.5 * logvar) * eps[:, k]
             pred = self.vae.decode(hist, z)
-            prev = pred[:, -d.history :].detach()
+            prev = _next_history(self.g, pred, d.history)
             parts = {"rec": huber(pred, fut), "kl": kl_loss(mu, logvar)}
             _accumulate(terms, parts, self.geo, self.g, hist, pred, fut, d)
         total = w.rec * terms["rec"] + w.kl * terms["kl"] + self.geo.total(terms)
@@ -135,7 +157,7 @@ class LDMObjective(nn.Module):
         terms: dict[str, torch.Tensor] = {}
         prev = None
         for k in range(d.num_primitives):
-            hist, fut = _windows(x, k, d.history, d.future)
+            hist, fut = _primitive(self.g, windows, x, k, d)
             if prev is not None:
                 hist = torch.where(rollout[:, k, None, None], prev, hist)
             with torch.no_grad():
@@ -143,7 +165,7 @@ class LDMObjective(nn.Module):
             zk = q_sample(sched, z0, k_steps[:, k], noise[:, k])
             z0_hat = self.denoiser(zk, k_steps[:, k], hist, text[:, k])
             pred = vae.decode(hist, z0_hat * vae.latent_std)
-            prev = pred[:, -d.history :].detach()
+            prev = _next_history(self.g, pred, d.history)
             parts = {"simple": huber(z0_hat, z0), "rec": huber(pred, fut)}
             _accumulate(terms, parts, self.geo, self.g, hist, pred, fut, d)
         total = w.simple * terms["simple"] + w.rec * terms["rec"] + self.geo.total(terms)
@@ -194,6 +216,12 @@ class Trainer:
         elif self.ckpt_path.is_file():
             raise TrainError(f"{self.out} already has a checkpoint: pass --resume or choose another --out")
         self.config = cfg = config
+        from textop.motion.representations import get_representation
+
+        try:
+            self.representation = get_representation(cfg.data.representation)
+        except ValueError as e:
+            raise TrainError(str(e)) from None
         if cfg.train.batch_size % self.world:
             raise TrainError(f"batch {cfg.train.batch_size} not divisible by {self.world} processes")
         self.local_batch = cfg.train.batch_size // self.world
@@ -221,7 +249,8 @@ class Trainer:
                 f"text encoder {cfg.text_encoder!r} gives {self.table.emb.shape[1]}-d embeddings, "
                 f"config expects text_dim={cfg.denoiser.text_dim}"
             )
-        self.geo = GeometricLoss(cfg.loss, fps=50.0)
+        self.geo = GeometricLoss(cfg.loss, fps=50.0, representation=self.representation)
+        log.info("representation %s (%d-d)", self.representation.name, self.representation.dim)
         self.gen = torch.Generator().manual_seed(cfg.train.seed * 1000 + self.rank)
         self.stage, self.step = "vae", 0
         self.opt = None
@@ -360,7 +389,7 @@ class Trainer:
         d = self.config.data
         self.model.eval()
         x = self.model.normalize(windows)
-        hist, fut = _windows(x, 0, d.history, d.future)
+        hist, fut = _primitive(self.model, windows, x, 0, d)
         vae = self.model.vae
         mu, _ = vae.encode(torch.cat([hist, fut], 1))
         out = {}
@@ -376,10 +405,11 @@ class Trainer:
             out["val_simple_kmax"] = float(huber(z0_hat, z0))
             pred = vae.decode(hist, z0_hat * vae.latent_std)
         raw_p, raw_g = self.model.denormalize(pred), self.model.denormalize(fut)
-        from textop.motion.features import DOF
+        dof = self.model.representation.dof_slice
 
         out["val_rec"] = float(huber(pred, fut))
-        out["val_dof_mae_rad"] = float((raw_p[..., DOF] - raw_g[..., DOF]).abs().mean())
+        if dof is not None:  # beyondmimic has no joint angles
+            out["val_dof_mae_rad"] = float((raw_p[..., dof] - raw_g[..., dof]).abs().mean())
         return out
 
     @torch.no_grad()
@@ -392,7 +422,7 @@ class Trainer:
         for _ in range(batches):
             windows, _ = self.train_b.sample(min(256, self.config.train.batch_size), g)
             x = self.model.normalize(windows)
-            hist, fut = _windows(x, 0, d.history, d.future)
+            hist, fut = _primitive(self.model, windows, x, 0, d)
             mus.append(self.model.vae.encode(torch.cat([hist, fut], 1))[0])
         std = torch.cat(mus).std()
         if self.world > 1:

@@ -112,7 +112,8 @@ class FeatureStats:
 
     @classmethod
     def compute(cls, features: np.ndarray, std_floor: float | None = None) -> FeatureStats:
-        x = np.asarray(features, dtype=np.float64).reshape(-1, FEATURE_DIM)
+        x = np.asarray(features, dtype=np.float64)
+        x = x.reshape(-1, x.shape[-1])  # any representation's width (69 for ours)
         floor = cls.STD_FLOOR if std_floor is None else std_floor
         return cls(x.mean(axis=0), np.maximum(x.std(axis=0), floor))
 

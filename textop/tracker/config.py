@@ -139,9 +139,9 @@ class AssistConfig:
 
     On two CPU cores PPO sees ~1e7 samples, not the paper's 1e10; unassisted, every episode ends in a
     fall within ~0.7 s and the policy learns almost nothing about tracking. Supported, it learns the
-    motions first and balance as the support fades: a mean episode length above ``lower_above`` of
-    the maximum lowers the factor by ``rate``, below ``raise_below`` raises it back, and under
-    ``off_below`` the assist is switched off for good.
+    motions first and balance as the support fades: linearly to zero over ``decay_iterations``,
+    pausing while the mean episode is shorter than ``hold_below`` of the maximum (the policy has to
+    catch up first); under ``off_below`` it is switched off for good.
     """
 
     enabled: bool = False
@@ -150,9 +150,8 @@ class AssistConfig:
     kd_pelvis: float = 200.0  # N s/m
     kp_torso: float = 1000.0  # N/m, horizontal only
     kd_torso: float = 100.0  # N s/m
-    lower_above: float = 0.5
-    raise_below: float = 0.2
-    rate: float = 0.99
+    decay_iterations: int = 1500
+    hold_below: float = 0.1
     off_below: float = 0.02
 
 

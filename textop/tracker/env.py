@@ -194,15 +194,12 @@ class TrackingEnv:
         return self.assist * xfrc
 
     def update_assist(self, mean_episode_length: float) -> float:
-        """One curriculum step from the recent mean episode length (steps); returns the new factor."""
+        """One curriculum step (per PPO iteration) from the recent mean episode length; returns the factor."""
         ac = self.cfg.assist
         if self.assist <= 0.0:
             return 0.0
-        frac = mean_episode_length / self.max_episode_length
-        if frac > ac.lower_above:
-            self.assist *= ac.rate
-        elif frac < ac.raise_below:
-            self.assist = min(ac.start, self.assist / ac.rate)
+        if mean_episode_length / self.max_episode_length >= ac.hold_below:
+            self.assist = max(0.0, self.assist - ac.start / max(1, ac.decay_iterations))
         if self.assist < ac.off_below:
             self.assist = 0.0
         return self.assist
