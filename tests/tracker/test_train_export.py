@@ -100,6 +100,29 @@ def test_eval_runs_onnx_policy(tiny_run, tmp_path, motion_dir):
         evaluate(tmp_path / "missing.onnx", [motion_dir])
 
 
+def test_bundle_writes_policy_curves_and_card(tiny_run, tmp_path, motion_dir):
+    from textop.cli.main import main
+    from textop.tracker.evaluate import OnnxPolicy
+
+    report = tmp_path / "walk_dr_on.json"
+    assert main(["track", "eval", "--policy", str(_export(tiny_run, tmp_path)), "--motions", str(motion_dir),
+                 "--dr", "on", "--out", str(report)]) == 0  # fmt: skip
+    out = tmp_path / "bundle"
+    assert main(["track", "bundle", str(tiny_run), "--out", str(out), "--eval", str(report),
+                 "--data-note", "synthetic test clips"]) == 0  # fmt: skip
+    assert OnnxPolicy(out / "policy.onnx").obs_dim == 431
+    assert (out / "curves.png").stat().st_size > 0
+    card = (out / "MODEL_CARD.md").read_text()
+    assert "synthetic test clips" in card and "walk_dr_on (DR on)" in card and "samples" in card
+    assert main(["track", "bundle", str(tmp_path / "no-run"), "--out", str(out)]) == 1
+
+
+def _export(run, tmp_path):
+    from textop.tracker.export import export_onnx
+
+    return export_onnx(run, tmp_path / "p.onnx")
+
+
 def test_filter_preset_and_privileged_export(tmp_path, motion_dir):
     """The filtering tracker: privileged 557-d actor, relaxed terminations; filter writes its tables."""
     import csv

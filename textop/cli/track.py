@@ -45,6 +45,12 @@ def register(sub) -> None:
     cu.add_argument("--out", required=True, help="curves.png")
     cu.set_defaults(func=cmd_curves)
 
+    bd = tsub.add_parser("bundle", help="export a run into textop/assets/tracker with curves and a model card")
+    bd.add_argument("run", help="run folder")
+    bd.add_argument("--out", default=None, help="folder (default: the package's bundled-policy folder)")
+    bd.add_argument("--eval", nargs="*", default=[], help="report.json files from `textop track eval` for the card")
+    bd.add_argument("--data-note", default="", help="what the motions are, their source and license")
+    bd.set_defaults(func=cmd_bundle)
     ev = tsub.add_parser("eval", help="run an ONNX policy in MuJoCo on motions; paper's tracking metrics")
     ev.add_argument("--policy", default="default", help="policy.onnx, or 'default' for the bundled policy")
     ev.add_argument("--motions", nargs="+", default=None, help="motion files or directories")
@@ -90,6 +96,19 @@ def cmd_export(args) -> int:
         log.error("%s", e)
         return 1
     log.info("wrote %s", out)
+    return 0
+
+
+def cmd_bundle(args) -> int:
+    from textop.tracker.card import bundle
+    from textop.tracker.evaluate import ASSET_DIR
+
+    try:
+        card = bundle(args.run, args.out or ASSET_DIR, [Path(p) for p in args.eval], args.data_note)
+    except (FileNotFoundError, ValueError) as e:
+        log.error("%s", e)
+        return 1
+    log.info("bundled %s", card.parent / "policy.onnx")
     return 0
 
 

@@ -370,7 +370,7 @@ def _ik_tables():
     return fk, body_of_dof, moves
 
 
-def solve_ik(root_pos, root_quat, targets, dof_guess=None, iters: int = 100, tol: float = 1e-5, reg: float = 1e-8):
+def solve_ik(root_pos, root_quat, targets, dof_guess=None, iters: int = 30, tol: float = 1e-5, reg: float = 1e-8):
     """Joint angles (T, 29) whose FK puts the 29 links at ``targets`` (T, 29, 3) for the given root poses.
 
     Levenberg-Marquardt on all frames at once (per-frame damping) with the analytic hinge Jacobian

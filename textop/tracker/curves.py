@@ -8,7 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-PANELS = (("reward", "reward / step"), ("ep_len", "episode length (steps)"), ("success", "episode success"))
+PANELS = (("reward", "reward / step"), ("ep_len", "episode length (steps)"), ("success", "episode success"),
+          ("assist", "training assist factor"))  # fmt: skip
 
 
 def read_metrics(run: str | os.PathLike) -> list[dict]:
@@ -38,14 +39,16 @@ def plot_curves(run: str | os.PathLike, out: str | os.PathLike, width: int = 120
 
     rows = read_metrics(run)
     x = np.array([r["steps"] for r in rows], dtype=float)
-    img = Image.new("RGB", (width, panel_h * len(PANELS)), "white")
+    panels = [(k, t) for k, t in PANELS if any(k in r for r in rows)]  # runs without an assist: 3 panels
+    img = Image.new("RGB", (width, panel_h * len(panels)), "white")
     draw = ImageDraw.Draw(img)
     left, right, top, bottom = 80, 20, 30, 35
-    for p, (key, title) in enumerate(PANELS):
+    for p, (key, title) in enumerate(panels):
         y = np.array([r.get(key, np.nan) for r in rows], dtype=float)
         y0 = p * panel_h
         x_lo, x_hi = float(x.min()), float(max(x.max(), x.min() + 1))
-        lo, hi = float(np.nanmin(y)), float(np.nanmax(y))
+        known = y[np.isfinite(y)]
+        lo, hi = float(known.min()), float(known.max())
         if hi - lo < 1e-12:
             lo, hi = lo - 0.5, hi + 0.5
         w, h = width - left - right, panel_h - top - bottom
@@ -54,7 +57,7 @@ def plot_curves(run: str | os.PathLike, out: str | os.PathLike, width: int = 120
             return (left + (xv - x_lo) / (x_hi - x_lo) * w, y0 + top + (1 - (yv - lo) / (hi - lo)) * h)
 
         draw.rectangle([left, y0 + top, left + w, y0 + top + h], outline="black")
-        draw.text((left, y0 + 8), f"{title}   (last {y[-1]:.4g})", fill="black")
+        draw.text((left, y0 + 8), f"{title}   (last {known[-1]:.4g})", fill="black")
         for frac in (0.0, 0.5, 1.0):
             v = lo + frac * (hi - lo)
             draw.text((5, pt(x_lo, v)[1] - 6), f"{v:.3g}", fill="gray")
