@@ -64,10 +64,17 @@ def transitions(motions, half: int = TRANSITION_HALF, min_span: int = 30) -> lis
     return out
 
 
+HISTORY_FRAMES = 2
+
+
 def _generate(generator, initial: Motion, schedule: list[tuple[str, int]], seed: int) -> Motion:
-    """Reset on the real start, then step each (text, frames) — frames rounded up to primitives."""
-    generator.reset(initial.slice(0, 3), seed=seed)
-    parts = [initial.slice(0, 3)]
+    """Reset on the real start, then step each (text, frames) — frames rounded up to primitives.
+
+    The reset reads frames 0..2 (two history features reach frame 2) and the first primitive starts
+    at frame 2 itself, so the result is real frames 0, 1 followed by the generated ones.
+    """
+    generator.reset(initial.slice(0, HISTORY_FRAMES + 1), seed=seed)
+    parts = [initial.slice(0, HISTORY_FRAMES)]
     for text, frames in schedule:
         n = 0
         while n < frames:
@@ -137,7 +144,7 @@ def evaluate_generation(generator, evaluator, val_motions, replications: int = 3
     curves = []
     for r in range(replications):
         s = seed + r
-        gen = [_generate(generator, x.motion, [(x.text, x.motion.num_frames - 3)], s * 100003 + i)
+        gen = [_generate(generator, x.motion, [(x.text, x.motion.num_frames - HISTORY_FRAMES)], s * 100003 + i)
                for i, x in enumerate(tqdm(segs, desc=f"segments rep {r}", disable=not progress))]  # fmt: skip
         gen_emb = evaluator.embed_motions([motion_to_features(g.slice(0, min(g.num_frames, 201)))[0] for g in gen])
         seg_reps.append(_text_motion_scores(evaluator, real_seg, gen_emb, seg_texts, s))
@@ -147,9 +154,9 @@ def evaluate_generation(generator, evaluator, val_motions, replications: int = 3
         if trans:
             windows = []
             for i, t in enumerate(tqdm(trans, desc=f"transitions rep {r}", disable=not progress)):
-                g = _generate(generator, t.first, [(t.text_a, t.first.num_frames - 3), (t.text_b, TRANSITION_HALF)],
-                              s * 100003 + i)  # fmt: skip
-                switch = 3 + int(np.ceil((t.first.num_frames - 3) / 8)) * 8
+                frames_a = t.first.num_frames - HISTORY_FRAMES
+                g = _generate(generator, t.first, [(t.text_a, frames_a), (t.text_b, TRANSITION_HALF)], s * 100003 + i)
+                switch = HISTORY_FRAMES + int(np.ceil(frames_a / generator.future_len)) * generator.future_len
                 windows.append(g.slice(switch - TRANSITION_HALF, switch + TRANSITION_HALF))
             pos = _body_positions(windows)
             emb = evaluator.embed_motions([motion_to_features(w)[0] for w in windows])
