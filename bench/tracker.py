@@ -87,11 +87,26 @@ def bench_env(num_envs: int, steps: int, threads: int) -> None:
     print(f"  TrackingEnv, all terms on     {env_rate:8.0f} policy steps/s  = {env_rate / limit:5.1%} of limit")
 
 
+def _ort_ms(path: str, x: np.ndarray, threads: int, reps: int) -> tuple[float, np.ndarray]:
+    import onnxruntime as ort
+
+    opts = ort.SessionOptions()
+    opts.intra_op_num_threads = threads
+    sess = ort.InferenceSession(path, opts, providers=["CPUExecutionProvider"])
+    feed = {"obs": x}
+    for _ in range(50):
+        out = sess.run(None, feed)[0]
+    t0 = time.perf_counter()
+    for _ in range(reps):
+        sess.run(None, feed)
+    return (time.perf_counter() - t0) / reps, out
+
+
 def bench_policy(reps: int = 2000) -> None:
     import os
     import tempfile
 
-    import onnxruntime as ort
+    from onnxruntime.quantization import QuantType, quantize_dynamic
 
     from textop.tracker.config import preset
 
@@ -106,6 +121,8 @@ def bench_policy(reps: int = 2000) -> None:
         with tempfile.TemporaryDirectory() as tmp:
             path = os.path.join(tmp, "p.onnx")
             torch.onnx.export(net, (x,), path, input_names=["obs"], output_names=["actions"], dynamo=False)
+            path8 = os.path.join(tmp, "p8.onnx")
+            quantize_dynamic(path, path8, weight_type=QuantType.QInt8)
             for threads in (1, 2):
                 torch.set_num_threads(threads)
                 with torch.inference_mode():
@@ -115,18 +132,12 @@ def bench_policy(reps: int = 2000) -> None:
                     for _ in range(reps):
                         net(x)
                     t_torch = (time.perf_counter() - t0) / reps
-                opts = ort.SessionOptions()
-                opts.intra_op_num_threads = threads
-                sess = ort.InferenceSession(path, opts, providers=["CPUExecutionProvider"])
-                feed = {"obs": x.numpy()}
-                for _ in range(50):
-                    sess.run(None, feed)
-                t0 = time.perf_counter()
-                for _ in range(reps):
-                    sess.run(None, feed)
-                t_ort = (time.perf_counter() - t0) / reps
+                t_ort, out = _ort_ms(path, x.numpy(), threads, reps)
+                t_int8, out8 = _ort_ms(path8, x.numpy(), threads, reps)
+                err = float(np.abs(out8 - out).max())
                 print(f"  policy {name:5s} {hidden}, {threads} thread(s): torch {t_torch * 1e3:.3f} ms, "
-                      f"ONNX Runtime {t_ort * 1e3:.3f} ms per step")  # fmt: skip
+                      f"ONNX Runtime {t_ort * 1e3:.3f} ms, int8 {t_int8 * 1e3:.3f} ms per step "
+                      f"(int8 max |action err| {err:.4f})")  # fmt: skip
 
 
 def main() -> None:

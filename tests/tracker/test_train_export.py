@@ -82,6 +82,12 @@ def test_onnx_export_parity_and_metadata(tiny_run, tmp_path):
     assert len(meta["joint_stiffness"].split(",")) == 29 and meta["observation_dim"] == "431"
     assert sum(map(int, meta["observation_dims"].split(","))) == 431
     assert meta["anchor_body_name"] == "pelvis" and len(meta["body_names"].split(",")) == 14
+    assert meta["precision"] == "fp32"
+    q = export_onnx(tiny_run, tmp_path / "int8" / "policy.onnx", int8=True)
+    assert sorted(p.name for p in q.parent.iterdir()) == ["policy.onnx"]
+    assert read_metadata(q)["precision"] == "int8" and read_metadata(q)["joint_names"] == meta["joint_names"]
+    got8 = ort.InferenceSession(str(q)).run(None, {"obs": x.numpy()})[0]
+    assert np.abs(got8 - ref).max() < 0.05 * max(1.0, np.abs(ref).max())
 
 
 def test_eval_runs_onnx_policy(tiny_run, tmp_path, motion_dir):

@@ -29,6 +29,7 @@ def register(sub) -> None:
     ex = tsub.add_parser("export", help="export a run's policy to one self-contained ONNX file")
     ex.add_argument("run", help="run folder or checkpoint .pt")
     ex.add_argument("--out", required=True, help="policy.onnx")
+    ex.add_argument("--int8", action="store_true", help="dynamically quantised weights (for the paper-size MLP)")
     ex.set_defaults(func=cmd_export)
 
     fl = tsub.add_parser("filter", help="drop motions a privileged tracker cannot follow (the paper's filtering)")
@@ -91,7 +92,7 @@ def cmd_export(args) -> int:
     from textop.tracker.export import export_onnx
 
     try:
-        out = export_onnx(args.run, args.out)
+        out = export_onnx(args.run, args.out, int8=args.int8)
     except FileNotFoundError as e:
         log.error("%s", e)
         return 1

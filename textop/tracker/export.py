@@ -72,7 +72,10 @@ def policy_metadata(cfg, run_path: str = "") -> dict[str, str]:
     }
 
 
-def export_module(module: nn.Module, obs_dim: int, out: str | os.PathLike, metadata: dict[str, str]) -> Path:
+def export_module(module: nn.Module, obs_dim: int, out: str | os.PathLike, metadata: dict[str, str],
+                  int8: bool = False) -> Path:  # fmt: skip
+    """One self-contained ONNX file; ``int8``: weights dynamically quantised (4x smaller, ~4x faster
+    for the paper-size MLP on a CPU, actions within a few mrad of fp32: see bench/tracker.py)."""
     import onnx
 
     from textop.motion.motion import atomic_write
@@ -89,15 +92,25 @@ def export_module(module: nn.Module, obs_dim: int, out: str | os.PathLike, metad
             module, (torch.zeros(1, obs_dim),), str(tmp), input_names=["obs"], output_names=["actions"],
             dynamic_axes={"obs": {0: "batch"}, "actions": {0: "batch"}}, opset_version=17, dynamo=False,
         )  # fmt: skip
+        if int8:
+            from onnxruntime.quantization import QuantType, quantize_dynamic
+
+            fp32 = Path(str(tmp) + ".fp32.onnx")
+            Path(tmp).rename(fp32)
+            try:
+                quantize_dynamic(str(fp32), str(tmp), weight_type=QuantType.QInt8)
+            finally:
+                fp32.unlink(missing_ok=True)
         model = onnx.load(str(tmp))  # weights are inline (< 2 GB): one self-contained file
-        for k, v in metadata.items():
+        del model.metadata_props[:]
+        for k, v in {**metadata, "precision": "int8" if int8 else "fp32"}.items():
             model.metadata_props.add(key=k, value=v)
         onnx.save(model, str(tmp))
 
     return atomic_write(out, write)
 
 
-def export_onnx(run: str | os.PathLike, out: str | os.PathLike) -> Path:
+def export_onnx(run: str | os.PathLike, out: str | os.PathLike, int8: bool = False) -> Path:
     """Export the last checkpoint of a run folder (or a given .pt) to ``out``."""
     from textop.tracker.train import load_policy
 
@@ -105,7 +118,7 @@ def export_onnx(run: str | os.PathLike, out: str | os.PathLike) -> Path:
     from textop.tracker.env import obs_layout
 
     lay = obs_layout(cfg.env.obs.future_steps, privileged_actor=cfg.env.obs.privileged_actor)
-    return export_module(NormalizedPolicy(actor), lay.actor_dim, out, policy_metadata(cfg, str(run)))
+    return export_module(NormalizedPolicy(actor), lay.actor_dim, out, policy_metadata(cfg, str(run)), int8=int8)
 
 
 def read_metadata(path: str | os.PathLike) -> dict[str, str]:
