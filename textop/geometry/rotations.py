@@ -59,14 +59,22 @@ def quat_normalize(q: Array) -> Array:
     return q / xp.linalg.norm(q, axis=-1, keepdims=True)
 
 
+def _cross(xp, a: Array, b: Array) -> Array:
+    """a x b over the last axis; spelled out because np.cross costs ~70 us per call on small arrays
+    (the 50 Hz runtime calls it a dozen times per step)."""
+    ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
+    bx, by, bz = b[..., 0], b[..., 1], b[..., 2]
+    return _stack(xp, [ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx])
+
+
 def quat_rotate(q: Array, v: Array) -> Array:
     """Rotate vectors v by unit quaternions q (broadcasting over leading dims)."""
     xp = array_namespace(q)
     w = q[..., :1]
     u = q[..., 1:]
     u, v = _broadcast(xp, u, v)
-    t = 2.0 * xp.linalg.cross(u, v)
-    return v + w * t + xp.linalg.cross(u, t)
+    t = 2.0 * _cross(xp, u, v)
+    return v + w * t + _cross(xp, u, t)
 
 
 def quat_rotate_inverse(q: Array, v: Array) -> Array:
