@@ -16,7 +16,9 @@ from textop.runtime.buffer import RefWindow
 
 
 def bundled_policy_path() -> Path:
-    return Path(__file__).resolve().parents[1] / "assets" / "tracker" / "policy.onnx"
+    from textop.tracker.evaluate import ASSET_DIR
+
+    return ASSET_DIR / "policy.onnx"
 
 
 class TrackerController:
