@@ -116,6 +116,9 @@ def test_stream_sampling_follows_label_spans():
         stream = sample_stream([m], 20.0, rng)
         assert abs(sum(d for _, d in stream) - 20.0) < 1e-9
         assert all(a[0] != b[0] for a, b in zip(stream, stream[1:], strict=False))  # no text twice in a row
+    one = synthetic_motion(300)
+    one.labels = [(0, 300, "walk")]
+    assert {t for t, _ in sample_stream([one], 20.0, rng)} == {"walk"}  # a single text may repeat
     with pytest.raises(ValueError, match="label spans"):
         sample_stream([synthetic_motion(60)], 20.0, rng)
 

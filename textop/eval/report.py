@@ -215,11 +215,12 @@ def sample_stream(train: list[Motion], seconds: float, rng: np.random.Generator)
     spans = [(t, (e - s) / m.fps) for m in train for s, e, t in m.labels if e - s >= 25]
     if not spans:
         raise ValueError("no label spans of at least 0.5 s in the training motions")
+    texts = {t for t, _ in spans}
     picked, total = [], 0.0
     while total < seconds:
         t, d = spans[int(rng.integers(len(spans)))]
         d = float(np.clip(d, 1.0, seconds / 2))
-        if picked and picked[-1][0] == t:
+        if picked and picked[-1][0] == t and len(texts) > 1:
             continue
         picked.append((t, d))
         total += d
@@ -235,26 +236,24 @@ def tracking_generated_section(policy, model, evaluator, train: list[Motion], va
 
     real_segs = segments(val)
     real_emb = evaluator.embed_motions([motion_to_features(s.motion)[0] for s in real_segs])
+    runs: dict[str, dict[str, list]] = {k: {"reps": [], "quality": [], "curves": []} for k in ("dr_off", "dr_on")}
+    for r in range(cfg.replications):
+        seed = cfg.seed + r
+        rng = np.random.default_rng(seed)
+        gen = StreamingGenerator(model, seed=seed)
+        clips = [(f"stream{k}", generate_schedule(gen, sample_stream(train, cfg.stream_s, rng))[0])
+                 for k in range(cfg.streams)]  # fmt: skip
+        for key, dr in (("dr_off", False), ("dr_on", True)):
+            overall, _, curve, qpos = track(policy, clips, dr, seed)
+            runs[key]["reps"].append(overall)
+            runs[key]["curves"].append(curve)
+            runs[key]["quality"].append(_executed_quality(evaluator, clips, qpos, real_emb, seed))
     out = {"streams": cfg.streams, "stream_s": cfg.stream_s}
-    for dr in (False, True):
-        reps, quality, curve = [], [], None
-        for r in range(cfg.replications):
-            seed = cfg.seed + r
-            rng = np.random.default_rng(seed)
-            gen = StreamingGenerator(model, seed=seed)
-            clips = []
-            for k in range(cfg.streams):
-                motion, _ = generate_schedule(gen, sample_stream(train, cfg.stream_s, rng))
-                clips.append((f"stream{k}", motion))
-            overall, _, curve_r, qpos = track(policy, clips, dr, seed)
-            reps.append(overall)
-            curve = curve_r if curve is None else curve
-            quality.append(_executed_quality(evaluator, clips, qpos, real_emb, seed))
-        key = "dr_on" if dr else "dr_off"
-        out[key] = {"overall": _summarise_reps(reps), "error_curve": curve,
+    for key, run in runs.items():
+        quality = run["quality"]
+        out[key] = {"overall": _summarise_reps(run["reps"]), "error_curve": run["curves"][0],
                     "quality": {k: list(M.mean_ci([q[k] for q in quality])) for k in quality[0]}}  # fmt: skip
-        log.info("tracking generated DR %s: %s", "on" if dr else "off",
-                 {k: round(v[0], 3) for k, v in out[key]["overall"].items()})  # fmt: skip
+        log.info("tracking generated %s: %s", key, {k: round(v[0], 3) for k, v in out[key]["overall"].items()})
     return out
 
 
