@@ -51,6 +51,10 @@ PAPER_TRACK_DATASET = {"TextOp-M+G (SnapMoGen)": [0.814, 394.705, 79.057, 0.892,
                        "TextOp-M (SnapMoGen)": [0.823, 340.145, 74.761, 0.960, 4.020]}  # fmt: skip
 
 
+# Outside the report folder, so a report can be shared without copies of the (licensed) motion data.
+DEFAULT_DATA_CACHE = Path("data") / "eval_lafan"
+
+
 @dataclass
 class ReportConfig:
     out: str
@@ -307,7 +311,7 @@ def run_report(cfg: ReportConfig, argv: list[str] | None = None) -> Path:
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()
-    data = Path(cfg.data) if cfg.data else prepare_default_data(out / "_data")
+    data = Path(cfg.data) if cfg.data else prepare_default_data(DEFAULT_DATA_CACHE)
     models = _load_models(cfg)
     ours = models["Ours"]
     train, val = load_split(data, ours.config.data.val_fraction)
