@@ -60,6 +60,22 @@ def test_checkpoint_and_resume(tiny_run, motion_dir):
     assert not torch.allclose(second["actor_state_dict"]["obs_normalizer._mean"], torch.tensor(0.0))
 
 
+def test_init_starts_a_new_run_from_another_runs_weights(tiny_run, tmp_path, motion_dir):
+    from textop.tracker.train import RunDir, train
+
+    src = RunDir(tiny_run).latest()
+    out = train(motion_dir, tmp_path / "ft", _tiny_cfg(), iterations=1, progress=False, init=src)
+    new, old = torch.load(out, weights_only=False), torch.load(src, weights_only=False)
+    assert new["iter"] == 0 and new["stats"]["steps"] == 8 * 4  # its own counters
+    other_seed = _tiny_cfg()
+    other_seed.seed = 1
+    fresh = torch.load(train(motion_dir, tmp_path / "fresh", other_seed, iterations=1, progress=False),
+                       weights_only=False)  # fmt: skip
+    w = next(k for k in old["actor_state_dict"] if k.endswith("weight"))
+    moved = (new["actor_state_dict"][w] - old["actor_state_dict"][w]).abs().max()
+    assert moved < 0.5 * (fresh["actor_state_dict"][w] - old["actor_state_dict"][w]).abs().max()
+
+
 def test_onnx_export_parity_and_metadata(tiny_run, tmp_path):
     import onnxruntime as ort
     from tensordict import TensorDict

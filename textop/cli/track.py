@@ -24,6 +24,7 @@ def register(sub) -> None:
     tr.add_argument("--threads", type=int, default=None, help="torch threads (default: preset)")
     tr.add_argument("--device", default=None, help="PPO device, e.g. cuda (envs stay on CPU MuJoCo); torchrun ok")
     tr.add_argument("--no-progress", action="store_true", help="no progress bar (log files)")
+    tr.add_argument("--init", default=None, help="start a new run from this checkpoint .pt (fine-tuning)")
     tr.set_defaults(func=cmd_train)
 
     ex = tsub.add_parser("export", help="export a run's policy to one self-contained ONNX file")
@@ -80,7 +81,7 @@ def cmd_train(args) -> int:
             cfg.device = args.device
     try:
         ckpt = train(args.motions, args.out, cfg, resume=args.resume, iterations=args.iterations,
-                     progress=not args.no_progress)  # fmt: skip
+                     progress=not args.no_progress, init=args.init)  # fmt: skip
     except (FileExistsError, FileNotFoundError, ValueError) as e:
         log.error("%s", e)
         return 1

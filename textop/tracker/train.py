@@ -209,8 +209,13 @@ class _StopFlag:
 
 
 def train(motions, out: str | os.PathLike, cfg: TrainConfig | None = None, resume: bool = False,
-          iterations: int | None = None, progress: bool = True) -> Path:  # fmt: skip
-    """Train (or resume) a tracker run; returns the last checkpoint path."""
+          iterations: int | None = None, progress: bool = True,
+          init: str | os.PathLike | None = None) -> Path:  # fmt: skip
+    """Train (or resume) a tracker run; returns the last checkpoint path.
+
+    ``init``: a new run starts from another run's checkpoint (actor, critic, normalisers; fresh optimiser,
+    sampler and counters) — fine-tuning on other motions or another curriculum stage.
+    """
     from torch.utils.tensorboard import SummaryWriter
     from tqdm import tqdm
 
@@ -249,6 +254,11 @@ def train(motions, out: str | os.PathLike, cfg: TrainConfig | None = None, resum
         start_it, stats = state["iter"] + 1, state["stats"]
         log.info("resumed %s at iteration %d (%d samples, %.1f h)", ckpt, start_it, stats["steps"],
                  stats["wall_s"] / 3600)  # fmt: skip
+    if init is not None and ckpt is None:
+        src = torch.load(init, weights_only=False, map_location=device)
+        alg.actor.load_state_dict(src["actor_state_dict"])
+        alg.critic.load_state_dict(src["critic_state_dict"])
+        log.info("initialised from %s (iteration %d of its run)", init, src.get("iter", -1))
     if multi:
         alg.broadcast_parameters()
         _sync_normalizers(alg)
@@ -257,7 +267,7 @@ def train(motions, out: str | os.PathLike, cfg: TrainConfig | None = None, resum
     metrics = open(run.path / "metrics.jsonl", "a") if main_rank else open(os.devnull, "w")
     window = {k: deque(maxlen=200) for k in ("return", "length", "success")}
     obs = env.get_observations()
-    if ckpt is None:
+    if ckpt is None and init is None:
         obs = warm_up_normalizers(alg, env, cfg.ppo.steps_per_env)
     alg.train_mode()
     bar = tqdm(range(start_it, total), initial=start_it, total=total, disable=not (progress and main_rank),
