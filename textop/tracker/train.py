@@ -120,12 +120,10 @@ def update_normalizers(alg, observations: list) -> None:
 
 
 def warm_up_normalizers(alg, env: TrackingEnv, steps: int):
-    """Fill the observation statistics from one rollout of the initial policy before the first update.
-
-    Otherwise the first rollout runs on raw observations (values up to tens of rad/s) and the first
-    PPO step moves the policy so far (KL ~0.5) that the adaptive schedule drives the learning rate to
-    its 1e-5 floor, where it stays.
-    """
+    """Fill the observation statistics from one rollout of the initial policy before the first update,
+    so the first rollout and update already see normalised inputs instead of raw ones (joint velocities
+    of tens of rad/s). (The 1e-5 learning-rate floor of the old runs came from the adaptive KL schedule
+    with small batches, not from this: the cpu preset uses a fixed rate.)"""
     seen = []
     with torch.inference_mode():
         obs = env.get_observations()
