@@ -77,8 +77,8 @@ class ReportConfig:
 def prepare_default_data(cache: Path) -> Path:
     """Labelled LAFAN1-G1 takes (as the bundled generator was trained), imported once into ``cache``."""
     from textop.generator.prep import write_labelled_takes
-    from textop.motion.io import read_motions
-    from textop.motion.motion import save_motion
+    from textop.motion.io import import_motions
+    from textop.motion.motion import MotionError
 
     here = Path.cwd().resolve()
     candidates = [p / "shared" / "data" / "g1_lafan1_unitree" for p in (here, *here.parents)]
@@ -91,15 +91,10 @@ def prepare_default_data(cache: Path) -> Path:
     labelled = cache / "labelled"
     if labelled.is_dir() and any(labelled.glob("*.npz")):
         return labelled
-    raw = cache / "imported"
-    raw.mkdir(parents=True, exist_ok=True)
-    files = []
-    for f in sorted(src.glob("*.csv*")):
-        for name, m in read_motions(f):
-            dst = raw / f"{name}.npz"
-            m.source = m.source or name
-            save_motion(m, dst)
-            files.append(dst)
+    imported = import_motions([src], cache / "imported", progress=False)
+    if imported.errors:
+        raise MotionError("; ".join(imported.errors))
+    files = imported.written
     write_labelled_takes(files, labelled)
     log.info("prepared %d labelled LAFAN1-G1 motions in %s", len(files), labelled)
     return labelled
@@ -360,6 +355,10 @@ def _paper(values) -> list[str]:
     return [f"*{v:.3f}*" for v in values]
 
 
+def _track_cells(o: dict) -> list[str]:
+    return [_fmt(o[k], 3 if k == "succ" else 1) for k in TRACK_METRICS]
+
+
 def tables(results: dict) -> list[tuple[str, list[str], list[list[str]], str]]:
     """(title, header, rows, caption) of every table; rows in Markdown cell syntax."""
     out = []
@@ -384,12 +383,8 @@ def tables(results: dict) -> list[tuple[str, list[str], list[list[str]], str]]:
         t = results["tracking_dataset"]
         rows = []
         for key, label in (("dr_off", "DR off"), ("dr_on", "DR on")):
-            o = t[key]["overall"]
-            rows.append([f"all ({label})", *[_fmt(o[k], 3 if k == "succ" else 1) for k in TRACK_METRICS],
-                         _fmt(o["falls"], 1)])  # fmt: skip
-            for cat, o in sorted(t[key]["categories"].items()):
-                rows.append([f"{cat} ({label})", *[_fmt(o[k], 3 if k == "succ" else 1) for k in TRACK_METRICS],
-                             _fmt(o["falls"], 1)])  # fmt: skip
+            for cat, o in [("all", t[key]["overall"]), *sorted(t[key]["categories"].items())]:
+                rows.append([f"{cat} ({label})", *_track_cells(o), _fmt(o["falls"], 1)])
         for name, v in PAPER_TRACK_DATASET.items():
             rows.append([f"*paper: {name}*", *_paper(v), "–"])
         out.append(("Tracking on dataset motions", ["Motions", *TRACK_HEAD, "falls"], rows,
@@ -400,8 +395,7 @@ def tables(results: dict) -> list[tuple[str, list[str], list[list[str]], str]]:
         rows = []
         for key, label in (("dr_off", "DR off"), ("dr_on", "DR on")):
             o, q = t[key]["overall"], t[key]["quality"]
-            rows.append([f"Ours ({label})", *[_fmt(o[k], 3 if k == "succ" else 1) for k in TRACK_METRICS],
-                         *[_fmt(q.get(k)) for k in GEN_METRICS]])  # fmt: skip
+            rows.append([f"Ours ({label})", *_track_cells(o), *[_fmt(q.get(k)) for k in GEN_METRICS]])
         for name, (tr, q) in PAPER_TRACK_GENERATED.items():
             rows.append([f"*paper: {name}*", *_paper(tr), *_paper(q)])
         out.append(
@@ -423,6 +417,13 @@ def plots(results: dict, out: Path) -> list[tuple[str, str]]:
     import matplotlib.pyplot as plt
 
     made = []
+
+    def save(fig, name: str, caption: str) -> None:
+        fig.tight_layout()
+        fig.savefig(out / name, dpi=110)
+        plt.close(fig)
+        made.append((name, caption))
+
     g = results["generation"]
     names = list(g["methods"])
     keys = [("segment", "FID"), ("segment", "R@3"), ("segment", "MM-Dist"), ("transition", "PJ"),
@@ -446,10 +447,7 @@ def plots(results: dict, out: Path) -> list[tuple[str, str]]:
         )
         ax.set_xticks(range(len(vals)), labels, rotation=30, ha="right", fontsize=8)
         ax.set_title(f"{part} {k}", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(out / "generation_bars.png", dpi=110)
-    plt.close(fig)
-    made.append(("generation_bars.png", "Generation metrics per method (bars: mean, whiskers: 95 % CI)."))
+    save(fig, "generation_bars.png", "Generation metrics per method (bars: mean, whiskers: 95 % CI).")
     if g.get("jerk_curves"):
         fig, ax = plt.subplots(figsize=(6, 3.2))
         for n, curve in g["jerk_curves"].items():
@@ -461,10 +459,7 @@ def plots(results: dict, out: Path) -> list[tuple[str, str]]:
         ax.set_xlabel("frame relative to the text switch")
         ax.set_ylabel("max joint jerk")
         ax.legend(fontsize=8)
-        fig.tight_layout()
-        fig.savefig(out / "transition_jerk.png", dpi=110)
-        plt.close(fig)
-        made.append(("transition_jerk.png", "Jerk around text switches: generated vs dataset."))
+        save(fig, "transition_jerk.png", "Jerk around text switches: generated vs dataset.")
     curves = []
     for sec, label in (("tracking_dataset", "dataset"), ("tracking_generated", "generated")):
         for key in ("dr_off", "dr_on"):
@@ -478,10 +473,7 @@ def plots(results: dict, out: Path) -> list[tuple[str, str]]:
         ax.set_xlabel("time (s)")
         ax.set_ylabel("root-relative link error (mm)")
         ax.legend(fontsize=8)
-        fig.tight_layout()
-        fig.savefig(out / "tracking_error.png", dpi=110)
-        plt.close(fig)
-        made.append(("tracking_error.png", "Tracking error over time, mean over the clips still running."))
+        save(fig, "tracking_error.png", "Tracking error over time, mean over the clips still running.")
     return made
 
 
