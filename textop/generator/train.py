@@ -109,16 +109,24 @@ def _next_history(gen: MotionGenerator, pred, history: int):
     return prev
 
 
-class VAEObjective(nn.Module):
+class _Objective(nn.Module):
+    """What both stages hold: the generator (not a submodule: DDP must only see the trained
+    parameters), the geometric loss and the config."""
+
+    def __init__(self, gen: MotionGenerator, geo: GeometricLoss):
+        super().__init__()
+        self.__dict__["g"] = gen
+        self.geo = geo
+        self.cfg = gen.config
+
+
+class VAEObjective(_Objective):
     """Loss over N_prim consecutive primitives; history of primitive k>0 is, where ``rollout[:, k]``,
     the last frames the VAE reconstructed for primitive k-1 (detached)."""
 
     def __init__(self, gen: MotionGenerator, geo: GeometricLoss):
-        super().__init__()
+        super().__init__(gen, geo)
         self.vae = gen.vae
-        self.__dict__["g"] = gen  # not a submodule: DDP must only see the trained parameters
-        self.geo = geo
-        self.cfg = gen.config
 
     def forward(self, windows, rollout, eps):
         d, w = self.cfg.data, self.cfg.loss
@@ -140,15 +148,12 @@ class VAEObjective(nn.Module):
         return total, terms
 
 
-class LDMObjective(nn.Module):
+class LDMObjective(_Objective):
     """Denoiser loss on the frozen VAE: Huber on z0 ('simple'), decoded features ('rec') and FK terms."""
 
     def __init__(self, gen: MotionGenerator, geo: GeometricLoss):
-        super().__init__()
+        super().__init__(gen, geo)
         self.denoiser = gen.denoiser
-        self.__dict__["g"] = gen  # not a submodule: DDP must only see the trained parameters
-        self.geo = geo
-        self.cfg = gen.config
 
     def forward(self, windows, text, k_steps, noise, rollout):
         d, w = self.cfg.data, self.cfg.loss
