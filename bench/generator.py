@@ -11,7 +11,6 @@ Usage: .venv/bin/python bench/generator.py [--reps 50] [--presets cpu paper] [--
 from __future__ import annotations
 
 import argparse
-import logging
 import os
 import tempfile
 import time
@@ -95,11 +94,8 @@ def main() -> None:
         return
 
     import onnxruntime as ort
-    from onnxruntime.quantization import QuantType, quantize_dynamic
 
-    logging.getLogger().setLevel(logging.ERROR)  # quantize_dynamic's pre-processing advice
-
-    from textop.generator.export import OnnxSampler, export_sampler
+    from textop.generator.export import OnnxSampler, export_sampler, quantize_sampler
     from textop.generator.stream import StreamingGenerator, sample_future
     from textop.text.base import TextEncoder
 
@@ -119,8 +115,7 @@ def main() -> None:
         c = model.config
         n_params = sum(p.numel() for p in model.parameters()) / 1e6
         fp32 = export_sampler(model, tmp / f"{preset}.onnx")
-        int8 = tmp / f"{preset}.int8.onnx"
-        quantize_dynamic(str(fp32), str(int8), weight_type=QuantType.QInt8)
+        int8 = quantize_sampler(fp32, tmp / f"{preset}.int8.onnx")
         rng = np.random.default_rng(0)
         hist = torch.from_numpy(rng.standard_normal((1, c.data.history, 69)).astype(np.float32)) * 0.5
         text = torch.full((1, 384), 384**-0.5)

@@ -87,6 +87,24 @@ def test_onnx_matches_torch(model, tmp_path):
         np.testing.assert_allclose(fo, ft, atol=1e-4, rtol=0)
 
 
+def test_int8_sampler_quantises_every_denoiser_step(model, tmp_path):
+    """The unrolled graph reuses the denoiser's weights K times; all K uses must be quantised."""
+    onnx = pytest.importorskip("onnx")
+    pytest.importorskip("onnxruntime")
+    from textop.generator.export import export_sampler, quantize_sampler
+
+    fp32 = export_sampler(model, tmp_path / "s.onnx")
+    int8 = quantize_sampler(fp32, tmp_path / "s8.onnx")
+    graph = onnx.load(str(int8)).graph
+    inits = {i.name for i in graph.initializer}
+    float_weight_matmuls = [n.name for n in graph.node if n.op_type in ("MatMul", "Gemm") and n.input[1] in inits]
+    assert float_weight_matmuls == []
+    assert not any(n.op_type == "Identity" and n.input[0] in inits for n in onnx.load(str(fp32)).graph.node)
+    t, o = _gen(model, seed=5), _gen(model, seed=5, backend="onnx", onnx_path=int8)
+    ft, fo = t.step("walk").features, o.step("walk").features
+    assert np.abs(fo - ft).mean() < 0.1 * np.abs(ft).mean()
+
+
 def test_schedule_parsing_and_generation(model):
     assert parse_schedule("stand:2, walk forward:4,wave left hand:0.5") == [
         ("stand", 2.0), ("walk forward", 4.0), ("wave left hand", 0.5)]  # fmt: skip

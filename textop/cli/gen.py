@@ -43,6 +43,7 @@ def register(sub) -> None:
     ex = gsub.add_parser("export", help="export a model's sampler to ONNX")
     ex.add_argument("--model", default=None, help="model.pt (default: bundled)")
     ex.add_argument("--out", required=True, help="sampler.onnx")
+    ex.add_argument("--int8", action="store_true", help="int8 weights (memory-bound paper-size model: ~4x faster)")
     ex.set_defaults(func=cmd_export)
 
     g = sub.add_parser("generate", help="generate a labelled motion from a text stream")
@@ -149,12 +150,19 @@ def _load_model(path):
 
 
 def cmd_export(args) -> int:
-    from textop.generator.export import export_sampler
+    import tempfile
+    from pathlib import Path
+
+    from textop.generator.export import export_sampler, quantize_sampler
 
     model = _load_model(args.model)
     if model is None:
         return 1
-    export_sampler(model, args.out)
+    if args.int8:
+        with tempfile.TemporaryDirectory() as tmp:
+            quantize_sampler(export_sampler(model, Path(tmp) / "fp32.onnx"), args.out)
+    else:
+        export_sampler(model, args.out)
     log.info("wrote %s", args.out)
     return 0
 

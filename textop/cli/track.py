@@ -24,6 +24,8 @@ def register(sub) -> None:
     tr.add_argument("--threads", type=int, default=None, help="torch threads (default: preset)")
     tr.add_argument("--device", default=None, help="PPO device, e.g. cuda (envs stay on CPU MuJoCo); torchrun ok")
     tr.add_argument("--no-progress", action="store_true", help="no progress bar (log files)")
+    tr.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a config field of a new run, e.g. env.assist.decay_iterations=300")
     tr.add_argument("--init", default=None, help="start a new run from this checkpoint .pt (fine-tuning)")
     tr.set_defaults(func=cmd_train)
 
@@ -66,6 +68,7 @@ def register(sub) -> None:
 
 
 def cmd_train(args) -> int:
+    from textop.overrides import apply_overrides
     from textop.tracker.config import preset
     from textop.tracker.train import train
 
@@ -80,6 +83,8 @@ def cmd_train(args) -> int:
         if args.device:
             cfg.device = args.device
     try:
+        if cfg is not None:
+            apply_overrides(cfg, args.set)
         ckpt = train(args.motions, args.out, cfg, resume=args.resume, iterations=args.iterations,
                      progress=not args.no_progress, init=args.init)  # fmt: skip
     except (FileExistsError, FileNotFoundError, ValueError) as e:

@@ -11,6 +11,7 @@ import dataclasses
 from dataclasses import asdict, dataclass, field
 
 from textop.data.primitives import PrimitiveConfig
+from textop.overrides import apply_overrides  # noqa: F401  (re-exported for generator callers)
 
 
 @dataclass
@@ -112,29 +113,6 @@ class GeneratorConfig:
     @classmethod
     def from_dict(cls, d: dict) -> GeneratorConfig:
         return _from_dict(cls, d)
-
-
-def apply_overrides(cfg: GeneratorConfig, items) -> GeneratorConfig:
-    """``["train.ldm.steps=6000", ...]`` -> set nested fields (values parsed as Python literals)."""
-    import ast
-
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep:
-            raise ValueError(f"expected KEY=VALUE, got {item!r}")
-        obj, parts = cfg, key.split(".")
-        for p in parts[:-1]:
-            obj = getattr(obj, p, None)
-            if obj is None or not dataclasses.is_dataclass(obj):
-                raise ValueError(f"unknown config key {key!r}")
-        if not hasattr(obj, parts[-1]):
-            raise ValueError(f"unknown config key {key!r}")
-        try:
-            v = ast.literal_eval(value)
-        except (ValueError, SyntaxError):
-            v = value
-        setattr(obj, parts[-1], v)
-    return cfg
 
 
 def _from_dict(cls, d):

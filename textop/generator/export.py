@@ -45,8 +45,30 @@ def _dummy(model: MotionGenerator):
     )
 
 
+def _drop_weight_aliases(graph) -> int:
+    """Rewire consumers of ``Identity(initializer)`` to the initializer itself and drop the Identity.
+
+    The exporter emits such aliases for a module used more than once (the denoiser, unrolled K times),
+    and the quantiser only quantises a MatMul whose weight is an initializer: without this, int8
+    quantisation reached the first denoiser step only."""
+    inits = {i.name for i in graph.initializer}
+    alias = {n.output[0]: n.input[0] for n in graph.node if n.op_type == "Identity" and n.input[0] in inits}
+    outputs = {o.name for o in graph.output}
+    alias = {k: v for k, v in alias.items() if k not in outputs}
+    for node in graph.node:
+        for i, name in enumerate(node.input):
+            if name in alias:
+                node.input[i] = alias[name]
+    keep = [n for n in graph.node if not (n.op_type == "Identity" and n.output[0] in alias)]
+    del graph.node[:]
+    graph.node.extend(keep)
+    return len(alias)
+
+
 def export_sampler(model: MotionGenerator, path: str | os.PathLike) -> Path:
     """Write the unrolled sampler as one self-contained .onnx file (atomically)."""
+    import onnx
+
     from textop.motion.motion import atomic_write
 
     path = Path(path)
@@ -58,8 +80,32 @@ def export_sampler(model: MotionGenerator, path: str | os.PathLike) -> Path:
             warnings.simplefilter("ignore")
             torch.onnx.export(sampler, _dummy(model), str(tmp), input_names=["history", "text", "noises", "cfg"],
                               output_names=["future"], opset_version=17, dynamo=False)  # fmt: skip
+        proto = onnx.load(str(tmp))
+        _drop_weight_aliases(proto.graph)
+        onnx.save(proto, str(tmp))
 
     atomic_write(path, write)
+    return path
+
+
+def quantize_sampler(fp32_path: str | os.PathLike, path: str | os.PathLike) -> Path:
+    """int8 weights (dynamic quantisation of every weight MatMul; activations quantised per call).
+
+    A primitive is memory-bound (the weights are read K+1 times for a handful of tokens), so 4x smaller
+    weights are most of the speed-up; the output error against fp32 is measured by bench/generator.py."""
+    from onnxruntime.quantization import QuantType, quantize_dynamic
+
+    from textop.motion.motion import atomic_write
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    quiet = logging.getLogger()  # the quantiser logs one INFO line per node through the root logger
+    level = quiet.level
+    quiet.setLevel(logging.ERROR)
+    try:
+        atomic_write(path, lambda tmp: quantize_dynamic(str(fp32_path), str(tmp), weight_type=QuantType.QInt8))
+    finally:
+        quiet.setLevel(level)
     return path
 
 
