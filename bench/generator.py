@@ -48,7 +48,7 @@ def load(preset: str, model_path):
     return MotionGenerator(get_preset(preset)).eval(), "random weights"
 
 
-def behaviour(model_path, seeds: int = 3) -> None:
+def behaviour(model_path, data=None, seeds: int = 3) -> None:
     """The issue's acceptance checks on a trained model (default: the bundled one), printed."""
     from textop.generator.model import MotionGenerator, bundled_model_path
     from textop.generator.stream import StreamingGenerator, generate_schedule, parse_schedule
@@ -73,12 +73,12 @@ def behaviour(model_path, seeds: int = 3) -> None:
     m = run("walk:1.5, stand:1.5, run:1.5, walk:1.5, dance:1.5", 1)
     jump = np.abs(np.diff(m.dof_pos, axis=0)).max()
     print(f"text switches: largest joint change between frames {jump:.3f} rad", end="")
-    data = Path(__file__).resolve().parents[1] / "runs" / "gen_data_lafan"
+    data = Path(data) if data else Path(__file__).resolve().parents[1] / "data" / "corpus" / "clips"
     if data.is_dir():
         ref = max(np.abs(np.diff(x.dof_pos, axis=0)).max() for x in load_motion_folder(data))
-        print(f" (dataset's largest: {ref:.3f} rad)")
+        print(f" (largest in {data}: {ref:.3f} rad)")
     else:
-        print()
+        print(" (no --data folder to compare with)")
 
 
 def main() -> None:
@@ -88,9 +88,10 @@ def main() -> None:
     ap.add_argument("--model", default=None, help="model.pt for the cpu preset")
     ap.add_argument("--threads", nargs="+", type=int, default=[1, 2])
     ap.add_argument("--behaviour", action="store_true", help="acceptance checks of a trained model instead")
+    ap.add_argument("--data", default=None, help="the model's training motions (default: data/corpus/clips)")
     args = ap.parse_args()
     if args.behaviour:
-        behaviour(args.model)
+        behaviour(args.model, args.data)
         return
 
     import onnxruntime as ort

@@ -25,7 +25,7 @@ def register(sub) -> None:
     tr.add_argument("--device", default=None, help="PPO device, e.g. cuda (envs stay on CPU MuJoCo); torchrun ok")
     tr.add_argument("--no-progress", action="store_true", help="no progress bar (log files)")
     tr.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                    help="override a config field of a new run, e.g. env.assist.decay_iterations=300")
+                    help="override a config field of a new run, e.g. env.assist.decay_iterations=300")  # fmt: skip
     tr.add_argument("--init", default=None, help="start a new run from this checkpoint .pt (fine-tuning)")
     tr.set_defaults(func=cmd_train)
 
