@@ -79,6 +79,7 @@ class Representation:
     dim: int = 0
     slices: dict[str, slice] = {}
     window_relative: bool = False  # features hold a pose relative to the first frame of their window
+    skeleton: str = "g1"  # the skeleton the features describe (the G1 FK losses need "g1")
 
     @property
     def dof_slice(self) -> slice | None:
@@ -431,11 +432,16 @@ def solve_ik(root_pos, root_quat, targets, dof_guess=None, iters: int = 30, tol:
 REPRESENTATIONS: dict[str, Representation] = {
     r.name: r for r in (Ours(), BeyondMimic(), HumanML3D(), RobotMDM())
 }  # fmt: skip
+# Features of a human skeleton (the DART+Retarget baseline), registered by textop.motion.human_features.
+HUMAN_REPRESENTATIONS: dict[str, Representation] = {}
+import textop.motion.human_features  # noqa: E402,F401
 
 
 def get_representation(name: str | Representation) -> Representation:
     if isinstance(name, Representation):
         return name
-    if name not in REPRESENTATIONS:
-        raise ValueError(f"unknown motion representation {name!r}; choose from {', '.join(REPRESENTATIONS)}")
-    return REPRESENTATIONS[name]
+    rep = REPRESENTATIONS.get(name) or HUMAN_REPRESENTATIONS.get(name)
+    if rep is None:
+        known = ", ".join([*REPRESENTATIONS, *HUMAN_REPRESENTATIONS])
+        raise ValueError(f"unknown motion representation {name!r}; choose from {known}")
+    return rep

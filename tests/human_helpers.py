@@ -1,0 +1,36 @@
+"""A synthetic standing Bandai skeleton for tests of the human feature and DART+Retarget (no data files)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from textop.geometry import matrix_to_quat, quat_from_euler, quat_mul, quat_normalize, rotate_z
+from textop.motion.human_features import BANDAI_JOINTS, BANDAI_PARENTS, ROOT_FRAME
+from textop.retarget.skeleton import HumanMotion
+
+# Joint positions (m) of a person standing at the origin facing +x (y left, z up).
+_STAND = {
+    "Hips": (0, 0, 0.95), "Spine": (0, 0, 1.08), "Chest": (0, 0, 1.18), "Neck": (0, 0, 1.42), "Head": (0, 0, 1.5),
+    "Shoulder_L": (0, 0.05, 1.38), "UpperArm_L": (0, 0.18, 1.38), "LowerArm_L": (0, 0.2, 1.12),
+    "Hand_L": (0, 0.21, 0.88), "UpperLeg_L": (0, 0.09, 0.92), "LowerLeg_L": (0, 0.1, 0.52),
+    "Foot_L": (0, 0.1, 0.1), "Toes_L": (0.12, 0.1, 0.03),
+}  # fmt: skip
+
+
+def standing_human(frames: int = 40, sway: float = 0.0, walk: float = 0.0, turn: float = 0.0) -> HumanMotion:
+    """The 21 Bandai joints at 50 Hz: standing, optionally swaying (m), walking (m/s) and turning (rad/s)."""
+    base = np.array([_STAND[j] if j in _STAND else _STAND[j.replace("_R", "_L")] for j in BANDAI_JOINTS], float)
+    right = np.array([j.endswith("_R") for j in BANDAI_JOINTS])
+    base[right, 1] *= -1
+    t = np.arange(frames) / 50.0
+    yaw = turn * t
+    pos = rotate_z(yaw[:, None], np.broadcast_to(base, (frames, len(BANDAI_JOINTS), 3)))
+    pos[..., 0] += walk * t[:, None] + sway * np.sin(2 * np.pi * t)[:, None]
+    # Hips: the root frame (x forward, z up) in the Bandai Hips axes; the others: any fixed orientation each.
+    q_yaw = quat_from_euler(0 * yaw, 0 * yaw, yaw)
+    hips = quat_mul(q_yaw, np.broadcast_to(matrix_to_quat(ROOT_FRAME.T), (frames, 4)))
+    local = quat_normalize(np.random.default_rng(0).standard_normal((len(BANDAI_JOINTS), 4)))
+    quat = quat_mul(q_yaw[:, None], np.broadcast_to(local, (frames, len(BANDAI_JOINTS), 4)))
+    quat[:, 0] = hips
+    return HumanMotion(fps=50.0, joint_names=list(BANDAI_JOINTS), parents=list(BANDAI_PARENTS), positions=pos,
+                       orientations=quat, skeleton="bandai", source="synthetic-stand")  # fmt: skip
