@@ -121,7 +121,7 @@ def generation_section(models: dict, evaluator, val: list[Motion], cfg: ReportCo
     out = {"methods": {}, "dataset": None, "jerk_curves": {}}
     for name, model in models.items():
         t0 = time.perf_counter()
-        gen = StreamingGenerator(model, seed=cfg.seed)
+        gen = model if hasattr(model, "step") else StreamingGenerator(model, seed=cfg.seed)  # DART+Retarget: ready
         res = evaluate_generation(gen, evaluator, val, replications=cfg.replications, seed=cfg.seed,
                                   max_segments=cfg.max_segments, progress=True)  # fmt: skip
         out["methods"][name] = {"segment": _ci(res.segment), "transition": _ci(res.transition),
@@ -284,6 +284,9 @@ def _executed_quality(evaluator, clips, qpos, real_emb, seed) -> dict:
 
 # --- orchestration ----------------------------------------------------------------------------------------
 def _load_models(cfg: ReportConfig) -> dict:
+    """Generators by name; an ablation model trained on a human skeleton (its saved config says so) comes
+    back as the DART+Retarget baseline, a ready streaming generator that retargets its output to the G1."""
+    from textop.generator.dart_retarget import DartRetargetGenerator, is_human_model
     from textop.generator.model import MotionGenerator, bundled_model_path
 
     models = {"Ours": MotionGenerator.load(bundled_model_path() if cfg.generator == "default" else cfg.generator)}
@@ -291,7 +294,8 @@ def _load_models(cfg: ReportConfig) -> dict:
         name, sep, path = spec.partition("=")
         if not sep or not name or not path:
             raise ValueError(f"--ablation expects NAME=MODEL.pt, got {spec!r}")
-        models[name] = MotionGenerator.load(path)
+        model = MotionGenerator.load(path)
+        models[name] = DartRetargetGenerator(model, seed=cfg.seed) if is_human_model(model) else model
     return models
 
 

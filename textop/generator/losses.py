@@ -12,6 +12,7 @@ Per representation (``textop.motion.representations``), through its torch decode
 - ``beyondmimic``: no joint angles (the decode needs IK, not differentiable here), so only the terms
   defined on body positions: ``body_trans`` on the feature's own body positions and ``contact`` with
   rule contacts; ``body_rot``, ``dof`` and ``dof_vel`` are off (logged once when the loss is built).
+- ``human_bandai`` (the DART+Retarget baseline, a human skeleton): none; the G1 FK has nothing to compare.
 """
 
 from __future__ import annotations
@@ -58,6 +59,10 @@ class GeometricLoss:
         self.rep = get_representation(representation)
         self.has_dof = self.rep.dof_slice is not None
         self.terms = TERMS if self.has_dof else ("body_trans", "contact")
+        if self.rep.skeleton != "g1":  # a human skeleton (DART+Retarget baseline): no G1 kinematics to compare
+            self.terms = ()
+            log.info("geometric losses off for %s (%s skeleton, not the G1)", self.rep.name, self.rep.skeleton)
+            return
         if self.rep.name != "ours":
             off = [t for t in TERMS if t not in self.terms]
             off_note = f"; off (no joint angles in the representation): {', '.join(off)}" if off else ""
@@ -81,6 +86,8 @@ class GeometricLoss:
 
     def __call__(self, pred_raw, gt_raw, history: int) -> dict[str, torch.Tensor]:
         """pred_raw/gt_raw (B, H+F, D) denormalised windows sharing the first H frames."""
+        if not self.terms:
+            return {}
         pp, pr, pd, _ = self._kinematics(pred_raw)
         gp, gr, gd, gc = self._kinematics(gt_raw)
         f = slice(history, None)
@@ -102,6 +109,8 @@ class GeometricLoss:
 
     def total(self, terms: dict[str, torch.Tensor]) -> torch.Tensor:
         w = self.w
+        if not self.terms:
+            return 0.0
         if not self.has_dof:
             return w.body_trans * terms["body_trans"] + w.contact * terms["contact"]
         return (
