@@ -23,7 +23,7 @@ def register(sub) -> None:
     rp.add_argument(
         "--data",
         default=None,
-        help="labelled .npz motions (default: LAFAN1-G1 from ../shared, labelled as for the bundled model)",
+        help="labelled .npz motions (default: data/corpus/clips, built from ../shared on first use)",
     )
     rp.add_argument("--generator", default="default", help="generator model.pt ('default': the bundled one)")
     rp.add_argument("--evaluator", default="default", help="evaluator.pt or folder ('default': the bundled one)")

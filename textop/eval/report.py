@@ -52,13 +52,13 @@ PAPER_TRACK_DATASET = {"TextOp-M+G (SnapMoGen)": [0.814, 394.705, 79.057, 0.892,
 
 
 # Outside the report folder, so a report can be shared without copies of the (licensed) motion data.
-DEFAULT_DATA_CACHE = Path("data") / "eval_lafan"
+DEFAULT_DATA_CACHE = Path("data") / "corpus"  # the README's `textop data build` destination
 
 
 @dataclass
 class ReportConfig:
     out: str
-    data: str | None = None  # labelled motions (textop .npz); None: prepared from ../shared LAFAN1-G1
+    data: str | None = None  # labelled motions (textop .npz); None: the corpus clips, built from ../shared
     generator: str = "default"
     evaluator: str = "default"
     policy: str = "default"
@@ -75,29 +75,23 @@ class ReportConfig:
 
 # --- data -------------------------------------------------------------------------------------------
 def prepare_default_data(cache: Path) -> Path:
-    """Labelled LAFAN1-G1 takes (as the bundled generator was trained), imported once into ``cache``."""
-    from textop.generator.prep import write_labelled_takes
-    from textop.motion.io import import_motions
-    from textop.motion.motion import MotionError
+    """The labelled corpus's clips (what the bundled generator and evaluator are trained on), built once
+    from ../shared into ``cache`` by ``textop data build`` (cached: a rebuild redoes only what changed)."""
+    from textop.data.corpus import build_corpus
 
+    clips = cache / "clips"
+    if clips.is_dir() and any(clips.rglob("*.npz")):
+        return clips
     here = Path.cwd().resolve()
-    candidates = [p / "shared" / "data" / "g1_lafan1_unitree" for p in (here, *here.parents)]
-    src = next((c for c in candidates if c.is_dir()), None)
+    src = next((c for c in (p / "shared" / "data" for p in (here, *here.parents)) if c.is_dir()), None)
     if src is None:
         raise FileNotFoundError(
-            "no --data given and no ../shared/data/g1_lafan1_unitree to prepare it from; pass --data FOLDER of "
-            "labelled .npz motions (e.g. from `textop gen label-takes`)"
+            "no --data given and no ../shared/data to build the corpus from; pass --data FOLDER of labelled "
+            ".npz motions (e.g. `textop data build --from SRC --out data/corpus` then data/corpus/clips)"
         )
-    labelled = cache / "labelled"
-    if labelled.is_dir() and any(labelled.glob("*.npz")):
-        return labelled
-    imported = import_motions([src], cache / "imported", progress=False)
-    if imported.errors:
-        raise MotionError("; ".join(imported.errors))
-    files = imported.written
-    write_labelled_takes(files, labelled)
-    log.info("prepared %d labelled LAFAN1-G1 motions in %s", len(files), labelled)
-    return labelled
+    log.info("building the labelled corpus from %s into %s (once, ~7 min)", src, cache)
+    build_corpus(src, cache)
+    return clips
 
 
 def load_split(data: Path, val_fraction: float) -> tuple[list[Motion], list[Motion]]:
