@@ -37,7 +37,7 @@ def register(sub) -> None:
     bd.add_argument("run", help="run folder with model.pt, metrics.jsonl, config.json")
     bd.add_argument("--out", default=None, help="destination folder (default: the package's assets)")
     bd.add_argument("--data-note", default=None, help="markdown paragraph on data sources and licenses")
-    bd.add_argument("--data", default=None, help="training data folder: adds a rest pose if the model lacks one")
+    bd.add_argument("--data", default=None, help="training data folder: (re)computes the rest pose the stream starts from")
     bd.set_defaults(func=cmd_bundle)
 
     ex = gsub.add_parser("export", help="export a model's sampler to ONNX")
@@ -100,12 +100,13 @@ def cmd_label_takes(args) -> int:
     return 0 if written else 1
 
 
-LAFAN_NOTE = (
-    "LAFAN1 retargeted to the G1 by Unitree (CSV, 30 fps, resampled to 50 Hz): takes dance1, fallAndGetUp2/3,\n"
-    "fightAndSports1, run2, sprint1, walk2, walk4 (subjects 1-4; 16 clips, ~54 min), split by source file\n"
-    "(10 % validation) and mirrored. Labels: the take name per clip (`textop gen label-takes`), with spans\n"
-    "where the body is still for >= 1 s relabelled `stand`. LAFAN1 (c) Ubisoft La Forge, **CC BY-NC-ND 4.0**:\n"
-    "non-commercial research use only; these weights are a model trained on it, not a copy of the data."
+CORPUS_NOTE = (
+    "The labelled G1 corpus of `textop data build --from ../shared/data --out data/corpus` (clips folder; the\n"
+    "training mirrors them, mirroring the texts too): Bandai-Namco Research Motiondataset retargeted to the G1\n"
+    "(CC BY-NC 4.0, content + style phrases such as `walk happily`, `wave right hand`), CMU mocap (credit\n"
+    "mocap.cs.cmu.edu), LAFAN1-G1 by Unitree (CC BY-NC-ND 4.0, take names, still spans as `stand`), ASAP (MIT),\n"
+    "PBHC (CC BY-NC 4.0) and the holosoma OMOMO sample; split by source file (10 % validation). Non-commercial\n"
+    "terms apply to these weights; they are a model trained on the data, not a copy of it."
 )
 
 
@@ -126,7 +127,7 @@ def cmd_bundle(args) -> int:
     if model.meta.get("stage") != "done":
         log.warning("bundling a model whose training is not finished (stage %s)", model.meta.get("stage"))
     out.mkdir(parents=True, exist_ok=True)
-    if "rest_history" not in model.meta and args.data:
+    if args.data:  # (re)compute the rest pose from the training data
         from textop.data.primitives import build_datasets
         from textop.generator.stream import rest_history
 
@@ -134,7 +135,7 @@ def cmd_bundle(args) -> int:
         model.save(out / "model.pt", meta={"rest_history": rest_history(train_ds)})
     else:
         shutil.copyfile(run / "model.pt", out / "model.pt")
-    card = write_card(run, out, args.data_note or LAFAN_NOTE)
+    card = write_card(run, out, args.data_note or CORPUS_NOTE)
     log.info("bundled %s (%.1f MB) with %s", out / "model.pt", (out / "model.pt").stat().st_size / 1e6, card)
     return 0
 

@@ -90,8 +90,9 @@ def write_card(run: Path, out_dir: Path, data_note: str) -> Path:
         f"{summary.get('hours', 0):.2f} h, {summary.get('samples', '?')} windows.",
         "",
         "## Texts it knows",
-        ", ".join(f"`{t}`" for t in texts) + ". Other texts are embedded by MiniLM and land near the",
-        "closest of these; there is no hand-level label (e.g. waving) in this data.",
+        (f"{len(texts)} training texts, e.g. " if len(texts) > 24 else "")
+        + ", ".join(f"`{t}`" for t in texts[:24]) + ". Other texts are embedded by MiniLM and land near the",
+        "closest of these.",
         "",
         "## Training",
         f"- VAE {cfg['train']['vae']['steps']} steps, LDM {cfg['train']['ldm']['steps']} steps, "
