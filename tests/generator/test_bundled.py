@@ -32,13 +32,29 @@ def test_stand_stays(bundled):
 
 
 @pytest.mark.xfail(
-    reason="known gap: the bundled cpu model (7.5k steps, LAFAN take-level labels with few stand->walk "
-    "transitions) walks only 0.4-0.7 m in 3 s from standing; needs the labelled corpus and longer training",
+    reason="known gap: the bundled cpu model (7.5k steps of batch 32 on the corpus) walks only ~0.45 m in 3 s "
+    "from standing: its rollout slows to ~0.2-0.3 m/s after the first primitive; needs a longer/larger run",
     strict=True,  # passing would mean the gap is closed: then drop this marker
 )
 def test_walk_moves(bundled):
     walk = [_travel(_run(bundled, "walk:3", seed)) for seed in range(3)]
     assert min(walk) >= 1.0, walk
+
+
+@pytest.mark.xfail(
+    reason="known gap: the corpus has `wave left hand` only as mirrored `wave right hand`, MiniLM puts the two "
+    "texts close, and the small model raises both wrists (the right one higher)",
+    strict=True,
+)
+def test_wave_left_hand_raises_the_left_wrist(bundled):
+    from textop.robot import body_index, fk_mujoco
+
+    wrists = body_index(["left_wrist_yaw_link", "right_wrist_yaw_link"])
+    for seed in range(3):
+        m = _run(bundled, "stand:1, wave left hand:3", seed)
+        pos, _ = fk_mujoco(m.root_pos, m.root_quat, m.dof_pos)
+        left, right = (pos[50:, wrists, 2] - m.root_pos[50:, 2:3]).mean(0)
+        assert left > right + 0.05, (seed, left, right)
 
 
 def test_text_switch_has_no_joint_jump(bundled, lafan_walk):
