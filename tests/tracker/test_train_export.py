@@ -76,6 +76,25 @@ def test_init_starts_a_new_run_from_another_runs_weights(tiny_run, tmp_path, mot
     assert moved < 0.5 * (fresh["actor_state_dict"][w] - old["actor_state_dict"][w]).abs().max()
 
 
+def test_init_reestimates_observation_statistics_on_the_new_motions(tmp_path, motion_dir):
+    """A stand-only source run has ~0 std on the reference dims; fine-tuned on moving clips, the
+    statistics must come from those clips, not scale their reference by 1/eps."""
+    from textop.generator.stream import default_pose_motion
+    from textop.motion import save_motion
+    from textop.tracker.train import train
+
+    still = tmp_path / "still"
+    still.mkdir()
+    save_motion(default_pose_motion(200), still / "stand.npz")
+    src = train(still, tmp_path / "stand", _tiny_cfg(), iterations=1, progress=False)
+    out = train(motion_dir, tmp_path / "ft", _tiny_cfg(), iterations=1, progress=False, init=src)
+    ref_dims = slice(0, 29)  # first future frame's reference joint positions
+    old = torch.load(src, weights_only=False)["actor_state_dict"]
+    new = torch.load(out, weights_only=False)["actor_state_dict"]
+    assert old["obs_normalizer._std"][0, ref_dims].max() < 1e-3 < new["obs_normalizer._std"][0, ref_dims].max()
+    assert int(new["obs_normalizer.count"]) == 2 * 8 * 4  # warm-up + one iteration of this run only
+
+
 def test_onnx_export_parity_and_metadata(tiny_run, tmp_path):
     import onnxruntime as ort
     from tensordict import TensorDict

@@ -211,8 +211,10 @@ def train(motions, out: str | os.PathLike, cfg: TrainConfig | None = None, resum
           init: str | os.PathLike | None = None) -> Path:  # fmt: skip
     """Train (or resume) a tracker run; returns the last checkpoint path.
 
-    ``init``: a new run starts from another run's checkpoint (actor, critic, normalisers; fresh optimiser,
-    sampler and counters) — fine-tuning on other motions or another curriculum stage.
+    ``init``: a new run starts from another run's checkpoint (actor and critic weights; fresh optimiser,
+    sampler and counters) — fine-tuning on other motions or another curriculum stage. The observation
+    statistics are re-estimated on this run's motions: the source run's can be degenerate for them (a
+    stand-only run sees a constant reference, std ~0, and then scales any moving reference by ~100).
     """
     from torch.utils.tensorboard import SummaryWriter
     from tqdm import tqdm
@@ -265,7 +267,10 @@ def train(motions, out: str | os.PathLike, cfg: TrainConfig | None = None, resum
     metrics = open(run.path / "metrics.jsonl", "a") if main_rank else open(os.devnull, "w")
     window = {k: deque(maxlen=200) for k in ("return", "length", "success")}
     obs = env.get_observations()
-    if ckpt is None and init is None:
+    if ckpt is None:
+        if init is not None:
+            for model in (alg.actor, alg.critic):
+                model.obs_normalizer.count.zero_()  # the next update replaces the statistics
         obs = warm_up_normalizers(alg, env, cfg.ppo.steps_per_env)
     alg.train_mode()
     bar = tqdm(range(start_it, total), initial=start_it, total=total, disable=not (progress and main_rank),
