@@ -37,7 +37,7 @@ def register(sub) -> None:
     bd.add_argument("run", help="run folder with model.pt, metrics.jsonl, config.json")
     bd.add_argument("--out", default=None, help="destination folder (default: the package's assets)")
     bd.add_argument("--data-note", default=None, help="markdown paragraph on data sources and licenses")
-    bd.add_argument("--data", default=None, help="training data folder: (re)computes the rest pose the stream starts from")
+    bd.add_argument("--data", default=None, help="training data: (re)computes the rest pose the stream starts from")
     bd.set_defaults(func=cmd_bundle)
 
     ex = gsub.add_parser("export", help="export a model's sampler to ONNX")
