@@ -91,7 +91,8 @@ def write_card(run: Path, out_dir: Path, data_note: str) -> Path:
         "",
         "## Texts it knows",
         (f"{len(texts)} training texts, e.g. " if len(texts) > 24 else "")
-        + ", ".join(f"`{t}`" for t in texts[:24]) + ". Other texts are embedded by MiniLM and land near the",
+        + ", ".join(f"`{t}`" for t in texts[:24])
+        + ". Other texts are embedded by MiniLM and land near the",
         "closest of these.",
         "",
         "## Training",
