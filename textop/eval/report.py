@@ -132,8 +132,13 @@ def generation_section(models: dict, evaluator, val: list[Motion], cfg: ReportCo
 
 # --- tracking -------------------------------------------------------------------------------------------
 def _category(m: Motion) -> str:
+    """The motion's main action: the first word of its most frequent non-stand text, so style variants
+    ("bow sadly", "bow tiredly") share one row (leading "do"/articles skipped)."""
     texts = [t for _, _, t in m.labels if t != "stand"]
-    return max(set(texts), key=texts.count) if texts else "stand"
+    if not texts:
+        return "stand"
+    words = max(set(texts), key=texts.count).split()
+    return next((w for w in words if w not in ("do", "a", "the", "an")), words[0])
 
 
 def dataset_windows(motions: list[Motion], window_s: float, max_windows: int, seed: int) -> list[tuple[str, Motion]]:
