@@ -92,7 +92,8 @@ def test_init_reestimates_observation_statistics_on_the_new_motions(tmp_path, mo
     old = torch.load(src, weights_only=False)["actor_state_dict"]
     new = torch.load(out, weights_only=False)["actor_state_dict"]
     assert old["obs_normalizer._std"][0, ref_dims].max() < 1e-3 < new["obs_normalizer._std"][0, ref_dims].max()
-    assert int(new["obs_normalizer.count"]) == 2 * 8 * 4  # warm-up + one iteration of this run only
+    # the rest keeps the source's statistics and their weight (count), plus this run's one update
+    assert int(new["obs_normalizer.count"]) == int(old["obs_normalizer.count"]) + 8 * 4
 
 
 def test_onnx_export_parity_and_metadata(tiny_run, tmp_path):

@@ -134,6 +134,24 @@ def warm_up_normalizers(alg, env: TrackingEnv, steps: int):
     return obs
 
 
+def _normalizer_state(norm) -> dict[str, torch.Tensor]:
+    return {k: v.detach().clone() for k, v in norm.state_dict().items()}
+
+
+def _merge_normalizer(norm, old: dict[str, torch.Tensor], degenerate: float = 0.1) -> int:
+    """Keep the source run's statistics where they describe the new motions; take the new ones on the
+    dimensions the source saw (almost) no variation on (std < ``degenerate`` x the new std), e.g. the
+    reference joints of a stand-only run. Returns the number of replaced dimensions."""
+    new_std = norm._std.clone()
+    replace = old["_std"] < degenerate * new_std
+    for key in ("_mean", "_var", "_std"):
+        getattr(norm, key).copy_(torch.where(replace, getattr(norm, key), old[key]))
+    norm.count.copy_(old["count"])
+    log.info("observation statistics: %d of %d dimensions re-estimated on these motions", int(replace.sum()),
+             replace.numel())  # fmt: skip
+    return int(replace.sum())
+
+
 class RunDir:
     """runs/NAME: config.json, checkpoints/model_*.pt, tb/, metrics.jsonl, train.log."""
 
@@ -212,9 +230,9 @@ def train(motions, out: str | os.PathLike, cfg: TrainConfig | None = None, resum
     """Train (or resume) a tracker run; returns the last checkpoint path.
 
     ``init``: a new run starts from another run's checkpoint (actor and critic weights; fresh optimiser,
-    sampler and counters) — fine-tuning on other motions or another curriculum stage. The observation
-    statistics are re-estimated on this run's motions: the source run's can be degenerate for them (a
-    stand-only run sees a constant reference, std ~0, and then scales any moving reference by ~100).
+    sampler and counters) — fine-tuning on other motions or another curriculum stage. Observation
+    statistics the source run barely saw vary are re-estimated on this run's motions (a stand-only run
+    has std ~0 on the reference and would scale any moving reference by ~100, giving huge actions).
     """
     from torch.utils.tensorboard import SummaryWriter
     from tqdm import tqdm
@@ -268,10 +286,13 @@ def train(motions, out: str | os.PathLike, cfg: TrainConfig | None = None, resum
     window = {k: deque(maxlen=200) for k in ("return", "length", "success")}
     obs = env.get_observations()
     if ckpt is None:
-        if init is not None:
-            for model in (alg.actor, alg.critic):
-                model.obs_normalizer.count.zero_()  # the next update replaces the statistics
+        kept = [_normalizer_state(m.obs_normalizer) for m in (alg.actor, alg.critic)] if init is not None else None
+        for model in (alg.actor, alg.critic):
+            model.obs_normalizer.count.zero_()  # the warm-up's statistics replace the current ones
         obs = warm_up_normalizers(alg, env, cfg.ppo.steps_per_env)
+        if kept is not None:
+            for model, old in zip((alg.actor, alg.critic), kept, strict=True):
+                _merge_normalizer(model.obs_normalizer, old)
     alg.train_mode()
     bar = tqdm(range(start_it, total), initial=start_it, total=total, disable=not (progress and main_rank),
                dynamic_ncols=True,
