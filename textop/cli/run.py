@@ -16,7 +16,7 @@ def _common(p) -> None:
     p.add_argument("--token", default=None, help="token for the remote generator / API beyond loopback")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--cfg", type=float, default=None, help="classifier-free guidance scale (default 5)")
-    p.add_argument("--gen-backend", default="torch", choices=["torch", "onnx"], help="generator inference")
+    p.add_argument("--gen-backend", default="onnx", choices=["torch", "onnx"], help="generator inference")
     p.add_argument("--robot", default="sim", choices=["sim", "g1"], help="simulated G1 or the real one (DDS)")
     physics_help = "on: physics + tracker; off: kinematic preview of the reference; auto: on if a policy exists"
     p.add_argument("--physics", default="auto", choices=["auto", "on", "off"], help=physics_help)
@@ -53,7 +53,7 @@ def register(sub) -> None:
     gen.add_argument("--model", default=None)
     gen.add_argument("--seed", type=int, default=0)
     gen.add_argument("--cfg", type=float, default=None)
-    gen.add_argument("--gen-backend", default="torch", choices=["torch", "onnx"])
+    gen.add_argument("--gen-backend", default="onnx", choices=["torch", "onnx"])
     gen.set_defaults(func=cmd_serve_generator)
 
     rep = sub.add_parser("replay", help="replay a recorded run: summary, video with the reference as a ghost")

@@ -40,7 +40,8 @@ class RunOptions:
     ui_fps: float = 20.0  # 3D view updates per second
     seed: int = 0
     cfg_scale: float | None = None
-    backend: str = "torch"  # generator inference: torch | onnx
+    # Generator inference: onnx (default; ~3x faster per primitive than torch for the bundled model) | torch.
+    backend: str = "onnx"
     initial_text: str = "stand"
     quick_commands: tuple[str, ...] = field(default_factory=tuple)
 
@@ -54,6 +55,12 @@ def load_generator(opts: RunOptions):
     from textop.generator.stream import StreamingGenerator
 
     model = MotionGenerator.load(opts.model or bundled_model_path())
+    if opts.backend == "torch":
+        import torch
+
+        # One thread: a primitive is a few small matmuls, and on a busy 2-core machine two OpenMP threads
+        # thrash (measured 469 ms per primitive vs 19 ms with ONNX Runtime while a training job ran).
+        torch.set_num_threads(1)
     return StreamingGenerator(model, seed=opts.seed, cfg_scale=opts.cfg_scale, backend=opts.backend)
 
 
