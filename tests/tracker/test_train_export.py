@@ -94,6 +94,11 @@ def test_init_reestimates_observation_statistics_on_the_new_motions(tmp_path, mo
     assert old["obs_normalizer._std"][0, ref_dims].max() < 1e-3 < new["obs_normalizer._std"][0, ref_dims].max()
     # the rest keeps the source's statistics and their weight (count), plus this run's one update
     assert int(new["obs_normalizer.count"]) == int(old["obs_normalizer.count"]) + 8 * 4
+    # inputs the source never saw vary start with no effect: zero first-layer weights, then one update
+    # (20 Adam steps of lr 3e-4 move a weight by at most ~0.006)
+    fresh = (old["obs_normalizer._std"][0] < 1e-3) & (new["obs_normalizer._std"][0] >= 1e-3)
+    assert fresh.any()
+    assert new["mlp.0.weight"][:, fresh].abs().max() < 0.01 < old["mlp.0.weight"][:, fresh].abs().max()
 
 
 def test_onnx_export_parity_and_metadata(tiny_run, tmp_path):

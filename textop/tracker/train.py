@@ -138,18 +138,17 @@ def _normalizer_state(norm) -> dict[str, torch.Tensor]:
     return {k: v.detach().clone() for k, v in norm.state_dict().items()}
 
 
-def _merge_normalizer(norm, old: dict[str, torch.Tensor], degenerate: float = 0.1) -> int:
-    """Keep the source run's statistics where they describe the new motions; take the new ones on the
-    dimensions the source saw (almost) no variation on (std < ``degenerate`` x the new std), e.g. the
-    reference joints of a stand-only run. Returns the number of replaced dimensions."""
-    new_std = norm._std.clone()
-    replace = old["_std"] < degenerate * new_std
+def _merge_normalizer(norm, old: dict[str, torch.Tensor], constant: float = 1e-3) -> torch.Tensor:
+    """Keep the source run's statistics; take the new ones on the dimensions that were constant in the
+    source run (std < ``constant``) but vary here, e.g. the reference joints of a stand-only run.
+    Returns the mask of replaced dimensions."""
+    replace = (old["_std"] < constant) & (norm._std >= constant)
     for key in ("_mean", "_var", "_std"):
         getattr(norm, key).copy_(torch.where(replace, getattr(norm, key), old[key]))
     norm.count.copy_(old["count"])
     log.info("observation statistics: %d of %d dimensions re-estimated on these motions", int(replace.sum()),
              replace.numel())  # fmt: skip
-    return int(replace.sum())
+    return replace[0]
 
 
 class RunDir:
@@ -232,7 +231,8 @@ def train(motions, out: str | os.PathLike, cfg: TrainConfig | None = None, resum
     ``init``: a new run starts from another run's checkpoint (actor and critic weights; fresh optimiser,
     sampler and counters) — fine-tuning on other motions or another curriculum stage. Observation
     statistics the source run barely saw vary are re-estimated on this run's motions (a stand-only run
-    has std ~0 on the reference and would scale any moving reference by ~100, giving huge actions).
+    has std ~0 on the reference and would scale any moving reference by ~100, giving huge actions), and
+    their first-layer weights start at zero, so the new run begins with the source's behaviour.
     """
     from torch.utils.tensorboard import SummaryWriter
     from tqdm import tqdm
@@ -292,7 +292,9 @@ def train(motions, out: str | os.PathLike, cfg: TrainConfig | None = None, resum
         obs = warm_up_normalizers(alg, env, cfg.ppo.steps_per_env)
         if kept is not None:
             for model, old in zip((alg.actor, alg.critic), kept, strict=True):
-                _merge_normalizer(model.obs_normalizer, old)
+                fresh = _merge_normalizer(model.obs_normalizer, old)
+                with torch.no_grad():  # inputs the source never saw vary start with no effect
+                    model.mlp[0].weight[:, fresh] = 0.0
     alg.train_mode()
     bar = tqdm(range(start_it, total), initial=start_it, total=total, disable=not (progress and main_rank),
                dynamic_ncols=True,
