@@ -229,10 +229,10 @@ def train(motions, out: str | os.PathLike, cfg: TrainConfig | None = None, resum
     """Train (or resume) a tracker run; returns the last checkpoint path.
 
     ``init``: a new run starts from another run's checkpoint (actor and critic weights; fresh optimiser,
-    sampler and counters) — fine-tuning on other motions or another curriculum stage. Observation
-    statistics the source run barely saw vary are re-estimated on this run's motions (a stand-only run
-    has std ~0 on the reference and would scale any moving reference by ~100, giving huge actions), and
-    their first-layer weights start at zero, so the new run begins with the source's behaviour.
+    sampler and counters) — fine-tuning on other motions or another curriculum stage. Observations that
+    were constant in the source run but vary here get statistics from this run's motions (a stand-only
+    run has std ~0 on the reference and would scale any moving reference by ~100, giving huge actions)
+    and zero first-layer weights, so the new run begins with the source's behaviour.
     """
     from torch.utils.tensorboard import SummaryWriter
     from tqdm import tqdm
