@@ -58,9 +58,10 @@ def register(sub) -> None:
 
 
 def cmd_train(args) -> int:
-    from textop.generator.config import apply_overrides, get_preset
+    from textop.generator.config import get_preset
     from textop.generator.train import TrainError, train
     from textop.motion.motion import MotionError
+    from textop.overrides import apply_overrides
 
     cfg = get_preset(args.preset)
     if args.seed is not None:

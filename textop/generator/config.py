@@ -11,7 +11,6 @@ import dataclasses
 from dataclasses import asdict, dataclass, field
 
 from textop.data.primitives import PrimitiveConfig
-from textop.overrides import apply_overrides  # noqa: F401  (re-exported for generator callers)
 
 
 @dataclass

@@ -217,8 +217,9 @@ def train_human(corpus, out, preset: str = "cpu", overrides=(), threads: int | N
     """Train the generator on the corpus's Bandai human clips (``textop.data.human``), validation split as
     the G1 corpus's; the data settings go in as overrides, so ``resume`` checks they did not change."""
     from textop.data.human import g1_validation_sources, load_bandai_clips, matching_val_fraction
-    from textop.generator.config import apply_overrides, get_preset
+    from textop.generator.config import get_preset
     from textop.generator.train import train
+    from textop.overrides import apply_overrides
 
     clips = load_bandai_clips(corpus, cache)
     f = matching_val_fraction(clips, g1_validation_sources(corpus))

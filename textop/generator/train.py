@@ -211,7 +211,7 @@ class Trainer:
             ck = torch.load(self.ckpt_path, map_location="cpu", weights_only=False)
             config = GeneratorConfig.from_dict(ck["config"])
             if overrides:
-                from textop.generator.config import apply_overrides
+                from textop.overrides import apply_overrides
 
                 saved = GeneratorConfig.from_dict(ck["config"])
                 apply_overrides(config, overrides)
