@@ -34,17 +34,15 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from scipy.ndimage import gaussian_filter1d
 
 from textop.generator.model import MotionGenerator
 from textop.generator.stream import Primitive, sample_future
-from textop.geometry import quat_continuous, quat_mul, quat_normalize, quat_to_euler, rotate_z, yaw_quat
+from textop.geometry import quat_continuous, quat_mul, quat_to_euler, rotate_z, yaw_quat
 from textop.motion.human_features import BANDAI_JOINTS, BANDAI_PARENTS, HumanBandai
 from textop.motion.motion import Motion, MotionError
-from textop.retarget.ik import IKConfig, Retargeter, ground_correction
+from textop.retarget.ik import IKConfig, Retargeter
 from textop.retarget.skeleton import HumanMotion
 from textop.retarget.targets import TargetConfig, Targets, build_targets
-from textop.robot import joint_limits
 
 log = logging.getLogger(__name__)
 
@@ -69,25 +67,6 @@ class StreamingRetargeter(Retargeter):
         q[:2] = targets.points["pelvis"][0, :2]
         self.configuration.update(q)
         return self.solve_frames(targets, 0, fresh=True)
-
-    def solve_frames(self, targets: Targets, start: int, fresh: bool = False) -> np.ndarray:
-        """Frames ``start..`` of ``targets``, each warm-started from the current configuration."""
-        cfg, mink, conf = self.config, self.mink, self.configuration
-        dt = 1.0 / targets.fps
-        pelvis = targets.points["pelvis"]
-        out = []
-        for t in range(start, targets.num_frames):
-            if t > 0:  # carry the root along with the pelvis target, as the offline solver does
-                q = conf.q.copy()
-                q[:3] += pelvis[t] - pelvis[t - 1]
-                conf.update(q)
-            self._set_targets(targets, t)
-            for _ in range(cfg.first_iterations if fresh and t == start else cfg.iterations):
-                self._align_point_targets(targets, t)
-                v = mink.solve_ik(conf, self.tasks, dt, cfg.solver, damping=cfg.damping, limits=self.limits)
-                conf.integrate_inplace(v, dt)
-            out.append(conf.q.copy())
-        return np.asarray(out)
 
 
 class DartRetargetGenerator:
@@ -122,7 +101,6 @@ class DartRetargetGenerator:
         self._noise_shape = (model.schedule.steps, 1, cfg.vae.latent_tokens, cfg.vae.latent_dim)
         self.retargeter = StreamingRetargeter(ik)
         self.target_cfg = targets or TargetConfig()
-        self._limits = joint_limits()
         self.reset()
 
     # ---------------------------------------------------------------- state
@@ -145,7 +123,7 @@ class DartRetargetGenerator:
         targets = self._targets()
         raw = self.retargeter.begin(targets)
         self._raw_tail, self._contact_tail = raw[-G1_TAIL:], targets.contacts[-G1_TAIL:]
-        pos, quat, _ = self._finish(self._raw_tail, self._contact_tail)
+        pos, quat, _, _ = self.retargeter.postprocess(self._raw_tail, self._contact_tail)
         yaw_c = float(quat_to_euler(quat[-1])[2])
         if initial is None:
             goal_pos, goal_yaw = np.zeros(3), 0.0
@@ -162,18 +140,6 @@ class DartRetargetGenerator:
         human = HumanMotion(fps=50.0, joint_names=list(BANDAI_JOINTS), parents=list(BANDAI_PARENTS), positions=pos,
                             orientations=quat, skeleton="bandai", source="human generator")  # fmt: skip
         return build_targets(human, "bandai", self.target_cfg)
-
-    def _finish(self, raw: np.ndarray, contacts: np.ndarray):
-        """The offline solver's post-processing on a window of raw qpos: smoothing, joint limits, height."""
-        cfg = self.retargeter.config
-        root_pos, root_quat, dof = raw[:, :3].copy(), quat_continuous(raw[:, 3:7]), raw[:, 7:].copy()
-        if cfg.smooth_sigma > 0 and len(raw) > 3:
-            root_pos = gaussian_filter1d(root_pos, cfg.smooth_sigma, axis=0, mode="nearest")
-            root_quat = quat_normalize(gaussian_filter1d(root_quat, cfg.smooth_sigma, axis=0, mode="nearest"))
-            dof = gaussian_filter1d(dof, cfg.smooth_sigma, axis=0, mode="nearest")
-        dof = np.clip(dof, self._limits[:, 0] + cfg.limit_margin, self._limits[:, 1] - cfg.limit_margin)
-        root_pos[:, 2] += ground_correction(root_pos, root_quat, dof, contacts, cfg.ground_blend_frames)
-        return root_pos, root_quat, dof
 
     # ---------------------------------------------------------------- sampling
     @torch.inference_mode()
@@ -198,7 +164,7 @@ class DartRetargetGenerator:
         raw = np.concatenate([self._raw_tail, self.retargeter.solve_frames(targets, targets.num_frames - n)])
         contacts = np.concatenate([self._contact_tail, targets.contacts[-n:]])
         self._raw_tail, self._contact_tail = raw[-G1_TAIL:], contacts[-G1_TAIL:]
-        pos, quat, dof = (x[-n:] for x in self._finish(raw, contacts))
+        pos, quat, dof = (x[-n:] for x in self.retargeter.postprocess(raw, contacts)[:3])
         yaw = np.asarray(self._place_yaw)
         pos = rotate_z(yaw, pos) + self._place_shift
         quat = quat_continuous(quat_mul(yaw_quat(yaw), quat))

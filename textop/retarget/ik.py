@@ -95,29 +95,35 @@ class Retargeter:
             task.set_target(se3(np.concatenate([cur.wxyz_xyz[:4], targets.points[name][t]])))
 
     def solve(self, targets: Targets, source: str = "") -> Motion:
-        cfg, mink = self.config, self.mink
-        conf = self.configuration
         q = self._standing_q()
         q[:2] = targets.points["pelvis"][0, :2]
-        conf.update(q)
-        n = targets.num_frames
-        qs = np.empty((n, self.model.nq))
+        self.configuration.update(q)
+        return self._finish(self.solve_frames(targets, 0, fresh=True), targets, source)
+
+    def solve_frames(self, targets: Targets, start: int, fresh: bool = False) -> np.ndarray:
+        """Raw qpos (T - start, nq) of frames ``start..`` of ``targets``, each warm-started from the current
+        configuration (so a stream can continue across calls); ``fresh``: the first frame gets
+        ``first_iterations``."""
+        cfg, mink, conf = self.config, self.mink, self.configuration
         dt = 1.0 / targets.fps
         pelvis = targets.points["pelvis"]
-        for t in range(n):
+        out = []
+        for t in range(start, targets.num_frames):
             if t > 0:  # warm start: carry the root along with the pelvis target (fast motions lag otherwise)
                 q = conf.q.copy()
                 q[:3] += pelvis[t] - pelvis[t - 1]
                 conf.update(q)
             self._set_targets(targets, t)
-            for _ in range(cfg.first_iterations if t == 0 else cfg.iterations):
+            for _ in range(cfg.first_iterations if fresh and t == start else cfg.iterations):
                 self._align_point_targets(targets, t)
                 v = mink.solve_ik(conf, self.tasks, dt, cfg.solver, damping=cfg.damping, limits=self.limits)
                 conf.integrate_inplace(v, dt)
-            qs[t] = conf.q
-        return self._finish(qs, targets, source)
+            out.append(conf.q.copy())
+        return np.asarray(out)
 
-    def _finish(self, qs: np.ndarray, targets: Targets, source: str) -> Motion:
+    def postprocess(self, qs: np.ndarray, contacts: np.ndarray):
+        """Raw qpos (T, nq) -> smoothed root_pos, root_quat, dof within the joint limits, with the height
+        correction (feet on the ground while in contact) applied; and that (T,) correction."""
         cfg = self.config
         root_pos, root_quat, dof = qs[:, :3].copy(), quat_continuous(qs[:, 3:7]), qs[:, 7:].copy()
         if cfg.smooth_sigma > 0 and len(qs) > 3:
@@ -127,9 +133,12 @@ class Retargeter:
             dof = gaussian_filter1d(dof, cfg.smooth_sigma, axis=0, mode="nearest")
         lim = joint_limits()
         dof = np.clip(dof, lim[:, 0] + cfg.limit_margin, lim[:, 1] - cfg.limit_margin)
-        shift = ground_correction(root_pos, root_quat, dof, targets.contacts, cfg.ground_blend_frames)
+        shift = ground_correction(root_pos, root_quat, dof, contacts, cfg.ground_blend_frames)
         root_pos[:, 2] += shift
-        targets.height_shift = shift
+        return root_pos, root_quat, dof, shift
+
+    def _finish(self, qs: np.ndarray, targets: Targets, source: str) -> Motion:
+        root_pos, root_quat, dof, targets.height_shift = self.postprocess(qs, targets.contacts)
         return Motion(fps=targets.fps, root_pos=root_pos, root_quat=root_quat, dof_pos=dof, source=source)
 
 
