@@ -3,6 +3,7 @@ import pytest
 import torch
 
 from textop.geometry import (
+    matrix_from_6d,
     matrix_to_quat,
     quat_angle,
     quat_conj,
@@ -47,6 +48,8 @@ def test_rotate_matches_matrix_and_inverse():
     assert np.allclose(quat_rotate(quat_conj(Q), quat_rotate(Q, V)), V)
     assert same_rotation(matrix_to_quat(m), Q)
     assert np.allclose(quat_to_6d(Q)[:, :3], m[:, :, 0])
+    assert np.allclose(matrix_from_6d(quat_to_6d(Q)), m)
+    assert torch.allclose(matrix_from_6d(torch.from_numpy(quat_to_6d(Q))), torch.from_numpy(m))
 
 
 def test_axis_angle_round_trip():

@@ -109,6 +109,16 @@ def matrix_to_6d(m: Array) -> Array:
     return xp.concatenate([m[..., :, 0], m[..., :, 1]], axis=-1)
 
 
+def matrix_from_6d(d6: Array) -> Array:
+    """Inverse of ``matrix_to_6d``: (..., 6) -> (..., 3, 3) by Gram-Schmidt (exact for a valid 6D)."""
+    xp = array_namespace(d6)
+    a, b = d6[..., :3], d6[..., 3:]
+    x = a / xp.linalg.norm(a, axis=-1, keepdims=True)
+    b = b - (x * b).sum(-1, keepdims=True) * x
+    y = b / xp.linalg.norm(b, axis=-1, keepdims=True)
+    return _stack(xp, [x, y, _cross(xp, x, y)], axis=-1)
+
+
 def quat_to_6d(q: Array) -> Array:
     return matrix_to_6d(quat_to_matrix(q))
 

@@ -32,6 +32,8 @@ import numpy as np
 
 from textop.geometry import (
     array_namespace,
+    matrix_from_6d,
+    matrix_to_6d,
     matrix_to_quat,
     quat_continuous,
     quat_from_euler,
@@ -75,18 +77,6 @@ def joint_index(joint_names) -> np.ndarray:
     return np.array([names.index(j) for j in BANDAI_JOINTS])
 
 
-def _matrix_from_6d(d6):
-    """(..., 6) first two columns -> (..., 3, 3) rotation by Gram-Schmidt (exact for a valid 6D)."""
-    xp = array_namespace(d6)
-    a, b = d6[..., :3], d6[..., 3:]
-    x = a / xp.linalg.norm(a, axis=-1, keepdims=True)
-    b = b - (x * b).sum(-1, keepdims=True) * x
-    y = b / xp.linalg.norm(b, axis=-1, keepdims=True)
-    z = xp.stack([x[..., 1] * y[..., 2] - x[..., 2] * y[..., 1], x[..., 2] * y[..., 0] - x[..., 0] * y[..., 2],
-                  x[..., 0] * y[..., 1] - x[..., 1] * y[..., 0]], axis=-1)  # fmt: skip
-    return xp.stack([x, y, z], axis=-1)
-
-
 class HumanBandai(_reps.Representation):
     """The 249-d Bandai human feature (see the module doc). ``encode`` takes any clip with
     ``positions`` (T, J, 3), ``orientations`` (T, J, 4) wxyz, ``joint_names`` and ``fps`` (50 Hz)."""
@@ -122,7 +112,7 @@ class HumanBandai(_reps.Representation):
         body = pos[:, 1:]
         rel = rotate_z(-yaw[:, None], body - root[:, None])
         rel_rot = np.swapaxes(r_root, -1, -2)[:, None] @ rot[:, 1:]  # in the root frame
-        d6 = np.concatenate([rel_rot[..., :, 0], rel_rot[..., :, 1]], axis=-1)
+        d6 = matrix_to_6d(rel_rot)
         vel = rotate_z(-yaw[:-1, None], body[1:] - body[:-1])
         t = len(pos) - 1
         parts = [
@@ -164,7 +154,7 @@ class HumanBandai(_reps.Representation):
         r_root = quat_to_matrix(q_root)
         rel = feats[:, s["body_pos"]].reshape(t, NUM_BODY, 3)
         body = root[:, None] + rotate_z(yaw[:, None], rel)
-        rel_rot = _matrix_from_6d(feats[:, s["body_rot"]].reshape(t, NUM_BODY, 6))
+        rel_rot = matrix_from_6d(feats[:, s["body_rot"]].reshape(t, NUM_BODY, 6))
         rot = np.concatenate([(r_root @ ROOT_FRAME.T)[:, None], r_root[:, None] @ rel_rot], axis=1)
         quat = matrix_to_quat(rot)
         for j in range(NUM_JOINTS):
