@@ -6,6 +6,7 @@ as an input (``noises``) so the torch and ONNX paths give the same output for th
 
 from __future__ import annotations
 
+import io
 import logging
 import os
 import tempfile
@@ -45,7 +46,7 @@ def _dummy(model: MotionGenerator):
     )
 
 
-def _drop_weight_aliases(graph) -> int:
+def _drop_weight_aliases(graph) -> None:
     """Rewire consumers of ``Identity(initializer)`` to the initializer itself and drop the Identity.
 
     The exporter emits such aliases for a module used more than once (the denoiser, unrolled K times),
@@ -62,7 +63,6 @@ def _drop_weight_aliases(graph) -> int:
     keep = [n for n in graph.node if not (n.op_type == "Identity" and n.output[0] in alias)]
     del graph.node[:]
     graph.node.extend(keep)
-    return len(alias)
 
 
 def export_sampler(model: MotionGenerator, path: str | os.PathLike) -> Path:
@@ -76,11 +76,12 @@ def export_sampler(model: MotionGenerator, path: str | os.PathLike) -> Path:
     sampler = PrimitiveSampler(model.eval()).eval()
 
     def write(tmp):
+        buf = io.BytesIO()
         with torch.no_grad(), warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            torch.onnx.export(sampler, _dummy(model), str(tmp), input_names=["history", "text", "noises", "cfg"],
+            torch.onnx.export(sampler, _dummy(model), buf, input_names=["history", "text", "noises", "cfg"],
                               output_names=["future"], opset_version=17, dynamo=False)  # fmt: skip
-        proto = onnx.load(str(tmp))
+        proto = onnx.load_from_string(buf.getvalue())
         _drop_weight_aliases(proto.graph)
         onnx.save(proto, str(tmp))
 
