@@ -116,3 +116,40 @@ def test_joint_motion_is_not_still():
     m.dof_pos[:, 18] += 0.5 * np.sin(2 * np.pi * 1.0 * t)  # elbow waving at ~3 rad/s peak
     assert L.stand_spans(m) == []  # momentary pauses at the turning points are far below 1 s
     assert L.still_mask(m).mean() < 0.5
+
+
+def _path_motion(phases, fps=50.0):
+    """Heading-frame phases (seconds, forward m/s, leftward m/s, yaw rate rad/s) integrated into a root path."""
+    from textop.geometry import quat_from_euler
+
+    yaw, xy, ys, ps = 0.0, np.zeros(2), [], []
+    for dur, fwd, left, rate in phases:
+        for _ in range(int(dur * fps)):
+            ys.append(yaw)
+            ps.append(xy.copy())
+            c, s = np.cos(yaw), np.sin(yaw)
+            xy += np.array([c * fwd - s * left, s * fwd + c * left]) / fps
+            yaw += rate / fps
+    n = len(ys)
+    z = np.zeros(n)
+    pos = np.column_stack([np.array(ps), np.full(n, 0.78)])
+    return Motion(fps, pos, quat_from_euler(z, z, np.array(ys)), np.tile(DEFAULT_DOF_POS, (n, 1)))
+
+
+def test_gait_labels_split_a_locomotion_take():
+    # a walk take with a turn in place, a backward stretch, sideways steps and a slow stretch, heading rotated
+    phases = [(3, 1.0, 0, 0), (2, 0, 0, 1.2), (3, -0.6, 0, 0), (2, 0, 0.5, 0), (2, 0.2, 0, 0), (0.4, 1.0, 0, 0)]
+    m = _path_motion(phases)
+    labels = L.refine_locomotion(m, [(0, m.num_frames, "walk")])
+    texts = [t for _, _, t in labels]
+    assert texts == ["walk", "turn left", "walk backwards", "walk sideways to the left", "walk slowly"]
+    assert labels[0][0] == 0 and labels[-1][1] == m.num_frames  # the 0.4 s tail joined a neighbour
+    assert all(b == c for (_, b, _), (c, _, _) in zip(labels[:-1], labels[1:], strict=True))  # contiguous, no gaps
+    assert abs(labels[1][0] - 150) <= 15 and abs(labels[2][0] - 250) <= 15
+    # right turns and sides come out mirrored; other texts pass through; a run take keeps fast running
+    m = _path_motion([(2, 0, 0, -1.0), (2, 0, -0.5, 0)])
+    texts = [t for *_, t in L.refine_locomotion(m, [(0, m.num_frames, "walk")])]
+    assert texts == ["turn right", "walk sideways to the right"]
+    assert L.refine_locomotion(m, [(0, m.num_frames, "wave right hand")]) == [(0, m.num_frames, "wave right hand")]
+    m = _path_motion([(3, 2.5, 0, 0), (3, 0.8, 0, 0)])
+    assert [t for *_, t in L.refine_locomotion(m, [(0, m.num_frames, "run")])] == ["run", "walk"]

@@ -58,6 +58,7 @@ class BuildConfig:
     mirror: bool = True
     segments: SegmentConfig = field(default_factory=SegmentConfig)
     still: L.StillConfig = field(default_factory=L.StillConfig)
+    gait: L.GaitConfig = field(default_factory=L.GaitConfig)
     groups: tuple[str, ...] = ("bandai", "cmu", "lafan1", "asap", "pbhc", "holosoma")
     limit: int = 0  # clips per group (0 = all), for quick tries
 
@@ -189,7 +190,8 @@ def _process(job: Job, out: Path, cfg: BuildConfig) -> list[dict]:
     entries = []
     for (name, motion), quality in zip(clips, qualities, strict=True):
         source = f"{job.group}/{job.files[0].name}"
-        motion = replace(motion, labels=L.label_clip(motion, job.text, cfg.still), source=source)
+        labels = L.refine_locomotion(motion, L.label_clip(motion, job.text, cfg.still), cfg.gait)
+        motion = replace(motion, labels=labels, source=source)
         outputs = {"clip": f"clips/{job.group}/{name}.npz", "mirrored": None, "tracker": []}
         save_motion(motion, out / outputs["clip"])
         variants = [("", motion)]

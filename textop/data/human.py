@@ -27,6 +27,7 @@ import numpy as np
 from textop.geometry import quat_normalize, slerp
 from textop.motion.human_features import BANDAI_JOINTS, BANDAI_PARENTS, joint_index
 from textop.motion.motion import MotionError, atomic_write, load_motion
+from textop.motion.resample import interp_index, lerp_frames
 from textop.retarget.skeleton import HumanMotion
 
 log = logging.getLogger(__name__)
@@ -48,14 +49,10 @@ def resample_human(human: HumanMotion, fps: float = FPS) -> HumanMotion:
     input frame's time (so a 30-fps clip of n frames gives floor((n - 1) / 30 * fps) + 1 frames)."""
     if human.orientations is None:
         raise MotionError(f"{human.source}: no joint orientations to resample")
-    t_in = np.arange(human.num_frames) / human.fps
-    t_out = np.arange(int(np.floor(t_in[-1] * fps + 1e-9)) + 1) / fps
-    i = np.clip(np.searchsorted(t_in, t_out, side="right") - 1, 0, human.num_frames - 2)
-    w = np.clip((t_out - t_in[i]) / (t_in[i + 1] - t_in[i]), 0.0, 1.0)
-    p, q = human.positions, human.orientations
-    pos = p[i] + w[:, None, None] * (p[i + 1] - p[i])
-    j = q.shape[1]
-    quat = slerp(q[i].reshape(-1, 4), q[i + 1].reshape(-1, 4), np.repeat(w, j)).reshape(len(t_out), j, 4)
+    i, w = interp_index(human.num_frames, human.fps, fps)
+    q, j = human.orientations, human.orientations.shape[1]
+    pos = lerp_frames(human.positions, human.fps, fps)
+    quat = slerp(q[i].reshape(-1, 4), q[i + 1].reshape(-1, 4), np.repeat(w, j)).reshape(len(i), j, 4)
     return HumanMotion(fps=fps, joint_names=list(human.joint_names), parents=list(human.parents), positions=pos,
                        orientations=quat, skeleton=human.skeleton, source=human.source,
                        meta=dict(human.meta))  # fmt: skip

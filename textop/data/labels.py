@@ -13,6 +13,13 @@ Still spans: the whole body counts as still where root speed < 0.15 m/s, root an
 every joint moves slower than 0.6 rad/s (after 0.1 s smoothing). Runs of >= 1 s of still frames with the
 pelvis above 0.55 m are labelled "stand" (lower ones keep the clip label: lying still is not standing);
 a clip with less than 1 s of active frames is a held pose and keeps its label throughout.
+
+Gait spans: a take-level locomotion label ("walk", "run": LAFAN1 names whole 3-minute takes so) covers
+stops, turns, backward and sideways steps too. Inside such spans each frame is classified by its root
+velocity in the heading frame (0.25 s smoothing): turning in place ("turn left/right"), backward ("walk
+backwards"), sideways ("walk sideways to the left/right", Bandai's phrases), slow forward ("walk slowly"),
+walking pace inside a run take ("walk"), else the take's own text; runs of a class shorter than 1 s join a
+neighbour. Without this the generator learns "walk" as a 0.4 m/s average of everything the take contains.
 """
 
 from __future__ import annotations
@@ -250,3 +257,83 @@ def label_clip(motion, text: str, cfg: StillConfig | None = None, stand: str = S
     if cursor < motion.num_frames:
         labels.append((cursor, motion.num_frames, text))
     return labels
+
+
+# ---------------------------------------------------------------- gait spans inside locomotion takes
+LOCOMOTION = ("walk", "run")
+
+
+@dataclass
+class GaitConfig:
+    smooth_s: float = 0.25
+    turn_rate: float = 0.6  # rad/s: turning in place above this with speed under turn_speed
+    turn_speed: float = 0.3  # m/s
+    backward: float = 0.2  # m/s backward speed that beats the forward one
+    sideways: float = 0.2  # m/s lateral speed that beats the forward one
+    slow: float = 0.4  # m/s: forward walking under this is "walk slowly"
+    run_walk: float = 1.2  # m/s: inside a run take, forward speed under this is walking
+    min_duration: float = 1.0  # s
+
+
+def heading_velocity(motion, smooth_s: float = 0.25) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per frame (forward, leftward) root speed in the heading frame (m/s) and yaw rate (rad/s, left +)."""
+    from textop.geometry import quat_to_euler
+
+    fps = motion.fps
+    sigma = max(smooth_s * fps / 2, 1e-3)
+    yaw = np.unwrap(quat_to_euler(motion.root_quat)[2])
+    v = np.gradient(motion.root_pos[:, :2], axis=0) * fps
+    c, s = np.cos(yaw), np.sin(yaw)
+    fwd, left = c * v[:, 0] + s * v[:, 1], -s * v[:, 0] + c * v[:, 1]
+    rate = np.gradient(yaw) * fps
+    return tuple(gaussian_filter1d(x, sigma, mode="nearest") for x in (fwd, left, rate))
+
+
+def gait_labels(motion, s: int, e: int, text: str, cfg: GaitConfig | None = None) -> list[tuple[int, int, str]]:
+    """Frames [s, e) of a locomotion span split into gait phrases (see the module doc)."""
+    cfg = cfg or GaitConfig()
+    fwd, left, rate = (x[s:e] for x in heading_velocity(motion, cfg.smooth_s))
+    speed = np.hypot(fwd, left)
+    walk = "walk" if text == "run" else text
+    classes = np.full(e - s, text, dtype=object)
+    if text == "run":
+        classes[fwd < cfg.run_walk] = walk
+    classes[(fwd < cfg.slow) & (fwd >= 0) & (classes == "walk")] = "walk slowly"
+    classes[(left > cfg.sideways) & (left > np.abs(fwd))] = "walk sideways to the left"
+    classes[(-left > cfg.sideways) & (-left > np.abs(fwd))] = "walk sideways to the right"
+    classes[(-fwd > cfg.backward) & (-fwd > np.abs(left))] = "walk backwards"
+    turning = (speed < cfg.turn_speed) & (np.abs(rate) > cfg.turn_rate)
+    classes[turning] = np.where(rate[turning] > 0, "turn left", "turn right")
+    runs = _class_runs(classes)
+    min_frames = int(np.ceil(cfg.min_duration * motion.fps))
+    while len(runs) > 1 and min(b - a for a, b, _ in runs) < min_frames:  # shortest run joins its longer neighbour
+        lengths = [b - a for a, b, _ in runs]
+        i = int(np.argmin(lengths))
+        j = max((k for k in (i - 1, i + 1) if 0 <= k < len(runs)), key=lengths.__getitem__)
+        lo, hi = min(i, j), max(i, j)
+        runs[lo : hi + 1] = [(runs[lo][0], runs[hi][1], runs[j][2])]
+        runs = _merge_equal(runs)
+    return [(s + a, s + b, t) for a, b, t in runs]
+
+
+def _class_runs(classes: np.ndarray) -> list[tuple[int, int, str]]:
+    cuts = [0, *(np.flatnonzero(classes[1:] != classes[:-1]) + 1).tolist(), len(classes)]
+    return [(a, b, str(classes[a])) for a, b in zip(cuts[:-1], cuts[1:], strict=True) if b > a]
+
+
+def _merge_equal(runs: list[tuple[int, int, str]]) -> list[tuple[int, int, str]]:
+    out: list[tuple[int, int, str]] = []
+    for a, b, t in runs:
+        if out and out[-1][2] == t:
+            out[-1] = (out[-1][0], b, t)
+        else:
+            out.append((a, b, t))
+    return out
+
+
+def refine_locomotion(motion, labels, cfg: GaitConfig | None = None) -> list[tuple[int, int, str]]:
+    """``labels`` with every span of a take-level locomotion text (LOCOMOTION) split into gait phrases."""
+    out = []
+    for s, e, t in labels:
+        out.extend(gait_labels(motion, s, e, t, cfg) if t in LOCOMOTION else [(s, e, t)])
+    return out

@@ -34,6 +34,11 @@ class VAEConfig:
 class DenoiserConfig:
     net: TransformerConfig = field(default_factory=lambda: TransformerConfig(layers=8))
     text_dim: int = 384
+    # > 0: a fixed linear map fitted on the training texts' embeddings whitens their second moment
+    # (regularised by this times the mean eigenvalue). MiniLM puts "wave left hand" and "wave right hand"
+    # at cosine 0.96; whitened (1.0) they sit at 0.80, so a small model separates sides more easily.
+    # Linear without centring, so the null (zero) embedding of classifier-free guidance stays zero.
+    text_whiten: float = 0.0
 
 
 @dataclass
@@ -144,21 +149,22 @@ def cpu_config() -> GeneratorConfig:
     cheaper than the paper's d=512/FFN 1024; 3 VAE layers (1 in + 1 middle + 1 out, one skip) and
     3 LDM layers keep the architecture (distribution tokens, skips, token layout) intact. Latent
     1x48 is plenty for 8 frames of the small, 7-text corpus and easy for a small denoiser. Batch 32
-    and lr 3e-4 because the budget is ~7.5x10^3 steps, not the paper's 4x10^5; the curricula keep
+    and lr 3e-4 because the budget is ~1.2x10^4 steps, not the paper's 4x10^5; the curricula keep
     the paper's proportions (teacher forcing, then a linear rollout ramp). One torch thread: with 2
-    threads on a loaded 2-core machine OpenMP thrashes (measured 10x slower).
+    threads on a loaded 2-core machine OpenMP thrashes (measured 10x slower). Text whitening on: the
+    corpus's side words (left/right) are otherwise a 4 % change of the embedding.
     """
     net_vae = TransformerConfig(d_model=96, ff_dim=192, heads=4, layers=3, dropout=0.1)
     net_ldm = TransformerConfig(d_model=96, ff_dim=192, heads=4, layers=3, dropout=0.1)
     return GeneratorConfig(
         preset="cpu",
         vae=VAEConfig(net=net_vae, latent_dim=48),
-        denoiser=DenoiserConfig(net=net_ldm),
+        denoiser=DenoiserConfig(net=net_ldm, text_whiten=1.0),
         train=TrainConfig(
             batch_size=32,
             vae=StageConfig(steps=1500, teacher_steps=250, ramp_steps=600, max_rollout=1.0, lr=3e-4,
                             lr_final_fraction=0.1),
-            ldm=StageConfig(steps=6000, teacher_steps=500, ramp_steps=1000, max_rollout=0.8, lr=3e-4,
+            ldm=StageConfig(steps=10000, teacher_steps=500, ramp_steps=1500, max_rollout=0.8, lr=3e-4,
                             lr_final_fraction=0.1),
             log_every=10, val_every=250, checkpoint_every=50,
         ),

@@ -17,16 +17,27 @@ def resample_times(num_frames: int, fps_in: float, fps_out: float) -> np.ndarray
     return np.arange(n_out) / fps_out
 
 
+def interp_index(num_frames: int, fps_in: float, fps_out: float) -> tuple[np.ndarray, np.ndarray]:
+    """For each output time of ``resample_times``: the input frame before it and the weight of the next."""
+    x = resample_times(num_frames, fps_in, fps_out) * fps_in  # fractional input frame index
+    i0 = np.clip(np.floor(x).astype(np.int64), 0, max(num_frames - 2, 0))
+    return i0, np.clip(x - i0, 0.0, 1.0)
+
+
+def lerp_frames(x: np.ndarray, fps_in: float, fps_out: float) -> np.ndarray:
+    """(T, ...) array linearly resampled along its first axis onto the ``resample_times`` grid."""
+    i0, w = interp_index(len(x), fps_in, fps_out)
+    w = w.reshape(-1, *([1] * (x.ndim - 1)))
+    return (1 - w) * x[i0] + w * x[np.minimum(i0 + 1, len(x) - 1)]
+
+
 def resample(motion: Motion, fps_out: float = TARGET_FPS, recompute_contacts: bool = True) -> Motion:
     if abs(motion.fps - fps_out) < 1e-9:
         return motion
-    times = resample_times(motion.num_frames, motion.fps, fps_out)
-    x = times * motion.fps  # fractional input frame index
-    i0 = np.clip(np.floor(x).astype(np.int64), 0, motion.num_frames - 2)
-    w = (x - i0)[:, None]
-    lerp = lambda a: (1 - w) * a[i0] + w * a[i0 + 1]  # noqa: E731
+    i0, w = interp_index(motion.num_frames, motion.fps, fps_out)
+    lerp = lambda a: lerp_frames(a, motion.fps, fps_out)  # noqa: E731
     scale = fps_out / motion.fps
-    n_out = len(times)
+    n_out = len(i0)
     labels = []
     for s, e, t in motion.labels:
         s2, e2 = int(round(s * scale)), min(n_out, int(round(e * scale)))
@@ -36,7 +47,7 @@ def resample(motion: Motion, fps_out: float = TARGET_FPS, recompute_contacts: bo
     return Motion(
         fps=fps_out,
         root_pos=lerp(motion.root_pos),
-        root_quat=slerp(motion.root_quat[i0], motion.root_quat[i0 + 1], w[:, 0]),
+        root_quat=slerp(motion.root_quat[i0], motion.root_quat[i0 + 1], w),
         dof_pos=lerp(motion.dof_pos),
         contacts=contacts,
         labels=labels,

@@ -16,6 +16,7 @@ import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
 from textop.geometry import matrix_to_quat
+from textop.motion.resample import lerp_frames
 from textop.retarget.skeleton import HumanMotion, SkeletonError
 from textop.retarget.tables import g1_targets, skeleton_table
 
@@ -76,14 +77,6 @@ def frame_from_axes(y: np.ndarray, z_hint: np.ndarray) -> np.ndarray:
     return np.stack([x, y, z], axis=-1)
 
 
-def _resample(x: np.ndarray, fps_in: float, fps_out: float) -> np.ndarray:
-    t_in = np.arange(len(x)) / fps_in
-    t_out = np.arange(int(np.floor(t_in[-1] * fps_out + 1e-9)) + 1) / fps_out
-    flat = x.reshape(len(x), -1)
-    out = np.stack([np.interp(t_out, t_in, flat[:, k]) for k in range(flat.shape[1])], axis=1)
-    return out.reshape(len(t_out), *x.shape[1:])
-
-
 def _spans(mask: np.ndarray) -> list[tuple[int, int]]:
     padded = np.concatenate([[0], mask.astype(np.int8), [0]])
     d = np.diff(padded)
@@ -135,7 +128,7 @@ def build_targets(human: HumanMotion, skeleton: str | None = None, cfg: TargetCo
         )
     roles = skeleton_table(name)["roles"]
     raw = np.stack([human.joint(roles[r]) for r in roles], axis=1)  # (T, R, 3)
-    raw = _resample(raw, human.fps, cfg.fps)
+    raw = lerp_frames(raw, human.fps, cfg.fps)
     if cfg.smooth_sigma > 0:
         raw = gaussian_filter1d(raw, cfg.smooth_sigma, axis=0, mode="nearest")
     p = {r: raw[:, k] for k, r in enumerate(roles)}
