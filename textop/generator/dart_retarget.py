@@ -36,7 +36,7 @@ import numpy as np
 import torch
 
 from textop.generator.model import MotionGenerator
-from textop.generator.stream import Primitive, sample_future
+from textop.generator.stream import Primitive, PrimitiveSampler
 from textop.geometry import quat_continuous, quat_mul, quat_to_euler, rotate_z, yaw_quat
 from textop.motion.human_features import BANDAI_JOINTS, BANDAI_PARENTS, HumanBandai
 from textop.motion.motion import Motion, MotionError
@@ -69,7 +69,7 @@ class StreamingRetargeter(Retargeter):
         return self.solve_frames(targets, 0, fresh=True)
 
 
-class DartRetargetGenerator:
+class DartRetargetGenerator(PrimitiveSampler):
     """Human-skeleton generator + streaming retargeting behind ``StreamingGenerator``'s interface.
 
     Every ``reset`` starts the HUMAN from the model's rest pose (a real standing moment of the training
@@ -84,21 +84,8 @@ class DartRetargetGenerator:
         if rest is None:
             raise ValueError("the human model has no rest_history (a standing pose of its training data) to start "
                              "from; its training data had no 'stand' label")  # fmt: skip
-        self.model = model.eval()
-        self.rep = model.representation
-        cfg = model.config
-        self.history_len, self.future_len = cfg.data.history, cfg.data.future
+        super().__init__(model, seed, cfg_scale, text_encoder)
         self._rest = np.asarray(rest, dtype=np.float64)[-self.history_len :]
-        self.cfg_scale = cfg.diffusion.cfg_scale if cfg_scale is None else float(cfg_scale)
-        self.seed = seed
-        if text_encoder is None:
-            from textop.text import get_encoder
-
-            text_encoder = get_encoder(cfg.text_encoder)
-        if text_encoder.dim != cfg.denoiser.text_dim:
-            raise ValueError(f"text encoder gives {text_encoder.dim}-d, model expects {cfg.denoiser.text_dim}-d")
-        self.text_encoder = text_encoder
-        self._noise_shape = (model.schedule.steps, 1, cfg.vae.latent_tokens, cfg.vae.latent_dim)
         self.retargeter = StreamingRetargeter(ik)
         self.target_cfg = targets or TargetConfig()
         self.reset()
@@ -142,18 +129,11 @@ class DartRetargetGenerator:
         return build_targets(human, "bandai", self.target_cfg)
 
     # ---------------------------------------------------------------- sampling
-    @torch.inference_mode()
-    def _sample(self, text: str) -> np.ndarray:
-        m = self.model
-        emb = torch.from_numpy(np.asarray(self.text_encoder.encode([text])[0], dtype=np.float32))[None]
-        noises = torch.randn(self._noise_shape, generator=self.gen)
-        hist = m.normalize(torch.from_numpy(self.history)[None])
-        return m.denormalize(sample_future(m, hist, emb, noises, self.cfg_scale))[0].numpy().astype(np.float64)
-
     def step(self, text: str) -> Primitive:
         """Next 8 human frames for ``text``, retargeted; ``features`` are the human features."""
         t0 = time.perf_counter()
-        fut = self._sample(text)
+        emb = np.asarray(self.text_encoder.encode([text])[0], dtype=np.float32)
+        fut = self.sample_features(self.history, emb, self.noises()).astype(np.float64)
         d = self.rep.decode_arrays(fut, self.next_pos, self.next_yaw)
         self.next_pos, self.next_yaw = self.rep.next_pose(fut, d, self.next_yaw)
         self.history = fut[-self.history_len :].astype(np.float32)

@@ -51,29 +51,52 @@ def default_pose_motion(frames: int = 3, height: float | None = None) -> Motion:
     )
 
 
-class StreamingGenerator:
-    """``reset(motion or None)`` then ``step(text) -> Primitive``; ``backend`` 'torch' or 'onnx'."""
+class PrimitiveSampler:
+    """What every streaming generator shares: the model, its text encoder, the guidance scale, seeded
+    noise and the normalised model call (torch, or an ONNX session once a subclass opens one)."""
 
-    def __init__(self, model: MotionGenerator, seed: int = 0, cfg_scale: float | None = None,
-                 backend: str = "torch", text_encoder=None, onnx_path=None, threads: int | None = None):  # fmt: skip
+    def __init__(self, model: MotionGenerator, seed: int = 0, cfg_scale: float | None = None, text_encoder=None):
         self.model = model.eval()
         self.rep = model.representation
         cfg = model.config
         self.history_len, self.future_len = cfg.data.history, cfg.data.future
         self.cfg_scale = cfg.diffusion.cfg_scale if cfg_scale is None else float(cfg_scale)
         self.seed = seed
-        self.backend = backend
         if text_encoder is None:
             from textop.text import get_encoder
 
             text_encoder = get_encoder(cfg.text_encoder)
-        self.text_encoder = text_encoder
         if text_encoder.dim != cfg.denoiser.text_dim:
             raise ValueError(f"text encoder gives {text_encoder.dim}-d, model expects {cfg.denoiser.text_dim}-d")
+        self.text_encoder = text_encoder
         self._sched = model.schedule
         self._noise_shape = (1, cfg.vae.latent_tokens, cfg.vae.latent_dim)
-        self._limits = joint_limits()
         self._session = None
+        self.gen = torch.Generator().manual_seed(seed)
+
+    def noises(self) -> torch.Tensor:
+        return torch.randn((self._sched.steps, *self._noise_shape), generator=self.gen)
+
+    @torch.inference_mode()
+    def sample_features(self, history_raw: np.ndarray, text_emb: np.ndarray, noises: torch.Tensor) -> np.ndarray:
+        """Normalised model call: raw history (H, D) + embedding (E,) -> raw future (F, D)."""
+        m = self.model
+        hist = m.normalize(torch.from_numpy(history_raw)[None])
+        if self._session is not None:
+            fut = self._session.run(hist.numpy(), text_emb[None], noises.numpy(), self.cfg_scale)
+            return m.denormalize(torch.from_numpy(fut))[0].numpy()
+        fut = sample_future(m, hist, torch.from_numpy(text_emb)[None], noises, self.cfg_scale)
+        return m.denormalize(fut)[0].numpy()
+
+
+class StreamingGenerator(PrimitiveSampler):
+    """``reset(motion or None)`` then ``step(text) -> Primitive``; ``backend`` 'torch' or 'onnx'."""
+
+    def __init__(self, model: MotionGenerator, seed: int = 0, cfg_scale: float | None = None,
+                 backend: str = "torch", text_encoder=None, onnx_path=None, threads: int | None = None):  # fmt: skip
+        super().__init__(model, seed, cfg_scale, text_encoder)
+        self.backend = backend
+        self._limits = joint_limits()
         if backend == "onnx":
             from textop.generator.export import OnnxSampler
 
@@ -119,23 +142,10 @@ class StreamingGenerator:
             self.next_pos = m.root_pos[-h - 1].copy()
             self.next_yaw = float(quat_to_euler(m.root_quat[-h - 1])[2])
 
-    # ---------------------------------------------------------------- sampling
-    @torch.inference_mode()
-    def sample_features(self, history_raw: np.ndarray, text_emb: np.ndarray, noises: torch.Tensor) -> np.ndarray:
-        """Normalised model call: raw history (H, D) + embedding (E,) -> raw future (F, D)."""
-        m = self.model
-        hist = m.normalize(torch.from_numpy(history_raw)[None])
-        if self._session is not None:
-            fut = self._session.run(hist.numpy(), text_emb[None], noises.numpy(), self.cfg_scale)
-            return m.denormalize(torch.from_numpy(fut))[0].numpy()
-        fut = sample_future(m, hist, torch.from_numpy(text_emb)[None], noises, self.cfg_scale)
-        return m.denormalize(fut)[0].numpy()
-
     def step(self, text: str) -> Primitive:
         t0 = time.perf_counter()
         emb = self.text_encoder.encode([text])[0]
-        noises = torch.randn((self._sched.steps, *self._noise_shape), generator=self.gen)
-        fut = self.sample_features(self.history, emb, noises).astype(np.float64)
+        fut = self.sample_features(self.history, emb, self.noises()).astype(np.float64)
         if self.rep.name == _OURS:
             pos, quat, dof, contacts = decode(fut, self.next_pos, np.asarray(self.next_yaw))
             dof = np.clip(dof, self._limits[:, 0], self._limits[:, 1])
