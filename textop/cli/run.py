@@ -24,6 +24,13 @@ def _common(p) -> None:
     p.add_argument("--record", default=None, help="run folder for the recording")
     p.add_argument("--api-port", type=int, default=None, help="serve the HTTP command API on this port")
     p.add_argument("--host", default="127.0.0.1", help="address for the web page and API (default loopback)")
+    p.add_argument(
+        "--respawn-after",
+        dest="respawn_s",
+        type=float,
+        default=None,
+        help="sim: stand the robot up again this many s after a fall (demo default 2, run default off)",
+    )
 
 
 def register(sub) -> None:
@@ -70,7 +77,7 @@ def _options(args, **extra):
         model=args.model, policy=args.policy, generator=args.generator, token=args.token, seed=args.seed,
         cfg_scale=args.cfg, backend=args.gen_backend, robot=args.robot, physics=args.physics, net=args.net,
         record=args.record,
-        api_port=args.api_port, host=args.host, **extra,
+        api_port=args.api_port, host=args.host, respawn_s=args.respawn_s or 0.0, **extra,
     )  # fmt: skip
 
 
@@ -90,6 +97,8 @@ def _run(opts) -> int:
 def cmd_demo(args) -> int:
     from textop.runtime.app import Session
 
+    if args.respawn_s is None:
+        args.respawn_s = 2.0  # a demo carries on after a fall
     opts = _options(args, web=True, port=args.port, duration=args.duration, realtime=True)
     try:
         session = Session(opts)

@@ -43,6 +43,9 @@ class RunOptions:
     # Generator inference: onnx (default; ~3x faster per primitive than torch for the bundled model) | torch.
     backend: str = "onnx"
     initial_text: str = "stand"
+    # Simulation only: this many seconds after a fall (safety trip "fall"), put the robot back standing at
+    # the start and command "stand". 0 keeps it damped on the floor (scripted runs count falls honestly).
+    respawn_s: float = 0.0
     quick_commands: tuple[str, ...] = field(default_factory=tuple)
 
 
@@ -148,6 +151,10 @@ class Session:
             self.recorder = Recorder(opts.record, config={k: v for k, v in vars(opts).items()})
             self.loop.hooks.append(lambda info: self.recorder.tick(**recording_row(info)))
         self.loop.hooks.append(self._watch)
+        self._respawn_at: float | None = None
+        if opts.respawn_s > 0 and self.sim is not None:
+            self.robot.on_trip(self._fell)
+            self.loop.hooks.append(self._maybe_respawn)
         self.event("command", seq=0, text=opts.initial_text, source="initial")
 
     # ------------------------------------------------------------------ events and hooks
@@ -181,6 +188,26 @@ class Session:
                                "ahead": info["buffer"]["ahead"], "underruns": info["buffer"]["underruns"],
                                "onset_s": onsets[-1] if onsets else float("nan"),
                                "safety": self.robot.tripped.reason if self.robot.tripped else "ok"})  # fmt: skip
+
+    def _fell(self, trip) -> None:
+        if trip.reason == "fall":
+            self._respawn_at = self.loop.stats.ticks / self.loop.config.fps + self.opts.respawn_s
+
+    def _maybe_respawn(self, info: dict) -> None:
+        """Between two ticks of the loop thread: robot, reference and tracker back to the standing start."""
+        from textop.generator.stream import default_pose_motion
+
+        if self._respawn_at is None or info["time"] < self._respawn_at:
+            return
+        self._respawn_at = None
+        self.sim.reset()
+        self.buffer.reset(default_pose_motion(3), text="stand")
+        self.robot.rearm()
+        state = self.robot.read_state()
+        self.controller.reset(state, self.buffer.window(self.controller.window))
+        self.submit("stand", "respawn")
+        log.warning("respawned the simulated robot standing at the start (%.1f s after the fall)", self.opts.respawn_s)
+        self.event("respawn", time=info["time"])
 
     def _script_until(self):
         starts = np.cumsum([0.0] + [d for _, d in self.schedule])
