@@ -143,6 +143,8 @@ def cmd_serve_generator(args) -> int:
 
 
 def cmd_replay(args) -> int:
+    import numpy as np
+
     from textop.runtime.recorder import load_recording
     from textop.runtime.replay import replay_video
 
@@ -154,6 +156,14 @@ def cmd_replay(args) -> int:
     n = len(data["t"])
     cmds = [e["text"] for e in events if e["kind"] == "command"]
     log.info("%s: %d ticks (%.1f s), commands: %s", args.run_dir, n, n / 50.0, ", ".join(cmds))
+    if not np.isnan(data["robot_root_pos"]).any():
+        from textop.runtime.replay import command_table
+
+        log.info("per command (wrist z above the pelvis L/R, m; reference -> robot):")
+        for r in command_table(args.run_dir):
+            log.info("  %5.1f s %-24s wrists %s -> %s  travel %.2f -> %.2f m  arm error %.3f rad  arm motion %.0f %%",
+                     r["start_s"], r["text"][:24], r["ref_wrist_z"], r["robot_wrist_z"], r["ref_travel_m"],
+                     r["robot_travel_m"], r["arm_error_rad"], 100 * r["arm_motion_kept"])  # fmt: skip
     if args.video:
         out = replay_video(args.run_dir, args.video, fps=args.fps)
         log.info("wrote %s", out)

@@ -53,6 +53,37 @@ def recorded_motions(run_dir) -> tuple[Motion, Motion]:
     return robot, ref
 
 
+def command_table(run_dir) -> list[dict]:
+    """Per command span of a simulated recording, what the reference asked and what the robot did: wrist
+    heights above the pelvis (L, R; mean over the span), root travel, arm joint error, and the share of the
+    reference's arm movement (away from the default pose) the robot reproduced."""
+    from textop.robot import DEFAULT_DOF_POS, JOINT_NAMES, body_index, fk_mujoco
+
+    robot, ref = recorded_motions(run_dir)
+    wrists = body_index(["left_wrist_yaw_link", "right_wrist_yaw_link"])
+    arms = [i for i, n in enumerate(JOINT_NAMES) if "shoulder" in n or "elbow" in n or "wrist" in n]
+
+    def wrist_z(m):
+        pos, _ = fk_mujoco(m.root_pos, m.root_quat, m.dof_pos)
+        return pos[:, wrists, 2] - m.root_pos[:, 2:3]
+
+    zr, zg = wrist_z(robot), wrist_z(ref)
+    rows = []
+    for s, e, text in robot.labels:
+        qa, qr = robot.dof_pos[s:e, arms], ref.dof_pos[s:e, arms]
+        moved = np.abs(qr - DEFAULT_DOF_POS[arms]).mean()
+        travel = [float(np.linalg.norm(m.root_pos[e - 1, :2] - m.root_pos[s, :2])) for m in (ref, robot)]
+        rows.append({
+            "text": text, "start_s": s / 50.0, "seconds": (e - s) / 50.0,
+            "ref_wrist_z": np.round(zg[s:e].mean(0), 3).tolist(),
+            "robot_wrist_z": np.round(zr[s:e].mean(0), 3).tolist(),
+            "ref_travel_m": round(travel[0], 3), "robot_travel_m": round(travel[1], 3),
+            "arm_error_rad": round(float(np.abs(qa - qr).mean()), 3),
+            "arm_motion_kept": round(float(np.abs(qa - DEFAULT_DOF_POS[arms]).mean() / max(moved, 1e-6)), 2),
+        })  # fmt: skip
+    return rows
+
+
 def replay_video(run_dir, out, width: int = 640, height: int = 480, fps: float = 25.0) -> Path:
     from textop.motion.render import render_motion
 
