@@ -47,3 +47,18 @@ def test_fall_then_respawn_or_stay_damped(limp_policy, tmp_path, respawn_s):
     assert heights[after] > 0.7  # standing again at the start, and "stand" commanded
     assert session.board.current().text == "stand" and session.board.current().source == "respawn"
     assert np.isfinite(heights).all()
+
+
+def test_command_table_of_a_kinematic_run_matches_its_reference(tmp_path):
+    from textop.runtime.replay import command_table
+
+    opts = RunOptions(script="stand:1, wave right hand:2", realtime=False, headless=True, physics="off",
+                      record=str(tmp_path / "run"))  # fmt: skip
+    Session(opts).run()
+    rows = command_table(tmp_path / "run")
+    assert [r["text"] for r in rows] == ["stand", "wave right hand"]
+    assert sum(r["seconds"] for r in rows) == pytest.approx(3.0, abs=0.05)
+    for r in rows:  # the kinematic preview follows its reference up to one frame of lag
+        assert r["arm_error_rad"] < 0.05 and abs(r["arm_motion_kept"] - 1.0) < 0.1
+        assert np.allclose(r["ref_wrist_z"], r["robot_wrist_z"], atol=0.03)
+    assert rows[1]["ref_wrist_z"][1] > rows[0]["ref_wrist_z"][1] + 0.1  # the right hand goes up to wave
