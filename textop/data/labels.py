@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
-from textop.geometry import quat_conj, quat_mul, quat_to_axis_angle
+from textop.geometry import quat_conj, quat_mul, quat_to_axis_angle, quat_to_euler
 
 TABLE_DIR = Path(__file__).resolve().parent / "tables"
 STAND = "stand"
@@ -277,8 +277,6 @@ class GaitConfig:
 
 def heading_velocity(motion, smooth_s: float = 0.25) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per frame (forward, leftward) root speed in the heading frame (m/s) and yaw rate (rad/s, left +)."""
-    from textop.geometry import quat_to_euler
-
     fps = motion.fps
     sigma = max(smooth_s * fps / 2, 1e-3)
     yaw = np.unwrap(quat_to_euler(motion.root_quat)[2])
@@ -294,10 +292,9 @@ def gait_labels(motion, s: int, e: int, text: str, cfg: GaitConfig | None = None
     cfg = cfg or GaitConfig()
     fwd, left, rate = (x[s:e] for x in heading_velocity(motion, cfg.smooth_s))
     speed = np.hypot(fwd, left)
-    walk = "walk" if text == "run" else text
     classes = np.full(e - s, text, dtype=object)
     if text == "run":
-        classes[fwd < cfg.run_walk] = walk
+        classes[fwd < cfg.run_walk] = "walk"
     classes[(fwd < cfg.slow) & (fwd >= 0) & (classes == "walk")] = "walk slowly"
     classes[(left > cfg.sideways) & (left > np.abs(fwd))] = "walk sideways to the left"
     classes[(-left > cfg.sideways) & (-left > np.abs(fwd))] = "walk sideways to the right"
