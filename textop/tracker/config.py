@@ -167,6 +167,11 @@ class EnvConfig:
     sampling: SamplingConfig = field(default_factory=SamplingConfig)
     assist: AssistConfig = field(default_factory=AssistConfig)
     action_clip: float = 100.0
+    # Gain of the reference arm angles (shoulders, elbows, wrists; offsets from the default pose) added to
+    # the policy's arm targets: the policy learns a residual and balance with its arms where the reference
+    # puts them. 0 is the paper (targets = default + scale * action). The exported ONNX adds the same term
+    # from its own observation (ref_joint_pos of frame t), so its output stays a full action.
+    arm_feedforward: float = 0.0
 
 
 @dataclass

@@ -22,6 +22,7 @@ from textop.robot import (
     EFFORT_LIMIT,
     END_EFFECTORS,
     FEET_BODIES,
+    JOINT_NAMES,
     KEY_BODIES,
     NUM_DOF,
     STIFFNESS,
@@ -63,6 +64,15 @@ def obs_layout(future_steps: int = 5, num_key_bodies: int = len(KEY_BODIES),
     )  # fmt: skip
     critic = actor + (("key_body_pos_b", 3 * num_key_bodies), ("key_body_ori_b", 6 * num_key_bodies))
     return ObsLayout(critic if privileged_actor else actor, critic)
+
+
+ARM_JOINTS = np.array([("shoulder" in n or "elbow" in n or "wrist" in n) for n in JOINT_NAMES])
+
+
+def arm_feedforward(ref_dof_pos, gain: float):
+    """Action (in policy units) that puts the arm targets at the reference: gain (q_ref - default) / scale
+    on the arm joints, 0 elsewhere; numpy or torch (the exported policy computes it in the graph)."""
+    return (ref_dof_pos - DEFAULT_DOF_POS) * (gain * ARM_JOINTS / ACTION_SCALE)
 
 
 def restitution_to_dampratio(e: np.ndarray) -> np.ndarray:
@@ -140,6 +150,9 @@ class TrackingEnv:
 
     def step(self, actions: torch.Tensor):
         a = np.clip(np.asarray(actions.detach().cpu(), dtype=np.float64), -self.cfg.action_clip, self.cfg.action_clip)
+        if self.cfg.arm_feedforward:
+            ref_q = self.lib.dof_pos[self.lib.rows(self.clip, self.frame)].astype(np.float64)
+            a = a + arm_feedforward(ref_q, self.cfg.arm_feedforward)
         self.action = a
         target = self.default_pos + ACTION_SCALE * a
         self.sim.step(target, self.assist_wrench() if self.assist > 0 else None)
