@@ -92,7 +92,7 @@ def test_text_whitening_separates_close_texts_and_keeps_null_zero(tmp_path):
     assert np.allclose(outside @ w, 0.0, atol=1e-6)  # unseen directions are dropped, not amplified
 
     c = cpu_config()
-    assert c.denoiser.text_whiten > 0
+    c = replace(c, denoiser=replace(c.denoiser, text_whiten=1.0))
     m = MotionGenerator(c).eval()
     m.denoiser.text_whiten.copy_(torch.from_numpy(text_whitening(rng.standard_normal((50, 384)), 1.0)))
     z, k, hist = torch.randn(2, 1, 48), torch.tensor([1, 3]), torch.randn(2, 2, 69)

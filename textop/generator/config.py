@@ -38,6 +38,8 @@ class DenoiserConfig:
     # (regularised by this times the mean eigenvalue). MiniLM puts "wave left hand" and "wave right hand"
     # at cosine 0.96; whitened (1.0) they sit at 0.80, so a small model separates sides more easily.
     # Linear without centring, so the null (zero) embedding of classifier-free guidance stays zero.
+    # Tried on the cpu preset (session 4): side separation did not improve and gestures were no longer
+    # started from a standing history, so it is off by default.
     text_whiten: float = 0.0
 
 
@@ -151,15 +153,14 @@ def cpu_config() -> GeneratorConfig:
     1x48 is plenty for 8 frames of the small, 7-text corpus and easy for a small denoiser. Batch 32
     and lr 3e-4 because the budget is ~1.2x10^4 steps, not the paper's 4x10^5; the curricula keep
     the paper's proportions (teacher forcing, then a linear rollout ramp). One torch thread: with 2
-    threads on a loaded 2-core machine OpenMP thrashes (measured 10x slower). Text whitening on: the
-    corpus's side words (left/right) are otherwise a 4 % change of the embedding.
+    threads on a loaded 2-core machine OpenMP thrashes (measured 10x slower).
     """
     net_vae = TransformerConfig(d_model=96, ff_dim=192, heads=4, layers=3, dropout=0.1)
     net_ldm = TransformerConfig(d_model=96, ff_dim=192, heads=4, layers=3, dropout=0.1)
     return GeneratorConfig(
         preset="cpu",
         vae=VAEConfig(net=net_vae, latent_dim=48),
-        denoiser=DenoiserConfig(net=net_ldm, text_whiten=1.0),
+        denoiser=DenoiserConfig(net=net_ldm),
         train=TrainConfig(
             batch_size=32,
             vae=StageConfig(steps=1500, teacher_steps=250, ramp_steps=600, max_rollout=1.0, lr=3e-4,
