@@ -60,7 +60,11 @@ def bundle(run: str | os.PathLike, out_dir: str | os.PathLike, reports=(), data_
         f"episode success {last['success']:.2f}, assist {last.get('assist', 0.0):.3f}",
         f"- observations: actor {cfg.env.obs.future_steps}-step reference window (431-d), critic + 14 key bodies "
         "(557-d); DR: friction, restitution, joint offsets, torso COM, pushes every 1-3 s",
-        f"- ONNX: {size_mb:.1f} MB, one file, normaliser folded in, BeyondMimic-style metadata", "",
+        f"- ONNX: {size_mb:.1f} MB, one file, normaliser folded in, BeyondMimic-style metadata",
+        *([f"- arm feed-forward {cfg.env.arm_feedforward:g}: the policy outputs a residual on top of the reference "
+           "arm angles (`env.arm_feedforward`; the ONNX graph adds the term, so its output is a full action)"]
+          if cfg.env.arm_feedforward else []),
+        "",
         "## Data", "", data_note or "(not stated)", "", "Clips: " + (", ".join(f"`{c}`" for c in clips) or "?"), "",
         "## Metrics (`textop track eval`)", "", *table,
         "", "Training curves: `curves.png`.", "",
