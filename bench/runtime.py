@@ -1,9 +1,9 @@
 """Runtime figures: text-encode, generator-step and tracker-step latency (mean / p99), and the
 command -> motion onset with buffer underruns over a real-time headless run.
 
-Run: .venv/bin/python bench/runtime.py [--seconds 60] [--policy P.onnx] [--gen-backend torch|onnx]
-Without a policy (none bundled yet) the run uses the kinematic preview: onset and underruns are then
-the generator/buffer path's, the tracker row is skipped.
+Run: .venv/bin/python bench/runtime.py [--seconds 60] [--policy P.onnx|none] [--gen-backend torch|onnx]
+The tracker is the bundled policy unless --policy names another; with none (--policy none, or nothing
+bundled) the run uses the kinematic preview and the tracker row is skipped.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ def main() -> None:
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--seconds", type=float, default=60.0)
-    ap.add_argument("--policy", default=None)
+    ap.add_argument("--policy", default=None, help="tracker ONNX (default: the bundled one; 'none': kinematic)")
     ap.add_argument("--gen-backend", default="torch", choices=["torch", "onnx"])
     args = ap.parse_args()
     torch.set_num_threads(1)
@@ -59,6 +59,11 @@ def main() -> None:
         steps.append((time.perf_counter() - t0) * 1e3)
     print(f"generator step ({args.gen_backend:5s})     {stats(steps[5:])}")
 
+    from textop.runtime.controller import bundled_policy_path
+
+    if args.policy is None and bundled_policy_path().exists():
+        args.policy = str(bundled_policy_path())
+    args.policy = None if args.policy == "none" else args.policy
     opts = RunOptions(duration=args.seconds, headless=True, policy=args.policy,
                       physics="on" if args.policy else "off", backend=args.gen_backend)  # fmt: skip
     session = Session(opts)
