@@ -47,6 +47,7 @@ def test_report_writes_every_table_plot_and_file(tmp_path, labelled_dir, tiny_po
         out=str(tmp_path / "rep"),
         data=str(labelled_dir),
         policy=str(tiny_policy),
+        ablation=[],
         replications=2,
         max_segments=6,
         max_windows=3,
@@ -96,6 +97,7 @@ def test_report_without_a_policy_still_reports_generation(tmp_path, labelled_dir
         out=str(tmp_path / "rep"),
         data=str(labelled_dir),
         policy=str(tmp_path / "none.onnx"),
+        ablation=[],
         replications=1,
         max_segments=4,
         threads=1,
@@ -143,3 +145,14 @@ def test_report_cli_errors(tmp_path, labelled_dir):
         == 1
     )
     assert main(["eval", "report", "--out", str(tmp_path / "r"), "--replications", "0"]) == 2
+
+
+def test_bundled_ablation_models_cover_the_representations():
+    """A clean checkout's report has the ablation rows: ours at equal budget and three alternatives."""
+    from textop.eval.report import bundled_ablations
+    from textop.generator.model import MotionGenerator
+
+    specs = dict(s.split("=", 1) for s in bundled_ablations())
+    assert len(specs) >= 3
+    reps = {name: MotionGenerator.load(path).config.data.representation for name, path in specs.items()}
+    assert reps["Ours (equal budget)"] == "ours" and len(set(reps.values())) >= 3, reps

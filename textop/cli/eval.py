@@ -31,9 +31,10 @@ def register(sub) -> None:
     rp.add_argument(
         "--ablation",
         action="append",
-        default=[],
+        default=None,
         metavar="NAME=MODEL.pt",
-        help="another generator for the representation table (repeatable)",
+        help="another generator for the representation table (repeatable; default: the bundled ablation models; "
+        "'none': no ablation rows)",
     )
     rp.add_argument("--replications", type=int, default=3, help="seeds per number (mean ± 95 %% CI)")
     rp.add_argument("--seed", type=int, default=0)
@@ -52,7 +53,8 @@ def cmd_report(args) -> int:
     from textop.motion.motion import MotionError
 
     cfg = ReportConfig(out=args.out, data=args.data, generator=args.generator, evaluator=args.evaluator,
-                       policy=args.policy, ablation=args.ablation, replications=args.replications, seed=args.seed,
+                       policy=args.policy, ablation=[] if args.ablation == ["none"] else args.ablation,
+                       replications=args.replications, seed=args.seed,
                        max_segments=args.max_segments, window_s=args.window, max_windows=args.max_windows,
                        stream_s=args.stream_seconds, streams=args.streams, threads=args.threads)  # fmt: skip
     if cfg.replications < 1 or cfg.streams < 1 or cfg.max_segments < 2:

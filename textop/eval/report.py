@@ -19,7 +19,7 @@ import logging
 import shlex
 import sys
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -62,7 +62,7 @@ class ReportConfig:
     generator: str = "default"
     evaluator: str = "default"
     policy: str = "default"
-    ablation: list[str] = field(default_factory=list)  # NAME=MODEL.pt
+    ablation: list[str] | None = None  # NAME=MODEL.pt; None: the bundled ablation models (bundled_ablations)
     replications: int = 3
     seed: int = 0
     max_segments: int = 64
@@ -282,6 +282,18 @@ def _executed_quality(evaluator, clips, qpos, real_emb, seed) -> dict:
 
 
 # --- orchestration ----------------------------------------------------------------------------------------
+ABLATION_DIR = Path(__file__).resolve().parents[1] / "assets" / "ablations"
+
+
+def bundled_ablations() -> list[str]:
+    """NAME=MODEL.pt of the representation ablation models shipped with the package (equal training budget,
+    see their README), so a clean checkout's report has the ablation rows; [] where none are shipped."""
+    index = ABLATION_DIR / "ablations.json"
+    if not index.is_file():
+        return []
+    return [f"{name}={ABLATION_DIR / file}" for name, file in json.loads(index.read_text()).items()]
+
+
 def _load_models(cfg: ReportConfig) -> dict:
     """Generators by name; an ablation model trained on a human skeleton (its saved config says so) comes
     back as the DART+Retarget baseline, a ready streaming generator that retargets its output to the G1."""
@@ -289,7 +301,7 @@ def _load_models(cfg: ReportConfig) -> dict:
     from textop.generator.model import MotionGenerator, bundled_model_path
 
     models = {"Ours": MotionGenerator.load(bundled_model_path() if cfg.generator == "default" else cfg.generator)}
-    for spec in cfg.ablation:
+    for spec in bundled_ablations() if cfg.ablation is None else cfg.ablation:
         name, sep, path = spec.partition("=")
         if not sep or not name or not path:
             raise ValueError(f"--ablation expects NAME=MODEL.pt, got {spec!r}")
