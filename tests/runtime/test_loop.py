@@ -98,8 +98,11 @@ def test_text_change_reaches_the_robot_within_a_primitive():
         return False
 
     loop.run(duration_s=1.0, until=switch)
+    from textop.runtime.buffer import BufferConfig
+
     first = texts.index("wave left hand")
-    assert 25 <= first <= 25 + 8  # a tick after the switch at 0.5 s, within one primitive
+    # after the frames kept on a text change (the tracker window + 3 ticks of slack), within two primitives
+    assert 25 + BufferConfig().keep_on_text_change <= first <= 25 + BufferConfig().keep_on_text_change + 1 <= 25 + 16
 
 
 def test_dead_generator_underruns_to_standing_without_jumps():

@@ -24,7 +24,9 @@ class BufferConfig:
     fps: float = 50.0
     hold_s: float = 0.2  # on underrun: hold the last frame this long...
     ease_s: float = 0.6  # ...then ease to standing over this long (standing within hold + ease <= 1 s)
-    keep_on_text_change: int = 5  # queued frames kept when the text changes (covers a slow generator call)
+    # Queued frames kept when the text changes: the tracker window (5 + 1) plus 3 ticks (60 ms) for the new
+    # primitive to arrive; with 5 a generator call that missed one tick was an underrun (onset ~0.2 s).
+    keep_on_text_change: int = 8
     max_past: int = 500  # past frames kept for history/recording access
 
 
