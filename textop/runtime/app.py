@@ -108,7 +108,10 @@ def make_robot(opts: RunOptions, physics: bool = True, pose=None):
 
     sim = MujocoBackend(MujocoConfig(realtime=opts.realtime), model=build_model(SimConfig()))
     clock = time.monotonic if opts.realtime else (lambda: sim.sim_time)
-    safety = SafetyLayer(sim, SafetyConfig(ramp_s=0.0, watchdog_hz=200.0 if opts.realtime else 0.0), clock=clock)
+    # The simulator is a thread of this process: on a busy machine it can lag a few hundred ms (it then drops
+    # the backlog) without any hardware at risk, so its state watchdog waits 0.5 s (the G1 keeps 0.1 s).
+    cfg = SafetyConfig(ramp_s=0.0, watchdog_hz=200.0 if opts.realtime else 0.0, state_timeout_s=0.5)
+    safety = SafetyLayer(sim, cfg, clock=clock)
     return safety, sim, (None if opts.realtime else sim.advance)
 
 
