@@ -276,8 +276,8 @@ def test_arm_feedforward_in_env_and_exported_graph(motion_dir, make_env, tmp_pat
     import onnxruntime as ort
     from tensordict import TensorDict
 
-    from textop.robot import ACTION_SCALE, DEFAULT_DOF_POS
-    from textop.tracker.env import ARM_JOINTS, arm_feedforward
+    from textop.robot import ACTION_SCALE, ARM_JOINTS, DEFAULT_DOF_POS
+    from textop.tracker.env import arm_feedforward
     from textop.tracker.export import export_onnx, read_metadata
     from textop.tracker.train import load_policy, train
 

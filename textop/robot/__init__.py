@@ -3,6 +3,7 @@
 from textop.robot.g1 import (  # noqa: F401
     ACTION_SCALE,
     ANCHOR_BODY,
+    ARM_JOINTS,
     ARMATURE,
     BODY_MIRROR_PERM,
     BODY_NAMES,

@@ -56,6 +56,7 @@ END_EFFECTORS: tuple[str, ...] = (
 # 23-DoF sources (PHC/ASAP/PBHC, TextOp's generator) drop the six wrist joints.
 WRIST_JOINTS = tuple(n for n in JOINT_NAMES if "wrist" in n)
 DOF23_INDEX = np.array([i for i, n in enumerate(JOINT_NAMES) if "wrist" not in n])
+ARM_JOINTS = np.array([any(k in n for k in ("shoulder", "elbow", "wrist")) for n in JOINT_NAMES])  # (29,) mask
 
 # Knees-bent standing pose (BeyondMimic / mjlab default for tracking).
 DEFAULT_ROOT_HEIGHT = 0.76

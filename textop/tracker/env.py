@@ -17,12 +17,12 @@ from tensordict import TensorDict
 from textop.geometry import quat_from_euler, quat_mul, quat_rotate_inverse
 from textop.robot import (
     ACTION_SCALE,
+    ARM_JOINTS,
     DAMPING,
     DEFAULT_DOF_POS,
     EFFORT_LIMIT,
     END_EFFECTORS,
     FEET_BODIES,
-    JOINT_NAMES,
     KEY_BODIES,
     NUM_DOF,
     STIFFNESS,
@@ -66,12 +66,9 @@ def obs_layout(future_steps: int = 5, num_key_bodies: int = len(KEY_BODIES),
     return ObsLayout(critic if privileged_actor else actor, critic)
 
 
-ARM_JOINTS = np.array([("shoulder" in n or "elbow" in n or "wrist" in n) for n in JOINT_NAMES])
-
-
-def arm_feedforward(ref_dof_pos, gain: float):
+def arm_feedforward(ref_dof_pos: np.ndarray, gain: float) -> np.ndarray:
     """Action (in policy units) that puts the arm targets at the reference: gain (q_ref - default) / scale
-    on the arm joints, 0 elsewhere; numpy or torch (the exported policy computes it in the graph)."""
+    on the arm joints, 0 elsewhere (the exported policy computes the same in its graph)."""
     return (ref_dof_pos - DEFAULT_DOF_POS) * (gain * ARM_JOINTS / ACTION_SCALE)
 
 

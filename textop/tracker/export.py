@@ -17,7 +17,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from textop.robot import ACTION_SCALE, DAMPING, DEFAULT_DOF_POS, JOINT_NAMES, KEY_BODIES, STIFFNESS
+from textop.robot import ACTION_SCALE, ARM_JOINTS, DAMPING, DEFAULT_DOF_POS, JOINT_NAMES, KEY_BODIES, STIFFNESS
 
 
 class NormalizedPolicy(nn.Module):
@@ -41,8 +41,6 @@ class NormalizedPolicy(nn.Module):
         self.register_buffer("denom", denom.reshape(1, -1))
         self.arm_feedforward = arm_feedforward
         if arm_feedforward:  # the env's arm_feedforward from the observation's first block, ref_joint_pos(t)
-            from textop.tracker.env import ARM_JOINTS
-
             gain = arm_feedforward * ARM_JOINTS / ACTION_SCALE
             self.register_buffer("ff_default", torch.tensor(DEFAULT_DOF_POS, dtype=torch.float32)[None])
             self.register_buffer("ff_gain", torch.tensor(gain, dtype=torch.float32)[None])
