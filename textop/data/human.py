@@ -27,7 +27,7 @@ import numpy as np
 from textop.geometry import quat_normalize, slerp
 from textop.motion.human_features import BANDAI_JOINTS, BANDAI_PARENTS, joint_index
 from textop.motion.motion import MotionError, atomic_write, load_motion
-from textop.motion.resample import interp_index, lerp_frames
+from textop.motion.resample import interp_index, lerp_at
 from textop.retarget.skeleton import HumanMotion
 
 log = logging.getLogger(__name__)
@@ -51,7 +51,7 @@ def resample_human(human: HumanMotion, fps: float = FPS) -> HumanMotion:
         raise MotionError(f"{human.source}: no joint orientations to resample")
     i, w = interp_index(human.num_frames, human.fps, fps)
     q, j = human.orientations, human.orientations.shape[1]
-    pos = lerp_frames(human.positions, human.fps, fps)
+    pos = lerp_at(human.positions, i, w)
     quat = slerp(q[i].reshape(-1, 4), q[i + 1].reshape(-1, 4), np.repeat(w, j)).reshape(len(i), j, 4)
     return HumanMotion(fps=fps, joint_names=list(human.joint_names), parents=list(human.parents), positions=pos,
                        orientations=quat, skeleton=human.skeleton, source=human.source,

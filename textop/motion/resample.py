@@ -24,18 +24,22 @@ def interp_index(num_frames: int, fps_in: float, fps_out: float) -> tuple[np.nda
     return i0, np.clip(x - i0, 0.0, 1.0)
 
 
-def lerp_frames(x: np.ndarray, fps_in: float, fps_out: float) -> np.ndarray:
-    """(T, ...) array linearly resampled along its first axis onto the ``resample_times`` grid."""
-    i0, w = interp_index(len(x), fps_in, fps_out)
+def lerp_at(x: np.ndarray, i0: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """(T, ...) array interpolated along its first axis at the ``interp_index`` frames and weights."""
     w = w.reshape(-1, *([1] * (x.ndim - 1)))
     return (1 - w) * x[i0] + w * x[np.minimum(i0 + 1, len(x) - 1)]
+
+
+def lerp_frames(x: np.ndarray, fps_in: float, fps_out: float) -> np.ndarray:
+    """(T, ...) array linearly resampled along its first axis onto the ``resample_times`` grid."""
+    return lerp_at(x, *interp_index(len(x), fps_in, fps_out))
 
 
 def resample(motion: Motion, fps_out: float = TARGET_FPS, recompute_contacts: bool = True) -> Motion:
     if abs(motion.fps - fps_out) < 1e-9:
         return motion
     i0, w = interp_index(motion.num_frames, motion.fps, fps_out)
-    lerp = lambda a: lerp_frames(a, motion.fps, fps_out)  # noqa: E731
+    lerp = lambda a: lerp_at(a, i0, w)  # noqa: E731
     scale = fps_out / motion.fps
     n_out = len(i0)
     labels = []
