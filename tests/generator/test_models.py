@@ -1,5 +1,3 @@
-from dataclasses import replace
-
 import pytest
 import torch
 
@@ -69,38 +67,3 @@ def test_save_load_roundtrip(tmp_path):
         MotionGenerator.load(tmp_path / "bad.pt")
     with pytest.raises(GeneratorFileError, match="not found"):
         MotionGenerator.load(tmp_path / "none.pt")
-
-
-def test_text_whitening_separates_close_texts_and_keeps_null_zero(tmp_path):
-    import numpy as np
-
-    from textop.generator.models import text_whitening
-
-    rng = np.random.default_rng(0)
-    common = rng.standard_normal(16)
-    side = np.zeros(16)
-    side[3] = 0.2  # a small "left vs right" direction on top of a shared one, as MiniLM's embeddings
-    emb = np.stack([common + s * side + 0.05 * rng.standard_normal(16) for s in (1, -1) * 20])
-    emb[:, 10:] = 0.0  # the training texts span 10 of 16 dims
-    w = text_whitening(emb, eps_rel=1e-3)
-    cos = lambda a, b: a @ b / np.linalg.norm(a) / np.linalg.norm(b)  # noqa: E731
-    left, right = common + side, common - side
-    assert cos(left, right) > 0.95 and cos(left @ w, right @ w) < 0.5
-    assert np.linalg.norm(emb @ w, axis=1).mean() == pytest.approx(1.0, rel=1e-5)
-    outside = np.zeros(16)
-    outside[12] = 1.0
-    assert np.allclose(outside @ w, 0.0, atol=1e-6)  # unseen directions are dropped, not amplified
-
-    c = cpu_config()
-    c = replace(c, denoiser=replace(c.denoiser, text_whiten=1.0))
-    m = MotionGenerator(c).eval()
-    m.denoiser.text_whiten.copy_(torch.from_numpy(text_whitening(rng.standard_normal((50, 384)), 1.0)))
-    z, k, hist = torch.randn(2, 1, 48), torch.tensor([1, 3]), torch.randn(2, 2, 69)
-    null, text = torch.zeros(2, 384), torch.randn(2, 384)
-    plain = MotionGenerator(replace(c, denoiser=replace(c.denoiser, text_whiten=0.0))).eval()
-    plain.load_state_dict({k_: v for k_, v in m.state_dict().items() if k_ != "denoiser.text_whiten"})
-    with torch.no_grad():  # the null condition is unchanged by whitening; a real text is not
-        torch.testing.assert_close(m.denoiser(z, k, hist, null), plain.denoiser(z, k, hist, null))
-        assert not torch.allclose(m.denoiser(z, k, hist, text), plain.denoiser(z, k, hist, text))
-    m.save(tmp_path / "w.pt")
-    torch.testing.assert_close(MotionGenerator.load(tmp_path / "w.pt").denoiser.text_whiten, m.denoiser.text_whiten)

@@ -34,13 +34,6 @@ class VAEConfig:
 class DenoiserConfig:
     net: TransformerConfig = field(default_factory=lambda: TransformerConfig(layers=8))
     text_dim: int = 384
-    # > 0: a fixed linear map fitted on the training texts' embeddings whitens their second moment
-    # (regularised by this times the mean eigenvalue). MiniLM puts "wave left hand" and "wave right hand"
-    # at cosine 0.96; whitened (1.0) they sit at 0.80, so a small model separates sides more easily.
-    # Linear without centring, so the null (zero) embedding of classifier-free guidance stays zero.
-    # Tried on the cpu preset (session 4): side separation did not improve and gestures were no longer
-    # started from a standing history, so it is off by default.
-    text_whiten: float = 0.0
 
 
 @dataclass

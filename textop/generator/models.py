@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 import torch
 from torch import nn
 from torch.nn import functional as F
@@ -125,17 +124,6 @@ def sinusoidal(positions: torch.Tensor, dim: int) -> torch.Tensor:
     return torch.cat([torch.sin(ang), torch.cos(ang)], dim=-1)
 
 
-def text_whitening(emb: np.ndarray, eps_rel: float) -> np.ndarray:
-    """(D, D) symmetric map W with mean ||e W|| = 1 over ``emb`` (N, D) that whitens their second moment
-    inside the span of the training texts; directions outside it (unseen texts) are dropped, not blown up."""
-    m = emb.T.astype(np.float64) @ emb / len(emb)
-    lam, v = np.linalg.eigh(m)
-    keep = lam > 1e-6 * lam.max()
-    lam, v = lam[keep], v[:, keep]
-    w = (v * (lam + eps_rel * lam.mean()) ** -0.5) @ v.T
-    return (w / np.linalg.norm(emb @ w, axis=1).mean()).astype(np.float32)
-
-
 class Denoiser(nn.Module):
     """Tokens [timestep, text, history frames, noisy latent(s)] + sinusoidal positions -> z0 from the
     latent tokens. Timesteps k are 1..K."""
@@ -147,8 +135,6 @@ class Denoiser(nn.Module):
         d = cfg.net.d_model
         self.t_mlp = nn.Sequential(nn.Linear(d, d), nn.SiLU(), nn.Linear(d, d))
         self.text_in = nn.Linear(cfg.text_dim, d)
-        if cfg.text_whiten > 0:  # set by the trainer from the training texts (text_whitening)
-            self.register_buffer("text_whiten", torch.eye(cfg.text_dim))
         self.hist_in = nn.Linear(feat_dim, d)
         self.z_in = nn.Linear(latent_dim, d)
         self.register_buffer("pos", sinusoidal(torch.arange(2 + history + latent_tokens), d), persistent=False)
@@ -162,8 +148,6 @@ class Denoiser(nn.Module):
         """z_k (B, L, latent), k (B,) ints in 1..K, history (B, H, D), text (B, text_dim)."""
         d = self.cfg.net.d_model
         t = self.t_mlp(sinusoidal(k, d))[:, None]
-        if self.cfg.text_whiten > 0:
-            text = text @ self.text_whiten
         x = torch.cat([t, self.text_in(text)[:, None], self.hist_in(history), self.z_in(z_k)], dim=1) + self.pos
         for layer in self.layers:
             x = layer(x)

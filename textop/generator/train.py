@@ -249,13 +249,6 @@ class Trainer:
 
         torch.manual_seed(cfg.train.seed)
         self.model = MotionGenerator(cfg, stats)
-        if cfg.denoiser.text_whiten > 0 and not resume:  # resumed runs load the fitted map with the weights
-            from textop.generator.models import text_whitening
-
-            train_texts = sorted({t for ts in train_ds.texts for t in ts if t})
-            emb = self.table.emb[self.table.lookup([train_texts])[0]].numpy()
-            w = text_whitening(emb, cfg.denoiser.text_whiten)
-            self.model.denoiser.text_whiten.copy_(torch.from_numpy(w))
         if self.table.emb.shape[1] != cfg.denoiser.text_dim:
             raise TrainError(
                 f"text encoder {cfg.text_encoder!r} gives {self.table.emb.shape[1]}-d embeddings, "
