@@ -1,5 +1,6 @@
 import json
 import os
+import socket
 import subprocess
 import sys
 from pathlib import Path
@@ -73,7 +74,10 @@ def test_ddp_two_processes(labelled_clips, tmp_path):
     sets = ["train.batch_size=4", "data.stride=64", "vae.net.d_model=32", "vae.net.ff_dim=64", "vae.net.layers=3",
             "vae.latent_dim=8", "denoiser.net.d_model=32", "denoiser.net.ff_dim=64", "denoiser.net.layers=2",
             "train.vae.steps=2", "train.ldm.steps=2", "train.checkpoint_every=1"]  # fmt: skip
-    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", "29533",
+    with socket.socket() as sock:  # a free port: a fixed one is still held for a while after the last run
+        sock.bind(("127.0.0.1", 0))
+        port = str(sock.getsockname()[1])
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", port,
            "-m", "textop.cli.main", "gen", "train", "--data", str(data), "--out", str(tmp_path / "run"),
            "--threads", "1", "--steps", "3"] + [a for s in sets for a in ("--set", s)]  # fmt: skip
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
