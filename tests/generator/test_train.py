@@ -5,6 +5,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
@@ -110,3 +111,17 @@ def test_finished_run_can_train_longer(tiny_config, labelled_clips, tmp_path):
     assert (more.stage, more.step) == ("ldm", 6)
     r = more.run(progress=False)
     assert r.stage == "done" and (tmp_path / "f" / "model.pt").is_file()
+
+
+def test_text_balance_weights_even_out_label_frequencies():
+    """alpha 0 keeps uniform sampling; alpha 1 gives every text the same total weight; in between,
+    a rare text gains share without removing the common one."""
+    from textop.generator.train import text_balance_weights
+
+    idx = np.array([[1, 1]] * 90 + [[2, 2]] * 10)  # 90 windows of text 1, 10 of text 2
+    share = lambda w: float(w[90:].sum())  # noqa: E731
+    np.testing.assert_allclose(text_balance_weights(idx, 0.0), np.full(100, 0.01))
+    assert share(text_balance_weights(idx, 1.0)) == pytest.approx(0.5)
+    assert share(text_balance_weights(idx, 0.5)) == pytest.approx(0.25)  # between 0.1 (uniform) and 0.5
+    mixed = text_balance_weights(np.array([[1, 2], [1, 1]]), 1.0)
+    assert mixed[0] > mixed[1]  # a window that contains the rarer text is drawn more often

@@ -52,9 +52,9 @@ def make_env(library):
 
     made = []
 
-    def make(n: int = 3, dr: bool = False, arm_feedforward: float = 0.0, **terminations):
+    def make(n: int = 3, dr: bool = False, arm_feedforward: float = 0.0, body_feedforward: float = 0.0, **terminations):
         cfg = exact_config(n)
-        cfg.arm_feedforward = arm_feedforward
+        cfg.arm_feedforward, cfg.body_feedforward = arm_feedforward, body_feedforward
         cfg.dr = dataclasses.replace(cfg.dr, enabled=dr)
         cfg.terminations = dataclasses.replace(cfg.terminations, **terminations)
         env = TrackingEnv(cfg, library, seed=2)

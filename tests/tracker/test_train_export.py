@@ -270,9 +270,11 @@ def test_multi_process_training_gloo(tmp_path, motion_dir):
     assert state["iter"] == 1 and state["stats"]["steps"] == 2 * 2 * 8 * 4
 
 
-def test_arm_feedforward_in_env_and_exported_graph(motion_dir, make_env, tmp_path):
-    """With env.arm_feedforward the policy outputs a residual: a zero action puts the arm targets on the
-    reference, and the exported ONNX adds the same term so the deploy side sees a full action."""
+@pytest.mark.parametrize("body", [0.0, 1.0])
+def test_feedforward_in_env_and_exported_graph(motion_dir, make_env, tmp_path, body):
+    """With env.arm_feedforward (and env.body_feedforward) the policy outputs a residual: a zero action puts
+    those targets on the reference, and the exported ONNX adds the same term so the deploy side sees a
+    full action."""
     import onnxruntime as ort
     from tensordict import TensorDict
 
@@ -281,22 +283,26 @@ def test_arm_feedforward_in_env_and_exported_graph(motion_dir, make_env, tmp_pat
     from textop.tracker.export import export_onnx, read_metadata
     from textop.tracker.train import load_policy, train
 
-    env = make_env(arm_feedforward=1.0)
+    env = make_env(arm_feedforward=1.0, body_feedforward=body)
     ref_q = env.lib.dof_pos[env.lib.rows(env.clip, env.frame)].astype(np.float64)
     env.step(torch.zeros(3, 29))
     targets = DEFAULT_DOF_POS + ACTION_SCALE * env.action
     np.testing.assert_allclose(targets[:, ARM_JOINTS], ref_q[:, ARM_JOINTS], atol=1e-9)
-    np.testing.assert_allclose(targets[:, ~ARM_JOINTS], np.tile(DEFAULT_DOF_POS[~ARM_JOINTS], (3, 1)), atol=1e-9)
-    assert np.abs(ref_q[:, ARM_JOINTS] - DEFAULT_DOF_POS[ARM_JOINTS]).max() > 0.05  # the clip moves an arm
+    other = ref_q[:, ~ARM_JOINTS] if body else np.tile(DEFAULT_DOF_POS[~ARM_JOINTS], (3, 1))
+    np.testing.assert_allclose(targets[:, ~ARM_JOINTS], other, atol=1e-9)
+    assert np.abs(ref_q - DEFAULT_DOF_POS).max(0)[ARM_JOINTS].max() > 0.05  # the clip moves an arm
+    assert np.abs(ref_q - DEFAULT_DOF_POS).max(0)[~ARM_JOINTS].max() > 0.05  # and a leg
 
     cfg = _tiny_cfg()
-    cfg.env.arm_feedforward = 1.0
+    cfg.env.arm_feedforward, cfg.env.body_feedforward = 1.0, body
     train(motion_dir, tmp_path / "r", cfg, iterations=1, progress=False)
     actor, _, _ = load_policy(tmp_path / "r")
     out = export_onnx(tmp_path / "r", tmp_path / "p.onnx")
-    assert read_metadata(out)["arm_feedforward"] == "1"
+    meta = read_metadata(out)
+    assert meta["arm_feedforward"] == "1" and float(meta["body_feedforward"]) == body
     x = actor.obs_normalizer._mean + actor.obs_normalizer._std * torch.randn(16, 431)
     with torch.no_grad():
         residual = actor(TensorDict({"actor": x}, batch_size=[16])).numpy()
     got = ort.InferenceSession(str(out)).run(None, {"obs": x.numpy()})[0]
-    np.testing.assert_allclose(got, residual + arm_feedforward(x[:, :29].numpy().astype(np.float64), 1.0), atol=1e-4)
+    ff = arm_feedforward(x[:, :29].numpy().astype(np.float64), 1.0, body)
+    np.testing.assert_allclose(got, residual + ff, atol=1e-4)

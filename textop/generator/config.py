@@ -86,6 +86,8 @@ class TrainConfig:
     batch_size: int = 512
     grad_clip: float = 1.0
     text_dropout: float = 0.1
+    # Windows are drawn with weight count(text)^-text_balance (0 = uniform, the paper's sampling).
+    text_balance: float = 0.0
     vae: StageConfig = field(default_factory=lambda: StageConfig(100_000, 15_000, 25_000, 1.0))
     ldm: StageConfig = field(default_factory=lambda: StageConfig(300_000, 50_000, 50_000, 0.8))
     log_every: int = 50

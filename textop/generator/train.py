@@ -63,17 +63,32 @@ class TextTable:
 class Batcher:
     """Random windows (B, window, D) raw + text indices (B, N_prim) from a PrimitiveDataset."""
 
-    def __init__(self, dataset, table: TextTable):
+    def __init__(self, dataset, table: TextTable, text_balance: float = 0.0):
         self.ds = dataset
         self.text_idx = table.lookup(dataset.texts) if len(dataset) else np.zeros((0, 0), np.int64)
+        self.weights = None
+        if text_balance and len(dataset):
+            self.weights = torch.from_numpy(text_balance_weights(self.text_idx, text_balance))
 
     def get(self, idx: np.ndarray):
         feats = np.stack([self.ds[int(i)]["features"] for i in idx])
         return torch.from_numpy(feats), torch.from_numpy(self.text_idx[idx])
 
     def sample(self, batch: int, gen: torch.Generator):
-        idx = torch.randint(len(self.ds), (batch,), generator=gen).numpy()
+        if self.weights is None:
+            idx = torch.randint(len(self.ds), (batch,), generator=gen).numpy()
+        else:
+            idx = torch.multinomial(self.weights, batch, replacement=True, generator=gen).numpy()
         return self.get(idx)
+
+
+def text_balance_weights(text_idx: np.ndarray, alpha: float) -> np.ndarray:
+    """Sampling weight per window: the mean over its primitives of count(text)^-alpha, so rare labels
+    (a dozen 'wave left hand' clips) are not drowned by hours of 'walk' (alpha 0: uniform; 1: every
+    text equally often)."""
+    counts = np.bincount(text_idx.ravel(), minlength=int(text_idx.max()) + 1).astype(np.float64)
+    w = (counts[text_idx] ** -alpha).mean(axis=1)
+    return w / w.sum()
 
 
 # ---------------------------------------------------------------------------------------- objectives
@@ -244,7 +259,7 @@ class Trainer:
             self.table = TextTable(ck["texts"], ck["text_emb"])
         else:
             self.table = TextTable.build([train_ds, val_ds], cfg.text_encoder)
-        self.train_b = Batcher(train_ds, self.table)
+        self.train_b = Batcher(train_ds, self.table, cfg.train.text_balance)
         self.val_b = Batcher(val_ds, self.table) if len(val_ds) else None
 
         torch.manual_seed(cfg.train.seed)

@@ -61,9 +61,10 @@ def bundle(run: str | os.PathLike, out_dir: str | os.PathLike, reports=(), data_
         f"- observations: actor {cfg.env.obs.future_steps}-step reference window (431-d), critic + 14 key bodies "
         "(557-d); DR: friction, restitution, joint offsets, torso COM, pushes every 1-3 s",
         f"- ONNX: {size_mb:.1f} MB, one file, normaliser folded in, BeyondMimic-style metadata",
-        *([f"- arm feed-forward {cfg.env.arm_feedforward:g}: the policy outputs a residual on top of the reference "
-           "arm angles (`env.arm_feedforward`; the ONNX graph adds the term, so its output is a full action)"]
-          if cfg.env.arm_feedforward else []),
+        *([f"- feed-forward arms {cfg.env.arm_feedforward:g}, legs and waist {cfg.env.body_feedforward:g}: the policy "
+           "outputs a residual on top of the reference joint angles (`env.arm_feedforward`, `env.body_feedforward`; "
+           "the ONNX graph adds the term, so its output is a full action)"]
+          if cfg.env.arm_feedforward or cfg.env.body_feedforward else []),
         "",
         "## Data", "", data_note or "(not stated)", "", "Clips: " + (", ".join(f"`{c}`" for c in clips) or "?"), "",
         "## Metrics (`textop track eval`)", "", *table,

@@ -172,6 +172,9 @@ class EnvConfig:
     # puts them. 0 is the paper (targets = default + scale * action). The exported ONNX adds the same term
     # from its own observation (ref_joint_pos of frame t), so its output stays a full action.
     arm_feedforward: float = 0.0
+    # The same for the other joints (legs and waist): with both at 1 the policy is a residual on the whole
+    # reference pose, which makes locomotion learnable with a CPU's sample budget.
+    body_feedforward: float = 0.0
 
 
 @dataclass

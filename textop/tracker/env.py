@@ -66,10 +66,16 @@ def obs_layout(future_steps: int = 5, num_key_bodies: int = len(KEY_BODIES),
     return ObsLayout(critic if privileged_actor else actor, critic)
 
 
-def arm_feedforward(ref_dof_pos: np.ndarray, gain: float) -> np.ndarray:
-    """Action (in policy units) that puts the arm targets at the reference: gain (q_ref - default) / scale
-    on the arm joints, 0 elsewhere (the exported policy computes the same in its graph)."""
-    return (ref_dof_pos - DEFAULT_DOF_POS) * (gain * ARM_JOINTS / ACTION_SCALE)
+def feedforward_gain(arm: float, body: float = 0.0) -> np.ndarray:
+    """(29,) gain, in policy units per radian, of the reference offset q_ref - default added to the action:
+    ``arm`` on shoulders, elbows and wrists, ``body`` on legs and waist."""
+    return np.where(ARM_JOINTS, arm, body) / ACTION_SCALE
+
+
+def arm_feedforward(ref_dof_pos: np.ndarray, gain: float, body_gain: float = 0.0) -> np.ndarray:
+    """Action (in policy units) that puts the targets at the reference: gain (q_ref - default) / scale
+    on the arm joints, body_gain on the others (the exported policy computes the same in its graph)."""
+    return (ref_dof_pos - DEFAULT_DOF_POS) * feedforward_gain(gain, body_gain)
 
 
 def restitution_to_dampratio(e: np.ndarray) -> np.ndarray:
@@ -147,9 +153,9 @@ class TrackingEnv:
 
     def step(self, actions: torch.Tensor):
         a = np.clip(np.asarray(actions.detach().cpu(), dtype=np.float64), -self.cfg.action_clip, self.cfg.action_clip)
-        if self.cfg.arm_feedforward:
+        if self.cfg.arm_feedforward or self.cfg.body_feedforward:
             ref_q = self.lib.dof_pos[self.lib.rows(self.clip, self.frame)].astype(np.float64)
-            a = a + arm_feedforward(ref_q, self.cfg.arm_feedforward)
+            a = a + arm_feedforward(ref_q, self.cfg.arm_feedforward, self.cfg.body_feedforward)
         self.action = a
         target = self.default_pos + ACTION_SCALE * a
         self.sim.step(target, self.assist_wrench() if self.assist > 0 else None)

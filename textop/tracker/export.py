@@ -2,7 +2,7 @@
 
 Input ``obs`` (B, 431) in the layout of ``textop.tracker.env.obs_layout``; output ``actions`` (B, 29)
 in JOINT_NAMES order; joint targets = default_joint_pos + action_scale * actions (a policy trained with
-``env.arm_feedforward`` has that term added inside the graph, so this holds for it too). Metadata follows
+``env.arm_feedforward`` or ``env.body_feedforward`` has that term added inside the graph, so this holds for it too). Metadata follows
 BeyondMimic's exporter (comma-separated strings) so a deploy side configures itself from the file.
 Unlike BeyondMimic, no motion is baked in: the runtime streams the reference.
 """
@@ -17,7 +17,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from textop.robot import ACTION_SCALE, ARM_JOINTS, DAMPING, DEFAULT_DOF_POS, JOINT_NAMES, KEY_BODIES, STIFFNESS
+from textop.robot import ACTION_SCALE, DAMPING, DEFAULT_DOF_POS, JOINT_NAMES, KEY_BODIES, STIFFNESS
 
 
 class NormalizedPolicy(nn.Module):
@@ -28,7 +28,7 @@ class NormalizedPolicy(nn.Module):
     elementwise ops on 431 numbers cost nothing, so the file keeps torch's exact arithmetic.
     """
 
-    def __init__(self, actor, arm_feedforward: float = 0.0):
+    def __init__(self, actor, arm_feedforward: float = 0.0, body_feedforward: float = 0.0):
         super().__init__()
         self.mlp = copy.deepcopy(actor.mlp)
         norm = actor.obs_normalizer
@@ -39,15 +39,17 @@ class NormalizedPolicy(nn.Module):
             mean, denom = norm._mean.detach().clone(), (norm._std + norm.eps).detach().clone()
         self.register_buffer("mean", mean.reshape(1, -1))
         self.register_buffer("denom", denom.reshape(1, -1))
-        self.arm_feedforward = arm_feedforward
-        if arm_feedforward:  # the env's arm_feedforward from the observation's first block, ref_joint_pos(t)
-            gain = arm_feedforward * ARM_JOINTS / ACTION_SCALE
+        self.feedforward = bool(arm_feedforward or body_feedforward)
+        if self.feedforward:  # the env's feed-forward from the observation's first block, ref_joint_pos(t)
+            from textop.tracker.env import feedforward_gain
+
+            gain = feedforward_gain(arm_feedforward, body_feedforward)
             self.register_buffer("ff_default", torch.tensor(DEFAULT_DOF_POS, dtype=torch.float32)[None])
             self.register_buffer("ff_gain", torch.tensor(gain, dtype=torch.float32)[None])
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         out = self.mlp((obs - self.mean) / self.denom)
-        if self.arm_feedforward:
+        if self.feedforward:
             out = out + (obs[:, : len(JOINT_NAMES)] - self.ff_default) * self.ff_gain
         return out
 
@@ -79,6 +81,7 @@ def policy_metadata(cfg, run_path: str = "") -> dict[str, str]:
         "policy_dt": f"{cfg.env.sim.policy_dt:g}",
         "sim_dt": f"{cfg.env.sim.sim_dt:g}",
         "arm_feedforward": f"{cfg.env.arm_feedforward:g}",
+        "body_feedforward": f"{cfg.env.body_feedforward:g}",
     }
 
 
@@ -128,8 +131,8 @@ def export_onnx(run: str | os.PathLike, out: str | os.PathLike, int8: bool = Fal
     from textop.tracker.env import obs_layout
 
     lay = obs_layout(cfg.env.obs.future_steps, privileged_actor=cfg.env.obs.privileged_actor)
-    assert lay.actor[0][0] == "ref_joint_pos", "arm_feedforward reads the observation's first block"
-    module = NormalizedPolicy(actor, cfg.env.arm_feedforward)
+    assert lay.actor[0][0] == "ref_joint_pos", "the feed-forward reads the observation's first block"
+    module = NormalizedPolicy(actor, cfg.env.arm_feedforward, cfg.env.body_feedforward)
     return export_module(module, lay.actor_dim, out, policy_metadata(cfg, str(run)), int8=int8)
 
 
