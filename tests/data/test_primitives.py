@@ -45,6 +45,18 @@ def test_mirrored_copies_carry_mirrored_text():
     assert len(ds) == 2 * len(PrimitiveDataset([m], PrimitiveConfig(stride=8, mirror=False)))
 
 
+def test_canonical_side_keeps_only_right_side_windows():
+    """canonical_side: the left-side windows go, their mirror copies (right side) stay; sideless stay."""
+    left = synthetic_motion(60, labels=[(0, 60, "wave left hand")])
+    plain = synthetic_motion(60, labels=[(0, 60, "walk")])
+    full = PrimitiveDataset([left, plain], PrimitiveConfig(stride=8))
+    ds = PrimitiveDataset([left, plain], PrimitiveConfig(stride=8, canonical_side=True))
+    assert {t for ts in ds.texts for t in ts} == {"wave right hand", "walk"}
+    assert len(ds) == len(full) - len(full) // 4  # a quarter of the windows were 'wave left hand'
+    with pytest.raises(ValueError, match="mirror"):
+        PrimitiveDataset([left], PrimitiveConfig(mirror=False, canonical_side=True))
+
+
 def test_split_by_source_has_no_leak_and_is_deterministic():
     motions = [synthetic_motion(60, seed=i) for i in range(10)] + [synthetic_motion(60, seed=3)]
     train, val = split_by_source(motions, 0.2)

@@ -10,6 +10,7 @@ from textop.generator.stream import (
     generate_schedule,
     parse_schedule,
 )
+from textop.motion.mirror import mirror_text
 from textop.motion.motion import MotionError
 from textop.robot import joint_limits
 from textop.text.base import TextEncoder
@@ -132,3 +133,31 @@ def test_reset_uses_the_models_rest_pose(model, labelled_clips):
         _valid(first)
     finally:
         del model.meta["rest_history"]
+
+
+def test_canonical_side_streams_are_exact_mirror_images(lafan_walk):
+    """With data.canonical_side a left-side text is the mirror image of its right-side text from the
+    mirrored state: same seed, mirrored start -> mirrored features, and the left text never reaches the model."""
+    from textop.motion.features import mirror_features
+    from textop.motion.mirror import mirror_motion
+
+    cfg = cpu_config()
+    cfg.data.canonical_side = True
+    torch.manual_seed(0)
+    model = MotionGenerator(cfg).eval()
+    seen = []
+
+    class Recording(HashEncoder):
+        def _embed(self, texts):
+            seen.extend(texts)
+            return super()._embed(texts)
+
+    start = lafan_walk.slice(500, 510)
+    a, b = StreamingGenerator(model, seed=4, text_encoder=Recording()), _gen(model, seed=4)
+    a.reset(start)
+    b.reset(mirror_motion(start))
+    for text in ("turn left", "wave left hand"):
+        pa, pb = a.step(text), b.step(mirror_text(text))
+        np.testing.assert_allclose(pa.features, mirror_features(pb.features), atol=1e-5)
+        assert pa.motion.labels == [(0, 8, text)]
+    assert seen == ["turn right", "wave right hand"]

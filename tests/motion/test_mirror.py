@@ -50,3 +50,24 @@ def test_contacts_swap():
 def test_mirror_text(text, expected):
     assert mirror_text(text) == expected
     assert mirror_text(mirror_text(text)) == text
+
+
+def test_mirror_features_are_the_features_of_the_mirror(lafan_walk):
+    from textop.motion.features import mirror_features, motion_to_features
+
+    m = lafan_walk.slice(1000, 1400)
+    f = motion_to_features(m)[0]
+    np.testing.assert_allclose(mirror_features(f), motion_to_features(mirror_motion(m))[0], atol=1e-9)
+    np.testing.assert_array_equal(mirror_features(mirror_features(f)), f)
+
+
+@pytest.mark.parametrize(
+    "text,canonical,flipped",
+    [("wave left hand", "wave right hand", True), ("wave right hand", "wave right hand", False),
+     ("walk sideways to the left", "walk sideways to the right", True), ("turn left, then right", None, False),
+     ("rotate counterclockwise", "rotate clockwise", True), ("stand upright", None, False)],
+)  # fmt: skip
+def test_canonical_side(text, canonical, flipped):
+    from textop.motion.mirror import canonical_side
+
+    assert canonical_side(text) == (canonical or text, flipped)

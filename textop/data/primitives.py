@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from textop.motion.features import FeatureStats
-from textop.motion.mirror import mirror_motion
+from textop.motion.mirror import mirror_motion, needs_mirror
 from textop.motion.motion import Motion, MotionError, atomic_write, load_motion
 from textop.motion.representations import get_representation
 
@@ -36,6 +36,11 @@ class PrimitiveConfig:
     mirror: bool = True
     val_fraction: float = 0.1
     representation: str = "ours"  # per-frame feature: ours, beyondmimic, humanml3d, robotmdm
+    # Learn left/right texts on one side only: windows whose texts name only the left side are left out
+    # (their mirror copies, which name the right side, stay) and the sampler mirrors the history, the text
+    # and the output for such texts. MiniLM puts 'wave left hand' and 'wave right hand' at cosine 0.96,
+    # too close for a small model; the robot's mirror symmetry makes the two exact mirror images instead.
+    canonical_side: bool = False
 
     @property
     def window(self) -> int:
@@ -80,6 +85,8 @@ class PrimitiveDataset:
     def __init__(self, motions: Sequence[Motion], config: PrimitiveConfig | None = None):
         self.config = cfg = config or PrimitiveConfig()
         self.representation = rep = get_representation(cfg.representation)
+        if cfg.canonical_side and not cfg.mirror:
+            raise ValueError("canonical_side needs mirror=True (the left-side windows come from the mirror copies)")
         clips = list(motions)
         if cfg.mirror:
             clips += [mirror_motion(m) for m in motions]
@@ -96,17 +103,18 @@ class PrimitiveDataset:
             self.clip_sources.append(motion.source)
             self.clip_labels.append(motion.labels)
             for start in range(0, len(feats) - cfg.window + 1, cfg.stride):
-                index.append((c, start))
-                texts.append(
-                    tuple(
-                        primitive_text(
-                            motion.labels,
-                            start + k * cfg.future + cfg.history,
-                            start + (k + 1) * cfg.future + cfg.history,
-                        )
-                        for k in range(cfg.num_primitives)
+                window_texts = tuple(
+                    primitive_text(
+                        motion.labels,
+                        start + k * cfg.future + cfg.history,
+                        start + (k + 1) * cfg.future + cfg.history,
                     )
+                    for k in range(cfg.num_primitives)
                 )
+                if cfg.canonical_side and any(needs_mirror(t) for t in window_texts):
+                    continue
+                index.append((c, start))
+                texts.append(window_texts)
         self.index = np.array(index, dtype=np.int64).reshape(-1, 2)
         self.texts: list[tuple[str, ...]] = texts
 

@@ -24,7 +24,8 @@ import torch
 from textop.generator.diffusion import sample
 from textop.generator.model import MotionGenerator
 from textop.geometry import quat_to_euler, rotate_z
-from textop.motion.features import DPOS, DYAW, decode, motion_to_features
+from textop.motion.features import DPOS, DYAW, decode, mirror_features, motion_to_features
+from textop.motion.mirror import canonical_side
 from textop.motion.motion import Motion, MotionError
 from textop.robot import DEFAULT_DOF_POS, DEFAULT_ROOT_HEIGHT, joint_limits
 
@@ -144,8 +145,14 @@ class StreamingGenerator(PrimitiveSampler):
 
     def step(self, text: str) -> Primitive:
         t0 = time.perf_counter()
-        emb = self.text_encoder.encode([text])[0]
-        fut = self.sample_features(self.history, emb, self.noises()).astype(np.float64)
+        model_text, flip = text, False
+        if self.model.config.data.canonical_side and self.rep.name == _OURS:
+            model_text, flip = canonical_side(text)  # a left-side text: sample its mirror image, mirror back
+        emb = self.text_encoder.encode([model_text])[0]
+        hist = mirror_features(self.history) if flip else self.history
+        fut = self.sample_features(hist, emb, self.noises()).astype(np.float64)
+        if flip:
+            fut = mirror_features(fut)
         if self.rep.name == _OURS:
             pos, quat, dof, contacts = decode(fut, self.next_pos, np.asarray(self.next_yaw))
             dof = np.clip(dof, self._limits[:, 0], self._limits[:, 1])

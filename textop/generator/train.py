@@ -13,6 +13,7 @@ is rebased to its first frame before normalising, and a rolled-out history is re
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import os
@@ -230,7 +231,9 @@ class Trainer:
 
                 saved = GeneratorConfig.from_dict(ck["config"])
                 apply_overrides(config, overrides)
-                if (config.vae, config.denoiser, config.data) != (saved.vae, saved.denoiser, saved.data):
+                # canonical_side only changes which windows are drawn, so a run may switch it on
+                layout = dataclasses.replace(config.data, canonical_side=saved.data.canonical_side)
+                if (config.vae, config.denoiser, layout) != (saved.vae, saved.denoiser, saved.data):
                     raise TrainError("--resume can change training settings only, not the model or data layout")
                 log.info("resuming with overrides %s", list(overrides))
         elif self.ckpt_path.is_file():

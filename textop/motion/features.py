@@ -75,6 +75,22 @@ def decode(features, init_pos, init_yaw):
     return root_pos, root_quat, f[..., DOF], f[..., CONTACTS]
 
 
+def mirror_features(features):
+    """Features of the mirror image (y -> -y, as ``textop.motion.mirror.mirror_motion``), frame by frame:
+    roll and yaw change sign (so do their sines and dyaw), pitch does not, contacts and joints swap sides,
+    the lateral step changes sign."""
+    from textop.robot.g1 import MIRROR_PERM, MIRROR_SIGN
+
+    f = features.copy()
+    f[..., 0] = -features[..., 0]
+    f[..., DYAW] = -features[..., DYAW]
+    f[..., CONTACTS] = features[..., CONTACTS][..., ::-1]
+    f[..., DPOS.start + 1] = -features[..., DPOS.start + 1]
+    f[..., DOF] = features[..., DOF][..., MIRROR_PERM] * MIRROR_SIGN
+    f[..., DDOF] = features[..., DDOF][..., MIRROR_PERM] * MIRROR_SIGN
+    return f
+
+
 def motion_to_features(motion) -> tuple[np.ndarray, InitPose]:
     """Motion (T frames) -> features (T-1, 69) and the initial pose (Algorithm 1)."""
     feats = encode(motion.root_pos, motion.root_quat, motion.dof_pos, motion.contacts)

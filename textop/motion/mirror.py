@@ -44,3 +44,18 @@ def _match_case(src: str, dst: str) -> str:
 def mirror_text(text: str) -> str:
     """Swap left<->right (also inside words like 'leftward') and clockwise<->counterclockwise."""
     return _PATTERN.sub(lambda m: _match_case(m.group(0), _SWAP[m.group(0).lower()]), text)
+
+
+_LEFTISH = re.compile(r"\b(left|counterclockwise)", re.IGNORECASE)
+_RIGHTISH = re.compile(r"\b(right|clockwise)", re.IGNORECASE)
+
+
+def needs_mirror(text: str) -> bool:
+    """True for a text that names only the left side (or counterclockwise): its canonical form is the
+    mirrored text, which names the right side ('wave left hand' -> 'wave right hand')."""
+    return bool(_LEFTISH.search(text)) and not _RIGHTISH.search(text)
+
+
+def canonical_side(text: str) -> tuple[str, bool]:
+    """(canonical text, mirrored?): left-only texts become their mirror image, the rest stay."""
+    return (mirror_text(text), True) if needs_mirror(text) else (text, False)

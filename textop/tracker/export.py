@@ -2,8 +2,9 @@
 
 Input ``obs`` (B, 431) in the layout of ``textop.tracker.env.obs_layout``; output ``actions`` (B, 29)
 in JOINT_NAMES order; joint targets = default_joint_pos + action_scale * actions (a policy trained with
-``env.arm_feedforward`` or ``env.body_feedforward`` has that term added inside the graph, so this holds for it too). Metadata follows
-BeyondMimic's exporter (comma-separated strings) so a deploy side configures itself from the file.
+``env.arm_feedforward`` or ``env.body_feedforward`` has that term added inside the graph, so this holds
+for it too). Metadata follows BeyondMimic's exporter (comma-separated strings) so a deploy side
+configures itself from the file.
 Unlike BeyondMimic, no motion is baked in: the runtime streams the reference.
 """
 
