@@ -161,3 +161,19 @@ def test_canonical_side_streams_are_exact_mirror_images(lafan_walk):
         np.testing.assert_allclose(pa.features, mirror_features(pb.features), atol=1e-5)
         assert pa.motion.labels == [(0, 8, text)]
     assert seen == ["turn right", "wave right hand"]
+
+
+def test_blend_seam_joins_the_history_and_keeps_dq_consistent():
+    from textop.generator.stream import blend_seam
+    from textop.motion.features import DDOF, DOF
+
+    rng = np.random.default_rng(0)
+    hist, fut = rng.normal(size=(2, 69)), rng.normal(size=(8, 69))
+    out = blend_seam(hist, fut, 4)
+    np.testing.assert_allclose(out[0, DOF], hist[-1, DOF] + hist[-1, DDOF])  # continues the history
+    np.testing.assert_array_equal(out[4:], fut[4:])  # untouched after the fade: the next history is the model's
+    np.testing.assert_array_equal(np.delete(out, np.r_[DOF, DDOF], axis=1), np.delete(fut, np.r_[DOF, DDOF], axis=1))
+    # dq stays the frame-to-frame change wherever the shift acts
+    np.testing.assert_allclose(out[1:5, DOF] - out[:4, DOF] - (fut[1:5, DOF] - fut[:4, DOF]),
+                               out[:4, DDOF] - fut[:4, DDOF], atol=1e-12)  # fmt: skip
+    np.testing.assert_array_equal(blend_seam(hist, fut, 0), fut)

@@ -24,7 +24,7 @@ import torch
 from textop.generator.diffusion import sample
 from textop.generator.model import MotionGenerator
 from textop.geometry import quat_to_euler, rotate_z
-from textop.motion.features import DPOS, DYAW, decode, mirror_features, motion_to_features
+from textop.motion.features import DDOF, DOF, DPOS, DYAW, decode, mirror_features, motion_to_features
 from textop.motion.mirror import canonical_side
 from textop.motion.motion import Motion, MotionError
 from textop.robot import DEFAULT_DOF_POS, DEFAULT_ROOT_HEIGHT, joint_limits
@@ -94,9 +94,11 @@ class StreamingGenerator(PrimitiveSampler):
     """``reset(motion or None)`` then ``step(text) -> Primitive``; ``backend`` 'torch' or 'onnx'."""
 
     def __init__(self, model: MotionGenerator, seed: int = 0, cfg_scale: float | None = None,
-                 backend: str = "torch", text_encoder=None, onnx_path=None, threads: int | None = None):  # fmt: skip
+                 backend: str = "torch", text_encoder=None, onnx_path=None, threads: int | None = None,
+                 seam_frames: int = 4):  # fmt: skip
         super().__init__(model, seed, cfg_scale, text_encoder)
         self.backend = backend
+        self.seam_frames = seam_frames
         self._limits = joint_limits()
         if backend == "onnx":
             from textop.generator.export import OnnxSampler
@@ -154,6 +156,7 @@ class StreamingGenerator(PrimitiveSampler):
         if flip:
             fut = mirror_features(fut)
         if self.rep.name == _OURS:
+            fut = blend_seam(self.history, fut, self.seam_frames)
             pos, quat, dof, contacts = decode(fut, self.next_pos, np.asarray(self.next_yaw))
             dof = np.clip(dof, self._limits[:, 0], self._limits[:, 1])
             last_yaw = self.next_yaw + float(fut[:-1, DYAW].sum())
@@ -188,6 +191,21 @@ class StreamingGenerator(PrimitiveSampler):
         dof = np.clip(dof, self._limits[:, 0], self._limits[:, 1])
         self.dof_guess = dof[-1].copy()
         return pos, quat, dof, None if contacts is None else np.asarray(contacts)
+
+
+def blend_seam(history: np.ndarray, fut: np.ndarray, frames: int) -> np.ndarray:
+    """Joint angles of a new primitive, shifted so that its first frame is where the history's last frame
+    and joint velocity put it (q + dq), the shift fading out linearly over ``frames`` frames; dq is kept
+    consistent. The decoder's small offset at every primitive start is otherwise a jerk spike every
+    8 frames."""
+    if frames <= 0:
+        return fut
+    offset = history[-1, DOF] + history[-1, DDOF] - fut[0, DOF]
+    w = np.clip(1.0 - np.arange(len(fut) + 1) / frames, 0.0, 1.0)
+    out = fut.copy()
+    out[:, DOF] += w[:-1, None] * offset
+    out[:, DDOF] += (w[1:] - w[:-1])[:, None] * offset
+    return out
 
 
 def sample_future(model: MotionGenerator, hist_n, text, noises, cfg_scale: float):
