@@ -98,6 +98,13 @@ def write_card(run: Path, out_dir: Path, data_note: str) -> Path:
         "## Training",
         f"- VAE {cfg['train']['vae']['steps']} steps, LDM {cfg['train']['ldm']['steps']} steps, "
         f"batch {cfg['train']['batch_size']}, lr {cfg['train']['vae']['lr']} (linear anneal to 10 %).",
+        f"- windows drawn with weight count(text)^-{cfg['train'].get('text_balance', 0.0):g} (`train.text_balance`)"
+        + (
+            "; left-side texts learnt as the mirror image of their right-side text (`data.canonical_side`)"
+            if cfg["data"].get("canonical_side")
+            else ""
+        )
+        + ".",
         f"- d_model {cfg['vae']['net']['d_model']}, FFN {cfg['vae']['net']['ff_dim']}, "
         f"VAE {cfg['vae']['net']['layers']} / LDM {cfg['denoiser']['net']['layers']} layers, "
         f"latent 1x{cfg['vae']['latent_dim']}, latent std {float(model.vae.latent_std):.3f}.",
