@@ -32,8 +32,9 @@ def test_stand_stays(bundled):
 
 
 @pytest.mark.xfail(
-    reason="known gap: the bundled cpu model (7.5k steps of batch 32 on the corpus) walks only ~0.45 m in 3 s "
-    "from standing: its rollout slows to ~0.2-0.3 m/s after the first primitive; needs a longer/larger run",
+    reason="known gap: the bundled cpu model (7.5k steps of batch 32 on the corpus) walks only ~0.5 m in 3 s "
+    "from the default pose; a 25k-step candidate that walks 1.4 m (reports/session5) raises its right hand in "
+    "'stand' from there, so it is not bundled",
     strict=True,  # passing would mean the gap is closed: then drop this marker
 )
 def test_walk_moves(bundled):
@@ -42,8 +43,8 @@ def test_walk_moves(bundled):
 
 
 @pytest.mark.xfail(
-    reason="known gap: the corpus has `wave left hand` only as mirrored `wave right hand`, MiniLM puts the two "
-    "texts close, and the small model raises both wrists (the right one higher)",
+    reason="known gap: MiniLM puts 'wave left hand' and 'wave right hand' at cosine 0.96 and this small model "
+    "raises the right hand for both; data.canonical_side (session 5) fixes it in training, not in this model",
     strict=True,
 )
 def test_wave_left_hand_raises_the_left_wrist(bundled):

@@ -117,15 +117,18 @@ def test_schedule_parsing_and_generation(model):
     _valid(m)
 
 
-def test_reset_uses_the_models_rest_pose(model, labelled_clips):
+def test_reset_uses_the_default_pose_or_the_models_rest_pose(model, labelled_clips):
     from textop.data.primitives import PrimitiveDataset
-    from textop.generator.stream import rest_history
+    from textop.generator.stream import default_pose_motion, rest_history
+    from textop.motion.features import motion_to_features
 
     rest = rest_history(PrimitiveDataset(labelled_clips))
     assert rest is not None and np.asarray(rest).shape == (2, 69)
     model.meta["rest_history"] = rest
     try:
-        g = _gen(model)
+        default = _gen(model).history
+        np.testing.assert_allclose(default, motion_to_features(default_pose_motion(3))[0][-2:], atol=1e-6)
+        g = _gen(model, start="rest")
         np.testing.assert_allclose(g.history, np.asarray(rest, np.float32))
         assert g.next_pos[2] == pytest.approx(rest[-1][10], abs=1e-6)  # height of the rest frame
         first = g.step("stand").motion

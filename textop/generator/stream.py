@@ -95,10 +95,13 @@ class StreamingGenerator(PrimitiveSampler):
 
     def __init__(self, model: MotionGenerator, seed: int = 0, cfg_scale: float | None = None,
                  backend: str = "torch", text_encoder=None, onnx_path=None, threads: int | None = None,
-                 seam_frames: int = 4):  # fmt: skip
+                 seam_frames: int = 4, start: str = "default"):  # fmt: skip
         super().__init__(model, seed, cfg_scale, text_encoder)
+        if start not in ("default", "rest"):
+            raise ValueError(f"start must be 'default' or 'rest', got {start!r}")
         self.backend = backend
         self.seam_frames = seam_frames
+        self.start = start
         self._limits = joint_limits()
         if backend == "onnx":
             from textop.generator.export import OnnxSampler
@@ -110,12 +113,14 @@ class StreamingGenerator(PrimitiveSampler):
 
     # ---------------------------------------------------------------- state
     def reset(self, initial: Motion | None = None, seed: int | None = None) -> None:
-        """Start from the last frames of ``initial`` (>= history + 1 frames) or, without one, from the
-        model's rest pose (a real standing moment of its training data, so the first primitives are not
-        spent leaving an unfamiliar pose) or the G1 default pose for models that have none."""
+        """Start from the last frames of ``initial`` (>= history + 1 frames) or, without one, from the G1
+        default pose, where the runtime starts the robot; with ``start="rest"`` from the model's rest pose
+        instead (a real standing moment of its training data, if it has one). Measured on the bundled
+        model: its rest pose, a still moment of a LAFAN1 take, sets a slow style (3 s of "walk" 0.7 m
+        against 1.5 m from the default pose)."""
         self.frame = 0
         self.gen = torch.Generator().manual_seed(self.seed if seed is None else seed)
-        rest = self.model.meta.get("rest_history") if initial is None else None
+        rest = self.model.meta.get("rest_history") if initial is None and self.start == "rest" else None
         self.dof_guess = DEFAULT_DOF_POS.copy()  # IK warm start (representations without joint angles)
         h = self.history_len
         if rest is not None:
