@@ -10,13 +10,14 @@ GESTURES = ["stand", "wave right hand", "wave left hand", "wave both hands", "bo
             "raise up right hand", "beckon someone over", "wave goodbye", "guide the way", "stand"]
 MOVES = ["walk", "walk forward", "turn left", "turn right", "walk backward"]
 out, n = sys.argv[1], int(sys.argv[2])
+rng_seed, seed_base = (int(sys.argv[3]), int(sys.argv[4])) if len(sys.argv) > 4 else (4, 1000)  # session 5: 5 2000
 model = MotionGenerator.load(bundled_model_path())
-rng = np.random.default_rng(4)
+rng = np.random.default_rng(rng_seed)
 kept = 0
 for i in range(n):
     texts = GESTURES + MOVES if i % 2 else GESTURES
     sched = [(str(rng.choice(texts)), float(rng.uniform(2.0, 5.0))) for _ in range(5)]
-    m, _ = generate_schedule(StreamingGenerator(model, seed=1000 + i), sched)
+    m, _ = generate_schedule(StreamingGenerator(model, seed=seed_base + i), sched)
     if m.root_pos[:, 2].min() < 0.6:
         continue
     save_motion(m, f"{out}/gen_{i:03d}.npz"); kept += 1

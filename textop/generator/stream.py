@@ -115,8 +115,8 @@ class StreamingGenerator(PrimitiveSampler):
     def reset(self, initial: Motion | None = None, seed: int | None = None) -> None:
         """Start from the last frames of ``initial`` (>= history + 1 frames) or, without one, from the G1
         default pose, where the runtime starts the robot; with ``start="rest"`` from the model's rest pose
-        instead (a real standing moment of its training data, if it has one). Measured on the bundled
-        model: its rest pose, a still moment of a LAFAN1 take, sets a slow style (3 s of "walk" 0.7 m
+        instead (a real standing moment of its training data, if it has one). Measured on the session-5
+        candidate: its rest pose, a still moment of a LAFAN1 take, sets a slow style (3 s of "walk" 0.7 m
         against 1.5 m from the default pose)."""
         self.frame = 0
         self.gen = torch.Generator().manual_seed(self.seed if seed is None else seed)
