@@ -33,8 +33,8 @@ def test_stand_stays(bundled):
 
 @pytest.mark.xfail(
     reason="known gap: the bundled cpu model (7.5k steps of batch 32 on the corpus) walks only ~0.5 m in 3 s "
-    "from the default pose; a 25k-step candidate that walks 1.4 m (reports/session5) raises its right hand in "
-    "'stand' from there, so it is not bundled",
+    "from the default pose; the session-5 candidate walks 1.5 m but the bundled tracker cannot follow it yet "
+    "(textop/assets/generator/README.md)",
     strict=True,  # passing would mean the gap is closed: then drop this marker
 )
 def test_walk_moves(bundled):
