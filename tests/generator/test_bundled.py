@@ -44,7 +44,8 @@ def test_walk_moves(bundled):
 
 @pytest.mark.xfail(
     reason="known gap: MiniLM puts 'wave left hand' and 'wave right hand' at cosine 0.96 and this small model "
-    "raises the right hand for both; data.canonical_side (session 5) fixes it in training, not in this model",
+    "raises the right hand for both; a data.canonical_side candidate (session 5) mostly separates them, this "
+    "model does not",
     strict=True,
 )
 def test_wave_left_hand_raises_the_left_wrist(bundled):
