@@ -57,6 +57,19 @@ def test_canonical_side_keeps_only_right_side_windows():
         PrimitiveDataset([left], PrimitiveConfig(mirror=False, canonical_side=True))
 
 
+def test_load_motion_folder_follows_linked_folders(tmp_path):
+    from textop.data.primitives import load_motion_folder
+    from textop.motion.motion import save_motion
+
+    save_motion(synthetic_motion(20), tmp_path / "real" / "a.npz")
+    save_motion(synthetic_motion(20), tmp_path / "mix" / "b.npz")
+    (tmp_path / "mix" / "linked").symlink_to(tmp_path / "real", target_is_directory=True)
+    assert len(load_motion_folder(tmp_path / "mix")) == 2
+    from textop.tracker.motion_lib import read_motion_paths  # the tracker's --motions too
+
+    assert len(read_motion_paths(tmp_path / "mix")) == 2
+
+
 def test_split_by_source_has_no_leak_and_is_deterministic():
     motions = [synthetic_motion(60, seed=i) for i in range(10)] + [synthetic_motion(60, seed=3)]
     train, val = split_by_source(motions, 0.2)

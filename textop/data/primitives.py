@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from textop.motion.features import FeatureStats
+from textop.motion.io import files_below
 from textop.motion.mirror import mirror_motion, needs_mirror
 from textop.motion.motion import Motion, MotionError, atomic_write, load_motion
 from textop.motion.representations import get_representation
@@ -48,8 +49,9 @@ class PrimitiveConfig:
 
 
 def load_motion_folder(folder) -> list[Motion]:
-    """Every textop .npz below ``folder`` (sorted); unreadable files raise naming the file."""
-    files = sorted(Path(folder).rglob("*.npz"))
+    """Every textop .npz below ``folder`` (sorted, linked subfolders too); unreadable files raise naming
+    the file."""
+    files = [f for f in files_below(folder) if f.suffix == ".npz"]
     if not files:
         raise MotionError(f"no .npz motions found in {folder}")
     return [load_motion(f) for f in files]

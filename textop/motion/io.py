@@ -10,6 +10,7 @@ from __future__ import annotations
 import gzip
 import io
 import logging
+import os
 import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -252,13 +253,19 @@ def read_motions(path, fmt: str = "auto", quat: str = "auto", fps_in: float | No
         raise MotionError(f"{path}: cannot read ({type(e).__name__}: {e})") from None
 
 
+def files_below(folder) -> list[Path]:
+    """Every file below ``folder``, sorted, through symlinked subfolders too (a training mix is often a
+    folder of links, and Path.rglob skips linked folders before Python 3.13)."""
+    return sorted(Path(root) / name for root, _, names in os.walk(folder, followlinks=True) for name in names)
+
+
 def find_sources(sources) -> list[Path]:
     """Expand directories (recursively) into the files whose format we recognise, sorted."""
     files = []
     for src in sources:
         src = Path(src)
         if src.is_dir():
-            files += sorted(p for p in src.rglob("*") if p.is_file() and detect_format(p) is not None)
+            files += [p for p in files_below(src) if detect_format(p) is not None]
         else:
             files.append(src)
     return files

@@ -100,12 +100,12 @@ class MotionLibrary:
 
 def read_motion_paths(paths) -> list[tuple[str, Motion, Path]]:
     """(name, Motion at 50 Hz, source file) for every readable motion under files/directories."""
-    from textop.motion.io import read_motions
+    from textop.motion.io import files_below, read_motions
 
     files: list[Path] = []
     for p in map(Path, [paths] if isinstance(paths, (str, Path)) else paths):
         if p.is_dir():
-            files += sorted(f for f in p.rglob("*") if f.is_file() and not f.name.startswith("."))
+            files += [f for f in files_below(p) if not f.name.startswith(".")]
         elif p.is_file():
             files.append(p)
         else:
