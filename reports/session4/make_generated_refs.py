@@ -11,7 +11,7 @@ GESTURES = ["stand", "wave right hand", "wave left hand", "wave both hands", "bo
 MOVES = ["walk", "walk forward", "turn left", "turn right", "walk backward"]
 out, n = sys.argv[1], int(sys.argv[2])
 rng_seed, seed_base = (int(sys.argv[3]), int(sys.argv[4])) if len(sys.argv) > 4 else (4, 1000)  # session 5: 5 2000
-model = MotionGenerator.load(bundled_model_path())
+model = MotionGenerator.load(__import__("os").environ.get("MODEL") or bundled_model_path())  # MODEL=path: another generator
 rng = np.random.default_rng(rng_seed)
 kept = 0
 for i in range(n):
