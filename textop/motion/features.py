@@ -79,15 +79,15 @@ def mirror_features(features):
     """Features of the mirror image (y -> -y, as ``textop.motion.mirror.mirror_motion``), frame by frame:
     roll and yaw change sign (so do their sines and dyaw), pitch does not, contacts and joints swap sides,
     the lateral step changes sign."""
-    from textop.robot.g1 import MIRROR_PERM, MIRROR_SIGN
+    from textop.robot.g1 import mirror_joints
 
     f = features.copy()
     f[..., 0] = -features[..., 0]
     f[..., DYAW] = -features[..., DYAW]
     f[..., CONTACTS] = features[..., CONTACTS][..., ::-1]
     f[..., DPOS.start + 1] = -features[..., DPOS.start + 1]
-    f[..., DOF] = features[..., DOF][..., MIRROR_PERM] * MIRROR_SIGN
-    f[..., DDOF] = features[..., DDOF][..., MIRROR_PERM] * MIRROR_SIGN
+    f[..., DOF] = mirror_joints(features[..., DOF])
+    f[..., DDOF] = mirror_joints(features[..., DDOF])
     return f
 
 

@@ -6,7 +6,7 @@ import re
 
 import numpy as np
 
-from textop.robot.g1 import MIRROR_PERM, MIRROR_SIGN
+from textop.robot.g1 import mirror_joints
 
 
 def mirror_motion(motion):
@@ -15,7 +15,7 @@ def mirror_motion(motion):
 
     pos = motion.root_pos * np.array([1.0, -1.0, 1.0])
     quat = motion.root_quat * np.array([1.0, -1.0, 1.0, -1.0])  # M R M with M = diag(1,-1,1)
-    dof = motion.dof_pos[:, MIRROR_PERM] * MIRROR_SIGN
+    dof = mirror_joints(motion.dof_pos)
     labels = [(s, e, mirror_text(t)) for s, e, t in motion.labels]
     return replace(
         motion,
@@ -46,14 +46,11 @@ def mirror_text(text: str) -> str:
     return _PATTERN.sub(lambda m: _match_case(m.group(0), _SWAP[m.group(0).lower()]), text)
 
 
-_LEFTISH = re.compile(r"\b(left|counterclockwise)", re.IGNORECASE)
-_RIGHTISH = re.compile(r"\b(right|clockwise)", re.IGNORECASE)
-
-
 def needs_mirror(text: str) -> bool:
     """True for a text that names only the left side (or counterclockwise): its canonical form is the
     mirrored text, which names the right side ('wave left hand' -> 'wave right hand')."""
-    return bool(_LEFTISH.search(text)) and not _RIGHTISH.search(text)
+    sides = {w.lower() for w in _PATTERN.findall(text)}
+    return bool(sides) and sides <= {"left", "counterclockwise"}
 
 
 def canonical_side(text: str) -> tuple[str, bool]:

@@ -29,5 +29,6 @@ from textop.robot.g1 import (  # noqa: F401
     g1_xml,
     joint_limits,
     load_model,
+    mirror_joints,
 )  # fmt: skip
 from textop.robot.kinematics import TorchFK, fk_mujoco  # noqa: F401

@@ -85,6 +85,13 @@ def _mirror_tables() -> tuple[np.ndarray, np.ndarray]:
 
 
 MIRROR_PERM, MIRROR_SIGN = _mirror_tables()
+
+
+def mirror_joints(q: np.ndarray) -> np.ndarray:
+    """Joint angles (or their changes), (..., 29), of the mirror image: sides swapped, roll/yaw negated."""
+    return q[..., MIRROR_PERM] * MIRROR_SIGN
+
+
 BODY_MIRROR_PERM = np.array(
     [BODY_NAMES.index(n.replace("left_", "@").replace("right_", "left_").replace("@", "right_")) for n in BODY_NAMES]
 )
