@@ -279,7 +279,7 @@ def test_feedforward_in_env_and_exported_graph(motion_dir, make_env, tmp_path, b
     from tensordict import TensorDict
 
     from textop.robot import ACTION_SCALE, ARM_JOINTS, DEFAULT_DOF_POS
-    from textop.tracker.env import arm_feedforward
+    from textop.tracker.env import feedforward_action
     from textop.tracker.export import export_onnx, read_metadata
     from textop.tracker.train import load_policy, train
 
@@ -304,5 +304,5 @@ def test_feedforward_in_env_and_exported_graph(motion_dir, make_env, tmp_path, b
     with torch.no_grad():
         residual = actor(TensorDict({"actor": x}, batch_size=[16])).numpy()
     got = ort.InferenceSession(str(out)).run(None, {"obs": x.numpy()})[0]
-    ff = arm_feedforward(x[:, :29].numpy().astype(np.float64), 1.0, body)
+    ff = feedforward_action(x[:, :29].numpy().astype(np.float64), 1.0, body)
     np.testing.assert_allclose(got, residual + ff, atol=1e-4)

@@ -72,10 +72,10 @@ def feedforward_gain(arm: float, body: float = 0.0) -> np.ndarray:
     return np.where(ARM_JOINTS, arm, body) / ACTION_SCALE
 
 
-def arm_feedforward(ref_dof_pos: np.ndarray, gain: float, body_gain: float = 0.0) -> np.ndarray:
-    """Action (in policy units) that puts the targets at the reference: gain (q_ref - default) / scale
-    on the arm joints, body_gain on the others (the exported policy computes the same in its graph)."""
-    return (ref_dof_pos - DEFAULT_DOF_POS) * feedforward_gain(gain, body_gain)
+def feedforward_action(ref_dof_pos: np.ndarray, arm: float, body: float = 0.0) -> np.ndarray:
+    """Action (in policy units) that puts the targets at the reference: (q_ref - default) / scale times
+    ``arm`` on the arm joints, ``body`` on the others (the exported policy computes the same in its graph)."""
+    return (ref_dof_pos - DEFAULT_DOF_POS) * feedforward_gain(arm, body)
 
 
 def restitution_to_dampratio(e: np.ndarray) -> np.ndarray:
@@ -155,7 +155,7 @@ class TrackingEnv:
         a = np.clip(np.asarray(actions.detach().cpu(), dtype=np.float64), -self.cfg.action_clip, self.cfg.action_clip)
         if self.cfg.arm_feedforward or self.cfg.body_feedforward:
             ref_q = self.lib.dof_pos[self.lib.rows(self.clip, self.frame)].astype(np.float64)
-            a = a + arm_feedforward(ref_q, self.cfg.arm_feedforward, self.cfg.body_feedforward)
+            a = a + feedforward_action(ref_q, self.cfg.arm_feedforward, self.cfg.body_feedforward)
         self.action = a
         target = self.default_pos + ACTION_SCALE * a
         self.sim.step(target, self.assist_wrench() if self.assist > 0 else None)
