@@ -91,11 +91,12 @@ def cmd_label_takes(args) -> int:
     from pathlib import Path
 
     from textop.generator.prep import write_labelled_takes
+    from textop.motion.io import files_below
 
     files = []
     for s in args.sources:
         p = Path(s)
-        files += sorted(p.rglob("*.npz")) if p.is_dir() else [p]
+        files += [f for f in files_below(p) if f.suffix == ".npz"] if p.is_dir() else [p]
     written = write_labelled_takes(files, args.out)
     log.info("wrote %d labelled motion(s) to %s", len(written), args.out)
     return 0 if written else 1
