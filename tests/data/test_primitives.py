@@ -45,14 +45,13 @@ def test_mirrored_copies_carry_mirrored_text():
     assert len(ds) == 2 * len(PrimitiveDataset([m], PrimitiveConfig(stride=8, mirror=False)))
 
 
-def test_canonical_side_keeps_only_right_side_windows():
-    """canonical_side: the left-side windows go, their mirror copies (right side) stay; sideless stay."""
-    left = synthetic_motion(60, labels=[(0, 60, "wave left hand")])
-    plain = synthetic_motion(60, labels=[(0, 60, "walk")])
-    full = PrimitiveDataset([left, plain], PrimitiveConfig(stride=8))
-    ds = PrimitiveDataset([left, plain], PrimitiveConfig(stride=8, canonical_side=True))
-    assert {t for ts in ds.texts for t in ts} == {"wave right hand", "walk"}
-    assert len(ds) == len(full) - len(full) // 4  # a quarter of the windows were 'wave left hand'
+def test_canonical_side_keeps_every_window():
+    """canonical_side acts in the loss (tests/generator/test_train.py), not on the windows: dropping the
+    left-side windows also dropped the sideless primitives beside them, a left/right bias for those."""
+    left = synthetic_motion(60, labels=[(0, 30, "wave left hand"), (30, 60, "stand")])
+    full = PrimitiveDataset([left], PrimitiveConfig(stride=8))
+    ds = PrimitiveDataset([left], PrimitiveConfig(stride=8, canonical_side=True))
+    assert ds.texts == full.texts and len(ds) == len(full)
     with pytest.raises(ValueError, match="mirror"):
         PrimitiveDataset([left], PrimitiveConfig(mirror=False, canonical_side=True))
 

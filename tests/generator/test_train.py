@@ -125,3 +125,30 @@ def test_text_balance_weights_even_out_label_frequencies():
     assert share(text_balance_weights(idx, 0.5)) == pytest.approx(0.25)  # between 0.1 (uniform) and 0.5
     mixed = text_balance_weights(np.array([[1, 2], [1, 1]]), 1.0)
     assert mixed[0] > mixed[1]  # a window that contains the rarer text is drawn more often
+
+
+def test_canonical_side_left_side_primitives_get_no_loss(tiny_config, labelled_clips, tmp_path):
+    """data.canonical_side: every window stays, a primitive with a kept left-side text gets its own
+    prediction as target (no loss, no gradient); sideless and dropped (null) texts are learnt."""
+    for m in labelled_clips:
+        m.labels = [(0, 500, "wave left hand"), (500, 800, "stand")]
+    tiny_config.data.canonical_side = True
+    t = Trainer(tiny_config, None, tmp_path / "c", motions=labelled_clips)
+    assert {"wave left hand", "wave right hand", "stand"} <= set(t.table.texts)
+    t.run(stop_after=5, progress=False)  # the VAE stage and one LDM step
+    assert t.stage == "ldm"
+    torch.manual_seed(0)
+    t.gen.manual_seed(3)
+    windows, text, k, noise, rollout, learn = t._draw()[0]
+    left = t.table.emb[t.table.index["wave left hand"]]
+    is_left = (text == left).all(-1)
+    assert is_left.any() and (~learn == is_left).all()
+    t.objective.train()
+    t.model.vae.eval()
+    t.model.zero_grad(set_to_none=True)  # the training step's gradients
+    loss, _ = t.objective(windows, text, k, noise, rollout, torch.zeros_like(learn))
+    loss.backward()
+    assert loss.item() == 0.0
+    assert all(p.grad is None or not p.grad.any() for p in t.model.denoiser.parameters())
+    loss, _ = t.objective(windows, text, k, noise, rollout, learn)
+    assert loss.item() > 0.0

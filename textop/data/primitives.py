@@ -21,7 +21,7 @@ import numpy as np
 
 from textop.motion.features import FeatureStats
 from textop.motion.io import files_below
-from textop.motion.mirror import mirror_motion, needs_mirror
+from textop.motion.mirror import mirror_motion
 from textop.motion.motion import Motion, MotionError, atomic_write, load_motion
 from textop.motion.representations import get_representation
 
@@ -37,10 +37,12 @@ class PrimitiveConfig:
     mirror: bool = True
     val_fraction: float = 0.1
     representation: str = "ours"  # per-frame feature: ours, beyondmimic, humanml3d, robotmdm
-    # Learn left/right texts on one side only: windows whose texts name only the left side are left out
-    # (their mirror copies, which name the right side, stay) and the sampler mirrors the history, the text
-    # and the output for such texts. MiniLM puts 'wave left hand' and 'wave right hand' at cosine 0.96,
-    # too close for a small model; the robot's mirror symmetry makes the two exact mirror images instead.
+    # Learn left/right texts on one side only: the generator's training gives no loss to primitives whose
+    # (kept) text names only the left side - their mirror copies, which name the right side, teach it - and
+    # the sampler mirrors the history, the text and the output for such texts. MiniLM puts 'wave left hand'
+    # and 'wave right hand' at cosine 0.96, too close for a small model; the robot's mirror symmetry makes
+    # the two exact mirror images instead. The windows stay: dropping them (session 5) also dropped the
+    # sideless primitives next to left-side ones, so 'stand' learnt the lead-in of right waves only.
     canonical_side: bool = False
 
     @property
@@ -113,8 +115,6 @@ class PrimitiveDataset:
                     )
                     for k in range(cfg.num_primitives)
                 )
-                if cfg.canonical_side and any(needs_mirror(t) for t in window_texts):
-                    continue
                 index.append((c, start))
                 texts.append(window_texts)
         self.index = np.array(index, dtype=np.int64).reshape(-1, 2)

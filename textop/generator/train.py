@@ -31,6 +31,7 @@ from textop.generator.config import GeneratorConfig
 from textop.generator.diffusion import q_sample
 from textop.generator.losses import GeometricLoss, huber, kl_loss
 from textop.generator.model import MotionGenerator
+from textop.motion.mirror import needs_mirror
 
 log = logging.getLogger(__name__)
 
@@ -49,6 +50,7 @@ class TextTable:
         self.texts = list(texts)
         self.index = {t: i for i, t in enumerate(self.texts)}
         self.emb = torch.as_tensor(embeddings, dtype=torch.float32)
+        self.left_only = torch.tensor([needs_mirror(t) for t in self.texts], dtype=torch.bool)
 
     @classmethod
     def build(cls, datasets, encoder_name: str) -> TextTable:
@@ -165,13 +167,16 @@ class VAEObjective(_Objective):
 
 
 class LDMObjective(_Objective):
-    """Denoiser loss on the frozen VAE: Huber on z0 ('simple'), decoded features ('rec') and FK terms."""
+    """Denoiser loss on the frozen VAE: Huber on z0 ('simple'), decoded features ('rec') and FK terms.
+
+    ``learn`` (B, N_prim) bool, optional: primitives where it is False get their own prediction as target,
+    so no loss and no gradient (``data.canonical_side``: left-side texts are learnt from the mirror copies)."""
 
     def __init__(self, gen: MotionGenerator, geo: GeometricLoss):
         super().__init__(gen, geo)
         self.denoiser = gen.denoiser
 
-    def forward(self, windows, text, k_steps, noise, rollout):
+    def forward(self, windows, text, k_steps, noise, rollout, learn=None):
         d, w = self.cfg.data, self.cfg.loss
         vae, sched = self.g.vae, self.g.schedule
         x = self.g.normalize(windows)
@@ -187,6 +192,9 @@ class LDMObjective(_Objective):
             z0_hat = self.denoiser(zk, k_steps[:, k], hist, text[:, k])
             pred = vae.decode(hist, z0_hat * vae.latent_std)
             prev = _next_history(self.g, pred, d.history)
+            if learn is not None:
+                z0 = torch.where(learn[:, k, None, None], z0, z0_hat.detach())
+                fut = torch.where(learn[:, k, None, None], fut, pred.detach())
             parts = {"simple": huber(z0_hat, z0), "rec": huber(pred, fut)}
             _accumulate(terms, parts, self.geo, self.g, hist, pred, fut, d)
         total = w.simple * terms["simple"] + w.rec * terms["rec"] + self.geo.total(terms)
@@ -231,7 +239,7 @@ class Trainer:
 
                 saved = GeneratorConfig.from_dict(ck["config"])
                 apply_overrides(config, overrides)
-                # canonical_side only changes which windows are drawn, so a run may switch it on
+                # canonical_side only changes which primitives get a loss, so a run may switch it on
                 layout = dataclasses.replace(config.data, canonical_side=saved.data.canonical_side)
                 if (config.vae, config.denoiser, layout) != (saved.vae, saved.denoiser, saved.data):
                     raise TrainError("--resume can change training settings only, not the model or data layout")
@@ -380,7 +388,10 @@ class Trainer:
         text = text * keep[..., None]
         k = torch.randint(1, cfg.diffusion.steps + 1, (b, n), generator=self.gen)
         noise = torch.randn(b, n, cfg.vae.latent_tokens, cfg.vae.latent_dim, generator=self.gen)
-        return (windows, text, k, noise, rollout), p
+        if not cfg.data.canonical_side:
+            return (windows, text, k, noise, rollout), p
+        learn = ~(self.table.left_only[tidx] & keep)  # a dropped text is the null condition: learnt
+        return (windows, text, k, noise, rollout, learn), p
 
     def train_step(self) -> dict:
         sc = self._stage_cfg()
@@ -408,7 +419,10 @@ class Trainer:
             return {}
         g = torch.Generator().manual_seed(12345)
         idx = torch.randint(len(self.val_ds), (n,), generator=g).numpy()
+        if self.config.data.canonical_side:  # left-side texts are never learnt as such
+            idx = idx[~self.table.left_only[self.val_b.text_idx[idx, 0]].numpy()]
         windows, tidx = self.val_b.get(idx)
+        n = len(idx)
         d = self.config.data
         self.model.eval()
         x = self.model.normalize(windows)
