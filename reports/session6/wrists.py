@@ -13,7 +13,10 @@ model = MotionGenerator.load(sys.argv[1])
 spec, seeds = sys.argv[2], int(sys.argv[3]) if len(sys.argv) > 3 else 10
 wr = body_index(["left_wrist_yaw_link", "right_wrist_yaw_link"])
 for s in range(seeds):
-    m = generate_schedule(StreamingGenerator(model, seed=s), parse_schedule(spec))[0]
+    import os
+    sg = StreamingGenerator(model, seed=s, cfg_scale=float(os.environ["CFG"]) if "CFG" in os.environ else None,
+                            start=os.environ.get("START", "default"))
+    m = generate_schedule(sg, parse_schedule(spec))[0]
     pos, _ = fk_mujoco(m.root_pos, m.root_quat, m.dof_pos)
     z = pos[:, wr, 2] - m.root_pos[:, 2:3]
     marks = " ".join(f"{f}:{z[f,0]:+.2f}/{z[f,1]:+.2f}" for f in range(0, len(z), 25))

@@ -1,4 +1,4 @@
-"""`textop data build|report`: the text-labelled G1 corpus and its HTML report."""
+"""`textop data build|report|settle`: the text-labelled G1 corpus, its HTML report, settle clips."""
 
 from __future__ import annotations
 
@@ -26,6 +26,12 @@ def register(sub) -> None:
     r.add_argument("--out", required=True, help="report.html")
     r.add_argument("--gifs", type=int, default=4, help="number of side-by-side human/G1 animations")
     r.set_defaults(func=cmd_report)
+
+    st = dsub.add_parser("settle", help="'stand' clips easing from the G1 default pose into real standing")
+    st.add_argument("corpus", help="folder of corpus clips (e.g. data/corpus/clips)")
+    st.add_argument("--out", required=True, help="folder for settle_NN.npz (add it to the training data)")
+    st.add_argument("--count", type=int, default=30)
+    st.set_defaults(func=cmd_settle)
 
 
 def cmd_build(args) -> int:
@@ -61,4 +67,22 @@ def cmd_report(args) -> int:
         log.error("%s", e)
         return 1
     log.info("wrote %s", path)
+    return 0
+
+
+def cmd_settle(args) -> int:
+    from pathlib import Path
+
+    from textop.data.primitives import load_motion_folder
+    from textop.data.settle import SettleConfig, settle_clips
+    from textop.motion.motion import MotionError, save_motion
+
+    try:
+        clips = settle_clips(load_motion_folder(args.corpus), SettleConfig(count=args.count))
+    except MotionError as e:
+        log.error("%s", e)
+        return 1
+    for i, clip in enumerate(clips):
+        save_motion(clip, Path(args.out) / f"settle_{i:02d}.npz")
+    log.info("wrote %d settle clips to %s", len(clips), args.out)
     return 0

@@ -100,7 +100,8 @@ def write_card(run: Path, out_dir: Path, data_note: str) -> Path:
         f"batch {cfg['train']['batch_size']}, lr {cfg['train']['vae']['lr']} (linear anneal to 10 %).",
         f"- windows drawn with weight count(text)^-{cfg['train'].get('text_balance', 0.0):g} (`train.text_balance`)"
         + (
-            "; left-side texts learnt as the mirror image of their right-side text (`data.canonical_side`)"
+            "; left-side texts sampled as the mirror image of their right-side text, their own primitives "
+            "getting no loss (`data.canonical_side`)"
             if cfg["data"].get("canonical_side")
             else ""
         )
