@@ -152,3 +152,27 @@ def test_canonical_side_left_side_primitives_get_no_loss(tiny_config, labelled_c
     assert all(p.grad is None or not p.grad.any() for p in t.model.denoiser.parameters())
     loss, _ = t.objective(windows, text, k, noise, rollout, learn)
     assert loss.item() > 0.0
+
+
+def test_ema_weights_are_saved_and_survive_a_resume(tiny_config, labelled_clips, tmp_path):
+    """train.ema_decay: model.pt holds the averaged denoiser (not the last weights), and a run killed
+    mid-stage and resumed saves the same average as one that was not."""
+    tiny_config.train.ema_decay = 0.5
+    Trainer(tiny_config, None, tmp_path / "a", motions=labelled_clips).run(progress=False)
+    b = Trainer(tiny_config, None, tmp_path / "b", motions=labelled_clips)
+    b.run(stop_after=7, progress=False)
+    del b
+    Trainer(tiny_config, None, tmp_path / "b", motions=labelled_clips, resume=True).run(progress=False)
+
+    def denoiser(path):
+        return {
+            k: v for k, v in torch.load(path, weights_only=False)["state_dict"].items() if k.startswith("denoiser.")
+        }
+
+    saved, raw = (
+        denoiser(tmp_path / "a" / "model.pt"),
+        torch.load(tmp_path / "a" / "checkpoints" / "last.pt", weights_only=False)["model"],
+    )
+    assert any(not torch.equal(v, raw[k]) for k, v in saved.items())  # the average, not the last step
+    resumed = denoiser(tmp_path / "b" / "model.pt")
+    assert all(torch.equal(v, resumed[k]) for k, v in saved.items())

@@ -88,6 +88,10 @@ class TrainConfig:
     text_dropout: float = 0.1
     # Windows are drawn with weight count(text)^-text_balance (0 = uniform, the paper's sampling).
     text_balance: float = 0.0
+    # Exponential moving average of the denoiser's weights over the LDM stage (0 = off; the paper names
+    # none): model.pt and validation use the average. A small model at guidance 5 changes behaviour from
+    # one checkpoint to the next (session 6: 'stand' drifted a hand up at 38k steps, not at 35k).
+    ema_decay: float = 0.0
     vae: StageConfig = field(default_factory=lambda: StageConfig(100_000, 15_000, 25_000, 1.0))
     ldm: StageConfig = field(default_factory=lambda: StageConfig(300_000, 50_000, 50_000, 0.8))
     log_every: int = 50

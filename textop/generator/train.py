@@ -13,6 +13,7 @@ is rebased to its first frame before normalising, and a rolled-out history is re
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import logging
@@ -283,6 +284,7 @@ class Trainer:
         self.geo = GeometricLoss(cfg.loss, fps=50.0, representation=self.representation)
         log.info("representation %s (%d-d)", self.representation.name, self.representation.dim)
         self.gen = torch.Generator().manual_seed(cfg.train.seed * 1000 + self.rank)
+        self.ema = None
         self.stage, self.step = "vae", 0
         self.opt = None
         if resume:
@@ -308,6 +310,12 @@ class Trainer:
             params = list(self.model.denoiser.parameters())
             self.objective = LDMObjective(self.model, self.geo)
         self.opt = torch.optim.Adam(params, lr=self._stage_cfg().lr)
+        decay = self.config.train.ema_decay
+        self.ema = None
+        if stage == "ldm" and decay > 0:
+            from torch.optim.swa_utils import AveragedModel, get_ema_multi_avg_fn
+
+            self.ema = AveragedModel(self.model.denoiser, multi_avg_fn=get_ema_multi_avg_fn(decay))
         self.wrapped = self.objective
         if self.world > 1:
             self.wrapped = nn.parallel.DistributedDataParallel(self.objective)
@@ -327,6 +335,8 @@ class Trainer:
         self._new_stage(ck["stage"])
         self.step = step
         self.opt.load_state_dict(ck["optimizer"])
+        if self.ema is not None and ck.get("ema") is not None:  # without one, the average starts here
+            self.ema.load_state_dict(ck["ema"])
         rng = ck["rng"][self.rank] if self.rank < len(ck["rng"]) else ck["rng"][0]
         self.gen.set_state(rng["gen"])
         torch.set_rng_state(rng["torch"])
@@ -353,6 +363,7 @@ class Trainer:
             "step": self.step,
             "model": self.model.state_dict(),
             "optimizer": self.opt.state_dict() if self.opt is not None else None,
+            "ema": self.ema.state_dict() if self.ema is not None else None,
             "rng": rng,
             "texts": self.table.texts,
             "text_emb": self.table.emb.numpy(),
@@ -367,12 +378,28 @@ class Trainer:
     def save_model(self):
         from textop.generator.stream import rest_history
 
-        if self.rank == 0:
-            self.model.save(self.model_path, meta={
-                "stage": self.stage, "stage_step": self.step, "texts": self.table.texts[1:],
-                "rest_history": rest_history(self.train_ds),
-                "train_summary": {k: v for k, v in self.train_ds.summary().items() if k != "primitive_texts"},
-            })  # fmt: skip
+        if self.rank != 0:
+            return
+        meta = {
+            "stage": self.stage, "stage_step": self.step, "texts": self.table.texts[1:],
+            "rest_history": rest_history(self.train_ds),
+            "train_summary": {k: v for k, v in self.train_ds.summary().items() if k != "primitive_texts"},
+        }  # fmt: skip
+        with self.averaged_weights():
+            self.model.save(self.model_path, meta=meta)
+
+    @contextlib.contextmanager
+    def averaged_weights(self):
+        """The denoiser holds the EMA weights inside the block (where the run keeps an average)."""
+        if self.ema is None:
+            yield
+            return
+        raw = {k: v.clone() for k, v in self.model.denoiser.state_dict().items()}
+        self.model.denoiser.load_state_dict(self.ema.module.state_dict())
+        try:
+            yield
+        finally:
+            self.model.denoiser.load_state_dict(raw)
 
     # ---- one optimisation step
     def _draw(self):
@@ -407,14 +434,20 @@ class Trainer:
         gn = nn.utils.clip_grad_norm_([q for g in self.opt.param_groups for q in g["params"]],
                                       self.config.train.grad_clip)  # fmt: skip
         self.opt.step()
+        if self.ema is not None:
+            self.ema.update_parameters(self.model.denoiser)
         self.step += 1
         out = {"loss": float(loss.detach()), **{k: float(v.detach()) for k, v in terms.items()}}
         out.update(rollout_p=p, lr=self.opt.param_groups[0]["lr"], grad_norm=float(gn))
         return out
 
     # ---- validation and latent statistics
-    @torch.no_grad()
     def validate(self, n: int = 256) -> dict:
+        with self.averaged_weights():
+            return self._validate(n)
+
+    @torch.no_grad()
+    def _validate(self, n: int) -> dict:
         if self.val_b is None:
             return {}
         g = torch.Generator().manual_seed(12345)
