@@ -31,32 +31,21 @@ def test_stand_stays(bundled):
     assert max(stand) < 0.3, stand
 
 
-@pytest.mark.xfail(
-    reason="known gap: the bundled cpu model (7.5k steps of batch 32 on the corpus) walks only ~0.5 m in 3 s "
-    "from the default pose; the session-5 candidate walks 1.5 m but the bundled tracker cannot follow it yet "
-    "(textop/assets/generator/README.md)",
-    strict=True,  # passing would mean the gap is closed: then drop this marker
-)
 def test_walk_moves(bundled):
     walk = [_travel(_run(bundled, "walk:3", seed)) for seed in range(3)]
     assert min(walk) >= 1.0, walk
 
 
-@pytest.mark.xfail(
-    reason="known gap: MiniLM puts 'wave left hand' and 'wave right hand' at cosine 0.96 and this small model "
-    "raises the right hand for both; a data.canonical_side candidate (session 5) mostly separates them, this "
-    "model does not",
-    strict=True,
-)
-def test_wave_left_hand_raises_the_left_wrist(bundled):
+@pytest.mark.parametrize("side", ["left", "right"])
+def test_wave_hand_raises_that_wrist(bundled, side):
     from textop.robot import body_index, fk_mujoco
 
-    wrists = body_index(["left_wrist_yaw_link", "right_wrist_yaw_link"])
+    wrists = body_index([f"{side}_wrist_yaw_link", f"{'right' if side == 'left' else 'left'}_wrist_yaw_link"])
     for seed in range(3):
-        m = _run(bundled, "stand:1, wave left hand:3", seed)
+        m = _run(bundled, f"stand:1, wave {side} hand:3", seed)
         pos, _ = fk_mujoco(m.root_pos, m.root_quat, m.dof_pos)
-        left, right = (pos[50:, wrists, 2] - m.root_pos[50:, 2:3]).mean(0)
-        assert left > right + 0.05, (seed, left, right)
+        this, other = (pos[50:, wrists, 2] - m.root_pos[50:, 2:3]).mean(0)
+        assert this > other + 0.05, (seed, this, other)
 
 
 def test_text_switch_has_no_joint_jump(bundled, lafan_walk):

@@ -98,7 +98,11 @@ def write_card(run: Path, out_dir: Path, data_note: str) -> Path:
         "## Training",
         f"- VAE {cfg['train']['vae']['steps']} steps, LDM {cfg['train']['ldm']['steps']} steps, "
         f"batch {cfg['train']['batch_size']}, lr {cfg['train']['vae']['lr']} (linear anneal to 10 %).",
-        f"- windows drawn with weight count(text)^-{cfg['train'].get('text_balance', 0.0):g} (`train.text_balance`)"
+        (
+            f"- windows drawn with weight count(text)^-{cfg['train']['text_balance']:g} (`train.text_balance`)"
+            if cfg["train"].get("text_balance")
+            else "- windows drawn uniformly (`train.text_balance` 0)"
+        )
         + (
             "; left-side texts sampled as the mirror image of their right-side text, their own primitives "
             "getting no loss (`data.canonical_side`)"
