@@ -130,10 +130,11 @@ def test_text_balance_weights_even_out_label_frequencies():
 def test_canonical_side_left_side_primitives_get_no_loss(tiny_config, labelled_clips, tmp_path):
     """data.canonical_side: every window stays, a primitive with a kept left-side text gets its own
     prediction as target (no loss, no gradient); sideless and dropped (null) texts are learnt."""
-    for m in labelled_clips:
-        m.labels = [(0, 500, "wave left hand"), (500, 800, "stand")]
+    import dataclasses
+
+    clips = [dataclasses.replace(m, labels=[(0, 500, "wave left hand"), (500, 800, "stand")]) for m in labelled_clips]
     tiny_config.data.canonical_side = True
-    t = Trainer(tiny_config, None, tmp_path / "c", motions=labelled_clips)
+    t = Trainer(tiny_config, None, tmp_path / "c", motions=clips)
     assert {"wave left hand", "wave right hand", "stand"} <= set(t.table.texts)
     t.run(stop_after=5, progress=False)  # the VAE stage and one LDM step
     assert t.stage == "ldm"
@@ -176,3 +177,31 @@ def test_ema_weights_are_saved_and_survive_a_resume(tiny_config, labelled_clips,
     assert any(not torch.equal(v, raw[k]) for k, v in saved.items())  # the average, not the last step
     resumed = denoiser(tmp_path / "b" / "model.pt")
     assert all(torch.equal(v, resumed[k]) for k, v in saved.items())
+
+
+def test_paraphrases_are_embedded_and_swapped_in(tiny_config, labelled_clips, tmp_path):
+    """train.paraphrase: 'walk forward' gets an embedding and is drawn in place of 'walk'; texts without
+    paraphrases never change; a resumed run whose checkpoint lacks them embeds them then."""
+    from textop.text.paraphrase import paraphrases
+
+    t = Trainer(tiny_config, None, tmp_path / "p", motions=labelled_clips)
+    table = t.table
+    assert set(paraphrases("walk")) <= set(table.texts)
+    walk, gap = table.index["walk"], table.index[""]
+    tidx = torch.tensor([[walk, gap]] * 500)
+    g = torch.Generator().manual_seed(0)
+    assert torch.equal(table.paraphrase(tidx, 0.0, g), tidx)
+    out = table.paraphrase(tidx, 1.0, g)
+    assert (out[:, 1] == gap).all()
+    assert {table.texts[i] for i in out[:, 0].tolist()} == set(paraphrases("walk"))
+    half = table.paraphrase(tidx, 0.5, g)[:, 0]
+    assert 0.35 < (half != walk).float().mean() < 0.65
+
+    from textop.generator.train import TextTable
+
+    bare = TextTable(["", "walk", "stand"], table.emb[[0, walk, table.index["stand"]]].numpy())
+    grown = bare.extended(TextTable.wanted([t.train_ds]), tiny_config.text_encoder)
+    assert grown.texts[:3] == ["", "walk", "stand"] and "walk forward" in grown.index
+    np.testing.assert_allclose(
+        grown.emb[grown.index["walk forward"]], table.emb[table.index["walk forward"]], atol=1e-6
+    )

@@ -92,6 +92,9 @@ class TrainConfig:
     # none): model.pt and validation use the average. A small model at guidance 5 changes behaviour from
     # one checkpoint to the next (session 6: 'stand' drifted a hand up at 38k steps, not at 35k).
     ema_decay: float = 0.0
+    # Probability that a primitive's label is swapped for one of its paraphrases (textop.text.paraphrase)
+    # in the LDM stage, so "walk forward" means `walk`; 0 = off (the paper trains on its labels as they are).
+    paraphrase: float = 0.0
     vae: StageConfig = field(default_factory=lambda: StageConfig(100_000, 15_000, 25_000, 1.0))
     ldm: StageConfig = field(default_factory=lambda: StageConfig(300_000, 50_000, 50_000, 0.8))
     log_every: int = 50
@@ -166,7 +169,7 @@ def cpu_config() -> GeneratorConfig:
                             lr_final_fraction=0.1),
             ldm=StageConfig(steps=10000, teacher_steps=500, ramp_steps=1500, max_rollout=0.8, lr=3e-4,
                             lr_final_fraction=0.1),
-            log_every=10, val_every=250, checkpoint_every=50,
+            log_every=10, val_every=250, checkpoint_every=50, paraphrase=0.25,
         ),
     )  # fmt: skip
 

@@ -33,6 +33,7 @@ from textop.generator.diffusion import q_sample
 from textop.generator.losses import GeometricLoss, huber, kl_loss
 from textop.generator.model import MotionGenerator
 from textop.motion.mirror import needs_mirror
+from textop.text.paraphrase import paraphrases
 
 log = logging.getLogger(__name__)
 
@@ -45,23 +46,51 @@ class TrainError(RuntimeError):
 
 # ---------------------------------------------------------------------------------------------- data
 class TextTable:
-    """All distinct texts of the corpus embedded once; row 0 is the null ('') condition."""
+    """All distinct texts of the corpus (and their paraphrases) embedded once; row 0 is the null ('')
+    condition."""
 
     def __init__(self, texts, embeddings: np.ndarray):
         self.texts = list(texts)
         self.index = {t: i for i, t in enumerate(self.texts)}
         self.emb = torch.as_tensor(embeddings, dtype=torch.float32)
         self.left_only = torch.tensor([needs_mirror(t) for t in self.texts], dtype=torch.bool)
+        alts = [[self.index[p] for p in paraphrases(t) if p in self.index] for t in self.texts]
+        self.n_alts = torch.tensor([len(a) for a in alts])
+        self.alts = torch.zeros(len(alts), max(1, int(self.n_alts.max())), dtype=torch.long)
+        for i, a in enumerate(alts):
+            self.alts[i, : len(a)] = torch.tensor(a, dtype=torch.long)
+
+    @staticmethod
+    def wanted(datasets) -> list[str]:
+        texts = {t for ds in datasets for ts in ds.texts for t in ts if t}
+        return [""] + sorted(texts | {p for t in texts for p in paraphrases(t)})
 
     @classmethod
     def build(cls, datasets, encoder_name: str) -> TextTable:
         from textop.text import get_encoder
 
-        texts = [""] + sorted({t for ds in datasets for ts in ds.texts for t in ts if t})
+        texts = cls.wanted(datasets)
         return cls(texts, get_encoder(encoder_name).encode(texts))
+
+    def extended(self, texts, encoder_name: str) -> TextTable:
+        """This table plus the texts it lacks (a resumed run on new data or with paraphrases)."""
+        new = [t for t in texts if t not in self.index]
+        if not new:
+            return self
+        from textop.text import get_encoder
+
+        emb = np.concatenate([self.emb.numpy(), get_encoder(encoder_name).encode(new)])
+        return TextTable(self.texts + new, emb)
 
     def lookup(self, texts) -> np.ndarray:
         return np.array([[self.index[t] for t in ts] for ts in texts], dtype=np.int64)
+
+    def paraphrase(self, tidx: torch.Tensor, prob: float, gen: torch.Generator) -> torch.Tensor:
+        """Each text index swapped, with probability ``prob``, for a uniformly drawn paraphrase (if any)."""
+        swap = torch.rand(tidx.shape, generator=gen) < prob
+        n = self.n_alts[tidx]
+        pick = (torch.rand(tidx.shape, generator=gen) * n).long().clamp(max=self.alts.shape[1] - 1)
+        return torch.where(swap & (n > 0), self.alts[tidx, pick], tidx)
 
 
 class Batcher:
@@ -268,7 +297,9 @@ class Trainer:
         train_ds, val_ds, stats = build_datasets(motions if motions is not None else data, cfg.data)
         self.train_ds, self.val_ds = train_ds, val_ds
         if resume:
-            self.table = TextTable(ck["texts"], ck["text_emb"])
+            self.table = TextTable(ck["texts"], ck["text_emb"]).extended(
+                TextTable.wanted([train_ds, val_ds]), cfg.text_encoder
+            )
         else:
             self.table = TextTable.build([train_ds, val_ds], cfg.text_encoder)
         self.train_b = Batcher(train_ds, self.table, cfg.train.text_balance)
@@ -410,6 +441,8 @@ class Trainer:
         if self.stage == "vae":
             eps = torch.randn(b, n, cfg.vae.latent_tokens, cfg.vae.latent_dim, generator=self.gen)
             return (windows, rollout, eps), p
+        if cfg.train.paraphrase > 0:
+            tidx = self.table.paraphrase(tidx, cfg.train.paraphrase, self.gen)
         text = self.table.emb[tidx]
         keep = torch.rand(b, n, generator=self.gen) >= cfg.train.text_dropout
         text = text * keep[..., None]
