@@ -109,6 +109,12 @@ def write_card(run: Path, out_dir: Path, data_note: str) -> Path:
             if cfg["data"].get("canonical_side")
             else ""
         )
+        + (
+            f"; labels swapped for a paraphrase (`textop.text.paraphrase`) with probability "
+            f"{cfg['train']['paraphrase']:g} (`train.paraphrase`)"
+            if cfg["train"].get("paraphrase")
+            else ""
+        )
         + ".",
         f"- d_model {cfg['vae']['net']['d_model']}, FFN {cfg['vae']['net']['ff_dim']}, "
         f"VAE {cfg['vae']['net']['layers']} / LDM {cfg['denoiser']['net']['layers']} layers, "
