@@ -12,7 +12,8 @@ torch.set_num_threads(1)
 model = MotionGenerator.load(sys.argv[1])
 spec, seeds = sys.argv[2], int(sys.argv[3]) if len(sys.argv) > 3 else 10
 wr = body_index(["left_wrist_yaw_link", "right_wrist_yaw_link"])
-for s in range(seeds):
+seed0 = int(__import__("os").environ.get("SEED0", "0"))
+for s in range(seed0, seed0 + seeds):
     import os
     sg = StreamingGenerator(model, seed=s, cfg_scale=float(os.environ["CFG"]) if "CFG" in os.environ else None,
                             start=os.environ.get("START", "default"))
