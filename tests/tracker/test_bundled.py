@@ -33,5 +33,7 @@ def test_stands_then_waves_without_falling(policy, tmp_path):
     assert summary["safety_trips"] == [] and summary["min_pelvis_height_m"] > 0.5
     stand, wave = command_table(tmp_path / "run")
     assert wave["text"] == "wave right hand"
-    assert wave["robot_wrist_z"][1] > stand["robot_wrist_z"][1] + 0.2  # the right wrist rises with the ghost's
+    left, right = wave["robot_wrist_z"]
+    assert right > left + 0.2 and right > stand["robot_wrist_z"][1] + 0.1  # the right hand goes up...
+    assert abs(right - wave["ref_wrist_z"][1]) < 0.1  # ...as high as the ghost's (mean over the span)
     assert wave["arm_error_rad"] < 0.35
