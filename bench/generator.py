@@ -52,7 +52,7 @@ def behaviour(model_path, data=None, seeds: int = 3) -> None:
     """The issue's acceptance checks on a trained model (default: the bundled one), printed."""
     from textop.generator.model import MotionGenerator, bundled_model_path
     from textop.generator.stream import StreamingGenerator, generate_schedule, parse_schedule
-    from textop.robot import body_index, fk_mujoco
+    from textop.robot import wrist_heights
 
     torch.set_num_threads(1)
     model = MotionGenerator.load(model_path or bundled_model_path())
@@ -61,11 +61,9 @@ def behaviour(model_path, data=None, seeds: int = 3) -> None:
     for text in ("walk", "stand", "run"):
         d = [travel(run(f"{text}:3", s)) for s in range(seeds)]
         print(f"3 s of {text!r}: root moves {', '.join(f'{x:.2f}' for x in d)} m (seeds 0..{seeds - 1})")
-    wrists = body_index(["left_wrist_yaw_link", "right_wrist_yaw_link"])
     for s in range(seeds):
         m = run("stand:1, wave left hand:3", s)
-        pos, _ = fk_mujoco(m.root_pos, m.root_quat, m.dof_pos)
-        z = pos[50:, wrists, 2] - m.root_pos[50:, 2:3]
+        z = wrist_heights(m.root_pos, m.root_quat, m.dof_pos)[50:]
         print(f"'wave left hand' seed {s}: wrist height above pelvis, mean L {z[:, 0].mean():.3f} m, "
               f"R {z[:, 1].mean():.3f} m")  # fmt: skip
     from textop.data.primitives import load_motion_folder

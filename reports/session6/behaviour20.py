@@ -7,12 +7,11 @@ import torch
 
 from textop.generator.model import MotionGenerator
 from textop.generator.stream import StreamingGenerator, generate_schedule, parse_schedule
-from textop.robot import body_index, fk_mujoco
+from textop.robot import wrist_heights
 
 torch.set_num_threads(1)
 model = MotionGenerator.load(sys.argv[1])
 n = int(sys.argv[2]) if len(sys.argv) > 2 else 20
-wr = body_index(["left_wrist_yaw_link", "right_wrist_yaw_link"])
 
 
 def run(spec, seed):
@@ -24,8 +23,7 @@ def travel(m):
 
 
 def wrists(m):
-    pos, _ = fk_mujoco(m.root_pos, m.root_quat, m.dof_pos)
-    return pos[:, wr, 2] - m.root_pos[:, 2:3]
+    return wrist_heights(m.root_pos, m.root_quat, m.dof_pos)
 
 
 walk = np.array([travel(run("walk:3", s)) for s in range(n)])

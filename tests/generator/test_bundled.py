@@ -38,13 +38,12 @@ def test_walk_moves(bundled):
 
 @pytest.mark.parametrize("side", ["left", "right"])
 def test_wave_hand_raises_that_wrist(bundled, side):
-    from textop.robot import body_index, fk_mujoco
+    from textop.robot import wrist_heights
 
-    wrists = body_index([f"{side}_wrist_yaw_link", f"{'right' if side == 'left' else 'left'}_wrist_yaw_link"])
+    order = [0, 1] if side == "left" else [1, 0]
     for seed in range(3):
         m = _run(bundled, f"stand:1, wave {side} hand:3", seed)
-        pos, _ = fk_mujoco(m.root_pos, m.root_quat, m.dof_pos)
-        this, other = (pos[50:, wrists, 2] - m.root_pos[50:, 2:3]).mean(0)
+        this, other = wrist_heights(m.root_pos, m.root_quat, m.dof_pos)[50:].mean(0)[order]
         assert this > other + 0.05, (seed, this, other)
 
 

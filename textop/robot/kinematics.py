@@ -31,6 +31,15 @@ def fk_mujoco(root_pos: np.ndarray, root_quat: np.ndarray, dof_pos: np.ndarray):
     return pos, quat
 
 
+_WRISTS = [BODY_NAMES.index("left_wrist_yaw_link"), BODY_NAMES.index("right_wrist_yaw_link")]
+
+
+def wrist_heights(root_pos: np.ndarray, root_quat: np.ndarray, dof_pos: np.ndarray) -> np.ndarray:
+    """(T, 2): height of the left and right wrist above the pelvis, the measure of which hand is up."""
+    pos, _ = fk_mujoco(root_pos, root_quat, dof_pos)
+    return pos[:, _WRISTS, 2] - np.atleast_2d(root_pos)[:, 2:3]
+
+
 class TorchFK:
     """Differentiable FK built from the compiled MuJoCo tree (same frames as ``fk_mujoco``)."""
 

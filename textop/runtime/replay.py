@@ -57,17 +57,11 @@ def command_table(run_dir) -> list[dict]:
     """Per command span of a simulated recording, what the reference asked and what the robot did: wrist
     heights above the pelvis (L, R; mean over the span), root travel, arm joint error, and the share of the
     reference's arm movement (away from the default pose) the robot reproduced."""
-    from textop.robot import ARM_JOINTS, DEFAULT_DOF_POS, body_index, fk_mujoco
+    from textop.robot import ARM_JOINTS, DEFAULT_DOF_POS, wrist_heights
 
     robot, ref = recorded_motions(run_dir)
-    wrists = body_index(["left_wrist_yaw_link", "right_wrist_yaw_link"])
     arms = np.flatnonzero(ARM_JOINTS)
-
-    def wrist_z(m):
-        pos, _ = fk_mujoco(m.root_pos, m.root_quat, m.dof_pos)
-        return pos[:, wrists, 2] - m.root_pos[:, 2:3]
-
-    zr, zg = wrist_z(robot), wrist_z(ref)
+    zr, zg = (wrist_heights(m.root_pos, m.root_quat, m.dof_pos) for m in (robot, ref))
     rows = []
     for s, e, text in robot.labels:
         qa, qr = robot.dof_pos[s:e, arms], ref.dof_pos[s:e, arms]
