@@ -200,8 +200,9 @@ def test_paraphrases_are_embedded_and_swapped_in(tiny_config, labelled_clips, tm
     from textop.generator.train import TextTable
 
     bare = TextTable(["", "walk", "stand"], table.emb[[0, walk, table.index["stand"]]].numpy())
-    grown = bare.extended(TextTable.wanted([t.train_ds]), tiny_config.text_encoder)
+    grown = bare.extended(TextTable.wanted([t.train_ds], True), tiny_config.text_encoder)
     assert grown.texts[:3] == ["", "walk", "stand"] and "walk forward" in grown.index
     np.testing.assert_allclose(
         grown.emb[grown.index["walk forward"]], table.emb[table.index["walk forward"]], atol=1e-6
     )
+    assert "walk forward" not in TextTable.wanted([t.train_ds], False)  # untrained texts are not listed

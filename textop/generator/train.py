@@ -61,15 +61,17 @@ class TextTable:
             self.alts[i, : len(a)] = torch.tensor(a, dtype=torch.long)
 
     @staticmethod
-    def wanted(datasets) -> list[str]:
+    def wanted(datasets, with_paraphrases: bool) -> list[str]:
         texts = {t for ds in datasets for ts in ds.texts for t in ts if t}
-        return [""] + sorted(texts | {p for t in texts for p in paraphrases(t)})
+        if with_paraphrases:  # only then are they trained, and so listed in the model's texts
+            texts |= {p for t in texts for p in paraphrases(t)}
+        return [""] + sorted(texts)
 
     @classmethod
-    def build(cls, datasets, encoder_name: str) -> TextTable:
+    def build(cls, datasets, encoder_name: str, with_paraphrases: bool = False) -> TextTable:
         from textop.text import get_encoder
 
-        texts = cls.wanted(datasets)
+        texts = cls.wanted(datasets, with_paraphrases)
         return cls(texts, get_encoder(encoder_name).encode(texts))
 
     def extended(self, texts, encoder_name: str) -> TextTable:
@@ -297,11 +299,10 @@ class Trainer:
         train_ds, val_ds, stats = build_datasets(motions if motions is not None else data, cfg.data)
         self.train_ds, self.val_ds = train_ds, val_ds
         if resume:
-            self.table = TextTable(ck["texts"], ck["text_emb"]).extended(
-                TextTable.wanted([train_ds, val_ds]), cfg.text_encoder
-            )
+            wanted = TextTable.wanted([train_ds, val_ds], cfg.train.paraphrase > 0)
+            self.table = TextTable(ck["texts"], ck["text_emb"]).extended(wanted, cfg.text_encoder)
         else:
-            self.table = TextTable.build([train_ds, val_ds], cfg.text_encoder)
+            self.table = TextTable.build([train_ds, val_ds], cfg.text_encoder, cfg.train.paraphrase > 0)
         self.train_b = Batcher(train_ds, self.table, cfg.train.text_balance)
         self.val_b = Batcher(val_ds, self.table) if len(val_ds) else None
 
