@@ -96,7 +96,7 @@ def cmd_label_takes(args) -> int:
     files = []
     for s in args.sources:
         p = Path(s)
-        files += [f for f in files_below(p) if f.suffix == ".npz"] if p.is_dir() else [p]
+        files += files_below(p, ".npz") if p.is_dir() else [p]
     written = write_labelled_takes(files, args.out)
     log.info("wrote %d labelled motion(s) to %s", len(written), args.out)
     return 0 if written else 1

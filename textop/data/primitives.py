@@ -53,7 +53,7 @@ class PrimitiveConfig:
 def load_motion_folder(folder) -> list[Motion]:
     """Every textop .npz below ``folder`` (sorted, linked subfolders too); unreadable files raise naming
     the file."""
-    files = [f for f in files_below(folder) if f.suffix == ".npz"]
+    files = files_below(folder, ".npz")
     if not files:
         raise MotionError(f"no .npz motions found in {folder}")
     return [load_motion(f) for f in files]

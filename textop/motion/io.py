@@ -253,10 +253,11 @@ def read_motions(path, fmt: str = "auto", quat: str = "auto", fps_in: float | No
         raise MotionError(f"{path}: cannot read ({type(e).__name__}: {e})") from None
 
 
-def files_below(folder) -> list[Path]:
-    """Every file below ``folder``, sorted, through symlinked subfolders too (a training mix is often a
-    folder of links, and Path.rglob skips linked folders before Python 3.13)."""
-    return sorted(Path(root) / name for root, _, names in os.walk(folder, followlinks=True) for name in names)
+def files_below(folder, suffix: str = "") -> list[Path]:
+    """Every file below ``folder`` (ending in ``suffix``), sorted, through symlinked subfolders too (a
+    training mix is often a folder of links, and Path.rglob skips linked folders before Python 3.13)."""
+    walk = os.walk(folder, followlinks=True)
+    return sorted(Path(root) / name for root, _, names in walk for name in names if name.endswith(suffix))
 
 
 def find_sources(sources) -> list[Path]:
