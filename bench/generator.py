@@ -114,7 +114,7 @@ def main() -> None:
         c = model.config
         n_params = sum(p.numel() for p in model.parameters()) / 1e6
         fp32 = export_sampler(model, tmp / f"{preset}.onnx")
-        int8 = quantize_sampler(fp32, tmp / f"{preset}.int8.onnx")
+        int8 = quantize_sampler(model, fp32, tmp / f"{preset}.int8.onnx")
         rng = np.random.default_rng(0)
         hist = torch.from_numpy(rng.standard_normal((1, c.data.history, 69)).astype(np.float32)) * 0.5
         text = torch.full((1, 384), 384**-0.5)

@@ -95,7 +95,7 @@ def test_int8_sampler_quantises_every_denoiser_step(model, tmp_path):
     from textop.generator.export import export_sampler, quantize_sampler
 
     fp32 = export_sampler(model, tmp_path / "s.onnx")
-    int8 = quantize_sampler(fp32, tmp_path / "s8.onnx")
+    int8 = quantize_sampler(model, fp32, tmp_path / "s8.onnx")
     graph = onnx.load(str(int8)).graph
     inits = {i.name for i in graph.initializer}
     float_weight_matmuls = [n.name for n in graph.node if n.op_type in ("MatMul", "Gemm") and n.input[1] in inits]
@@ -104,6 +104,8 @@ def test_int8_sampler_quantises_every_denoiser_step(model, tmp_path):
     t, o = _gen(model, seed=5), _gen(model, seed=5, backend="onnx", onnx_path=int8)
     ft, fo = t.step("walk").features, o.step("walk").features
     assert np.abs(fo - ft).mean() < 0.1 * np.abs(ft).mean()
+    meta = {p.key: p.value for p in onnx.load(str(int8)).metadata_props}
+    assert meta["precision"] == "int8" and float(meta["int8_relative_error"]) < 0.1
 
 
 def test_schedule_parsing_and_generation(model):

@@ -163,7 +163,7 @@ def cmd_export(args) -> int:
         return 1
     if args.int8:
         with tempfile.TemporaryDirectory() as tmp:
-            quantize_sampler(export_sampler(model, Path(tmp) / "fp32.onnx"), args.out)
+            quantize_sampler(model, export_sampler(model, Path(tmp) / "fp32.onnx"), args.out)
     else:
         export_sampler(model, args.out)
     log.info("wrote %s", args.out)

@@ -89,25 +89,29 @@ def export_sampler(model: MotionGenerator, path: str | os.PathLike) -> Path:
     return path
 
 
-def quantize_sampler(fp32_path: str | os.PathLike, path: str | os.PathLike) -> Path:
-    """int8 weights (dynamic quantisation of every weight MatMul; activations quantised per call).
+def sample_feeds(model: MotionGenerator, text: str = "walk", seed: int = 0) -> dict:
+    """One realistic sampler input: the standing start, ``text``, fixed noise, the model's guidance."""
+    from textop.generator.stream import StreamingGenerator
+
+    gen = StreamingGenerator(model, seed=seed)
+    gen.reset(None)
+    hist = model.normalize(torch.from_numpy(gen.history)[None]).numpy()
+    return {"history": hist.astype(np.float32), "text": gen.text_encoder.encode([text])[:1].astype(np.float32),
+            "noises": gen.noises().numpy().astype(np.float32), "cfg": np.array([gen.cfg_scale], dtype=np.float32)}  # fmt: skip
+
+
+def quantize_sampler(model: MotionGenerator, fp32_path: str | os.PathLike, path: str | os.PathLike) -> Path:
+    """int8 weights (dynamic quantisation of every weight MatMul; activations quantised per call), its error
+    on a standing-start "walk" primitive recorded in the metadata.
 
     A primitive is memory-bound (the weights are read K+1 times for a handful of tokens), so 4x smaller
-    weights are most of the speed-up; the output error against fp32 is measured by bench/generator.py."""
-    from onnxruntime.quantization import QuantType, quantize_dynamic
+    weights are most of the speed-up."""
+    from textop.onnx_int8 import quantize_int8
 
-    from textop.motion.motion import atomic_write
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    quiet = logging.getLogger()  # the quantiser logs one INFO line per node through the root logger
-    level = quiet.level
-    quiet.setLevel(logging.ERROR)
-    try:
-        atomic_write(path, lambda tmp: quantize_dynamic(str(fp32_path), str(tmp), weight_type=QuantType.QInt8))
-    finally:
-        quiet.setLevel(level)
-    return path
+    error = quantize_int8(fp32_path, path, feeds=sample_feeds(model))
+    log.info("int8 sampler: %.1f %% mean relative error against fp32 on a standing-start 'walk' primitive",
+             100 * error)  # fmt: skip
+    return Path(path)
 
 
 class OnnxSampler:

@@ -195,6 +195,12 @@ def rotate_z(yaw: Array, v: Array) -> Array:
     return _stack(xp, [c * v[..., 0] - s * v[..., 1], s * v[..., 0] + c * v[..., 1], v[..., 2]])
 
 
+def wrap_angle(angle: Array) -> Array:
+    """Angles wrapped to [-pi, pi)."""
+    xp = array_namespace(angle)
+    return xp.remainder(angle + np.pi, 2 * np.pi) - np.pi
+
+
 def unwrap(angle: np.ndarray) -> np.ndarray:
     """Unwrap along axis 0 so consecutive differences never jump by 2*pi."""
     return np.unwrap(np.asarray(angle), axis=0)

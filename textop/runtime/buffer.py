@@ -17,6 +17,7 @@ import numpy as np
 from textop.geometry import quat_from_euler, quat_to_euler, slerp
 from textop.motion.motion import Motion
 from textop.robot import DEFAULT_DOF_POS, DEFAULT_ROOT_HEIGHT
+from textop.robot.state import ReferenceWindow
 
 
 @dataclass
@@ -28,20 +29,6 @@ class BufferConfig:
     # primitive to arrive; with 5 a generator call that missed one tick was an underrun (onset ~0.2 s).
     keep_on_text_change: int = 8
     max_past: int = 500  # past frames kept for history/recording access
-
-
-@dataclass
-class RefWindow:
-    """Reference frames [current, current + n): what the tracker observes this tick."""
-
-    index: int  # absolute frame index of the current frame
-    root_pos: np.ndarray  # (n, 3)
-    root_quat: np.ndarray  # (n, 4) wxyz
-    dof_pos: np.ndarray  # (n, 29)
-    dof_vel: np.ndarray  # (n, 29) rad/s, central differences
-    texts: list[str]
-    seqs: list[int]  # command sequence number each frame was generated under (-1: none)
-    synthetic: np.ndarray  # (n,) bool: made by the buffer on underrun
 
 
 class MotionBuffer:
@@ -126,7 +113,7 @@ class MotionBuffer:
             self._trim()
             return self.current
 
-    def window(self, n: int = 5) -> RefWindow:
+    def window(self, n: int = 5) -> ReferenceWindow:
         """Frames [current, current + n), synthesising the missing ones (+1 for the last velocity)."""
         with self._lock:
             self._ensure(self.current + n)
@@ -139,7 +126,7 @@ class MotionBuffer:
             span = np.full((n, 1), 2.0 / self.config.fps)
             if a == 0:
                 span[0] = 1.0 / self.config.fps
-            return RefWindow(
+            return ReferenceWindow(
                 index=self.current,
                 root_pos=np.array(self._pos[sl]),
                 root_quat=np.array(self._quat[sl]),

@@ -1,27 +1,41 @@
-"""The tracker at run time: the runtime's robot state and reference window fed to the tracker's
-deploy-side runner (textop.tracker.policy), joint targets out with the policy's own PD gains.
+"""The controllers that turn (robot state, reference window) into joint commands at 50 Hz, and the one
+switch between them (``--controller auto|tracker|hybrid``).
 
-A real robot does not measure its base position and linear velocity: the base is then assumed where
-the reference says (zero position error) with zero linear velocity.
+- ``tracker``: the paper's universal tracking policy (textop.tracker.policy), one ONNX file.
+- ``hybrid``: legs + waist from a pretrained G1 walking policy, arms on the reference (textop.runtime.hybrid).
+- ``auto``: whichever of the installed ones scored best on the tracking benchmark
+  (``textop/assets/controllers.json``, written by ``textop track eval --controller tracker,hybrid --rank``).
+
+Only numpy and onnxruntime are imported here: this is the deploy path.
 """
 
 from __future__ import annotations
 
+import json
+import logging
 from pathlib import Path
 
 import numpy as np
 
-from textop.runtime.backend import JointCommand, RobotState
-from textop.runtime.buffer import RefWindow
+from textop.bundled import ASSETS
+from textop.robot.state import JointCommand, ReferenceWindow, RobotState
+
+log = logging.getLogger(__name__)
+
+CONTROLLERS = ("tracker", "hybrid")
+RANKING = ASSETS / "controllers.json"
 
 
 def bundled_policy_path() -> Path:
-    from textop.tracker.evaluate import ASSET_DIR
-
-    return ASSET_DIR / "policy.onnx"
+    return ASSETS / "tracker" / "policy.onnx"
 
 
 class TrackerController:
+    """The tracker at run time. A real robot does not measure its base position and linear velocity: the
+    base is then taken to be where the reference says (zero position error), with zero linear velocity."""
+
+    name = "tracker"
+
     def __init__(self, policy: str | Path | None = None, threads: int = 1):
         from textop.tracker.policy import TrackerPolicy
 
@@ -31,22 +45,65 @@ class TrackerController:
         self.policy = TrackerPolicy(path, threads=threads)
         self.window = self.policy.future_steps
 
-    def reset(self, state: RobotState, ref: RefWindow) -> None:
+    def reset(self, state: RobotState, ref: ReferenceWindow) -> None:
         self.policy.reset()
 
-    def act(self, state: RobotState, ref: RefWindow) -> JointCommand:
-        from textop.tracker.policy import ReferenceWindow
-        from textop.tracker.policy import RobotState as PolicyState
-
-        known = state.root_pos is not None
-        robot = PolicyState(
-            root_pos=state.root_pos if known else ref.root_pos[0],
-            root_quat=state.base_quat,
-            root_lin_vel_w=state.root_lin_vel if state.root_lin_vel is not None else np.zeros(3),
-            root_ang_vel_b=state.base_ang_vel,
-            dof_pos=state.dof_pos,
-            dof_vel=state.dof_vel,
-        )
-        window = ReferenceWindow(ref.dof_pos, ref.dof_vel, ref.root_pos, ref.root_quat)
-        q = self.policy.step(window, robot)
+    def act(self, state: RobotState, ref: ReferenceWindow) -> JointCommand:
+        if state.root_pos is None:
+            state = RobotState(time=state.time, dof_pos=state.dof_pos, dof_vel=state.dof_vel,
+                               base_quat=state.base_quat, base_ang_vel=state.base_ang_vel,
+                               root_pos=ref.root_pos[0], root_lin_vel=np.zeros(3))  # fmt: skip
+        elif state.root_lin_vel is None:
+            state = RobotState(**{**vars(state), "root_lin_vel": np.zeros(3)})
+        q = self.policy.step(ref, state)
         return JointCommand(q=q, kp=self.policy.stiffness.copy(), kd=self.policy.damping.copy())
+
+
+def available_controllers(policy: str | Path | None = None) -> list[str]:
+    """Controllers whose files are installed (the tracker's ONNX; the loco prior's wheel)."""
+    from textop.runtime.loco import prior_available
+
+    out = []
+    if policy or bundled_policy_path().exists():
+        out.append("tracker")
+    if prior_available():
+        out.append("hybrid")
+    return out
+
+
+def ranking() -> dict:
+    """{controller: score} from the bundled benchmark ranking (empty when there is none)."""
+    if not RANKING.is_file():
+        return {}
+    return {k: float(v["score"]) for k, v in json.loads(RANKING.read_text())["controllers"].items()}
+
+
+def resolve_controller(name: str, policy: str | Path | None = None) -> str:
+    """The concrete controller for ``name`` (auto: the best-ranked installed one); clear errors otherwise."""
+    if name not in ("auto", *CONTROLLERS):
+        raise ValueError(f"--controller must be auto, {', '.join(CONTROLLERS)}; got {name!r}")
+    have = available_controllers(policy)
+    if name == "auto":
+        if not have:
+            raise FileNotFoundError("no controller is installed: neither a tracker policy nor the locomotion prior "
+                                    "(run scripts/setup)")  # fmt: skip
+        scores = ranking()
+        return max(have, key=lambda c: (scores.get(c, -np.inf), c == "tracker"))
+    if name not in have:
+        from textop.runtime.loco import PACKAGE
+
+        why = (f"the locomotion prior ({PACKAGE}) is not installed; run scripts/setup" if name == "hybrid" else
+               f"no tracker policy at {policy or bundled_policy_path()}")  # fmt: skip
+        raise FileNotFoundError(f"controller {name!r} is not available: {why}")
+    return name
+
+
+def make_controller(name: str, policy: str | Path | None = None, threads: int = 1):
+    """A Controller instance: ``tracker`` (``policy`` = its ONNX, default bundled) or ``hybrid``."""
+    if name == "tracker":
+        return TrackerController(policy, threads=threads)
+    if name == "hybrid":
+        from textop.runtime.hybrid import HybridController
+
+        return HybridController(threads=threads)
+    raise ValueError(f"unknown controller {name!r}; choose from {CONTROLLERS}")

@@ -10,8 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from textop.robot import DAMPING, STIFFNESS
-from textop.runtime.backend import JointCommand, RobotState
-from textop.runtime.buffer import RefWindow
+from textop.robot.state import JointCommand, ReferenceWindow, RobotState
 
 
 class ReferenceFollower:
@@ -19,10 +18,10 @@ class ReferenceFollower:
 
     window = 2
 
-    def reset(self, state: RobotState, ref: RefWindow) -> None:
+    def reset(self, state: RobotState, ref: ReferenceWindow) -> None:
         pass
 
-    def act(self, state: RobotState, ref: RefWindow) -> JointCommand:
+    def act(self, state: RobotState, ref: ReferenceWindow) -> JointCommand:
         return JointCommand(q=ref.dof_pos[0].copy(), kp=STIFFNESS.copy(), kd=DAMPING.copy())
 
 

@@ -16,8 +16,9 @@ from typing import Protocol
 
 import numpy as np
 
-from textop.runtime.backend import JointCommand, RobotBackend, RobotState
-from textop.runtime.buffer import MotionBuffer, RefWindow
+from textop.robot.state import JointCommand, ReferenceWindow, RobotState
+from textop.runtime.backend import RobotBackend
+from textop.runtime.buffer import MotionBuffer
 from textop.runtime.commands import CommandBoard
 
 log = logging.getLogger(__name__)
@@ -32,9 +33,9 @@ class Generator(Protocol):
 class Controller(Protocol):
     window: int  # reference frames it observes
 
-    def reset(self, state: RobotState, ref: RefWindow) -> None: ...
+    def reset(self, state: RobotState, ref: ReferenceWindow) -> None: ...
 
-    def act(self, state: RobotState, ref: RefWindow) -> JointCommand: ...
+    def act(self, state: RobotState, ref: ReferenceWindow) -> JointCommand: ...
 
 
 @dataclass
@@ -218,7 +219,7 @@ class ControlLoop:
                 raise TimeoutError("no robot state received within 2 s")
             time.sleep(0.005)
 
-    def _track_onset(self, ref: RefWindow) -> None:
+    def _track_onset(self, ref: ReferenceWindow) -> None:
         """Command -> motion onset: submit time to the first executed frame generated under the new text."""
         cmd = self.board.current()
         if cmd.seq > self._onset_seq and ref.seqs[0] == cmd.seq and not ref.synthetic[0]:

@@ -19,7 +19,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from textop.robot import DAMPING, DEFAULT_DOF_POS, EFFORT_LIMIT, NUM_DOF, STIFFNESS, joint_limits
-from textop.runtime.backend import JointCommand, RobotBackend, RobotState
+from textop.robot.state import JointCommand, RobotState
+from textop.runtime.backend import RobotBackend
 
 log = logging.getLogger(__name__)
 

@@ -21,7 +21,7 @@ import mujoco
 import numpy as np
 
 from textop.robot import DAMPING, DEFAULT_DOF_POS, DEFAULT_ROOT_HEIGHT, JOINT_NAMES, NUM_DOF, STIFFNESS, load_model
-from textop.runtime.backend import JointCommand, RobotState
+from textop.robot.state import JointCommand, RobotState
 
 log = logging.getLogger(__name__)
 

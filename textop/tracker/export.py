@@ -107,14 +107,16 @@ def export_module(module: nn.Module, obs_dim: int, out: str | os.PathLike, metad
             dynamic_axes={"obs": {0: "batch"}, "actions": {0: "batch"}}, opset_version=17, dynamo=False,
         )  # fmt: skip
         if int8:
-            from onnxruntime.quantization import QuantType, quantize_dynamic
+            from textop.onnx_int8 import quantize_int8
 
             fp32 = Path(str(tmp) + ".fp32.onnx")
             Path(tmp).rename(fp32)
-            try:
-                quantize_dynamic(str(fp32), str(tmp), weight_type=QuantType.QInt8)
+            try:  # error measured on observations of the unit normal's scale
+                sample = np.random.default_rng(0).standard_normal((64, obs_dim)).astype(np.float32)
+                error = quantize_int8(fp32, tmp, feeds={"obs": sample})
             finally:
                 fp32.unlink(missing_ok=True)
+            metadata["int8_relative_error"] = f"{error:.4f}"
         model = onnx.load(str(tmp))  # weights are inline (< 2 GB): one self-contained file
         del model.metadata_props[:]
         for k, v in {**metadata, "precision": "int8" if int8 else "fp32"}.items():

@@ -9,48 +9,41 @@ root pose and joints of the next ``future_steps`` frames are enough.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
+from textop.robot import JOINT_NAMES
+from textop.robot.state import ReferenceWindow, RobotState, window_from_motion
 from textop.tracker import terms as T
 
-
-@dataclass
-class ReferenceWindow:
-    """Frames t..t+K-1 of the reference (K = the policy's future_steps)."""
-
-    dof_pos: np.ndarray  # (K,29)
-    dof_vel: np.ndarray  # (K,29)
-    anchor_pos: np.ndarray  # (K,3) world
-    anchor_quat: np.ndarray  # (K,4) wxyz world
+__all__ = ["OnnxPolicy", "ReferenceWindow", "RobotState", "TrackerPolicy", "actor_observation", "window_from_motion"]
 
 
-@dataclass
-class RobotState:
-    root_pos: np.ndarray  # (3,) world (odometry)
-    root_quat: np.ndarray  # (4,) wxyz world (IMU)
-    root_lin_vel_w: np.ndarray  # (3,) world
-    root_ang_vel_b: np.ndarray  # (3,) pelvis frame (gyro; MuJoCo free-joint qvel[3:6])
-    dof_pos: np.ndarray  # (29,)
-    dof_vel: np.ndarray  # (29,)
+class OnnxPolicy:
+    """ONNX Runtime session of an exported tracker + the metadata that configures what runs around it."""
 
-    @classmethod
-    def from_mujoco(cls, qpos: np.ndarray, qvel: np.ndarray) -> RobotState:
-        return cls(qpos[:3], qpos[3:7], qvel[:3], qvel[3:6], qpos[7:], qvel[6:])
+    def __init__(self, path: str | os.PathLike, threads: int = 1):
+        import onnxruntime as ort
 
+        if not Path(path).is_file():
+            raise FileNotFoundError(f"no tracker policy at {path}")
+        opts = ort.SessionOptions()
+        opts.intra_op_num_threads = threads
+        opts.inter_op_num_threads = 1
+        self.path = Path(path)
+        self.session = ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
+        self.meta = dict(self.session.get_modelmeta().custom_metadata_map)
+        names = tuple(self.meta.get("joint_names", "").split(","))
+        if names != JOINT_NAMES:
+            raise ValueError(f"{path}: joint order in the metadata does not match the G1's ({names[:3]}...)")
+        self.obs_dim = int(self.meta["observation_dim"])
+        self.future_steps = int(self.meta.get("future_steps", 5))
+        self.anchor = self.meta.get("anchor_body_name", "pelvis")
+        self.privileged = self.meta.get("privileged", "false") == "true"
 
-def window_from_motion(motion, frame: int, steps: int = 5) -> ReferenceWindow:
-    """Reference window at ``frame`` of a Motion (last frame held), joint velocities by central
-    differences as in the training library."""
-    from textop.geometry import quat_normalize
-
-    n = motion.num_frames
-    idx = np.clip(np.arange(frame, frame + steps), 0, n - 1)
-    lo, hi = np.clip(idx - 1, 0, n - 1), np.clip(idx + 1, 0, n - 1)
-    span = np.maximum(hi - lo, 1)[:, None] / motion.fps
-    vel = (motion.dof_pos[hi] - motion.dof_pos[lo]) / span
-    return ReferenceWindow(motion.dof_pos[idx], vel, motion.root_pos[idx], quat_normalize(motion.root_quat[idx]))
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        return self.session.run(None, {"obs": np.asarray(obs, dtype=np.float32)})[0]
 
 
 def actor_observation(ref: ReferenceWindow, robot: RobotState, last_action: np.ndarray,
@@ -58,13 +51,13 @@ def actor_observation(ref: ReferenceWindow, robot: RobotState, last_action: np.n
     """The 431-d observation of one robot, in obs_layout order (no noise)."""
     from textop.geometry import quat_rotate
 
-    q = robot.root_quat[None]
+    q = robot.base_quat[None]
     parts = [
         T.obs_ref_joints(ref.dof_pos[None], ref.dof_vel[None]),
-        T.obs_ref_anchor_pos_b(robot.root_pos[None], q, ref.anchor_pos[None]),
-        T.obs_ref_anchor_ori_b(q, ref.anchor_quat[None]),
+        T.obs_ref_anchor_pos_b(robot.root_pos[None], q, ref.root_pos[None]),
+        T.obs_ref_anchor_ori_b(q, ref.root_quat[None]),
         T.obs_projected_gravity(q),
-        T.obs_base_velocity(q, robot.root_lin_vel_w[None], quat_rotate(q, robot.root_ang_vel_b[None])),
+        T.obs_base_velocity(q, robot.root_lin_vel[None], quat_rotate(q, robot.base_ang_vel[None])),
         T.obs_joint_state(robot.dof_pos[None], robot.dof_vel[None], default_dof_pos[None]),
         last_action[None],
     ]
@@ -75,8 +68,6 @@ class TrackerPolicy:
     """ONNX tracker at 50 Hz: ``targets = policy.step(reference_window, robot_state)``."""
 
     def __init__(self, path: str | os.PathLike, threads: int = 1):
-        from textop.tracker.evaluate import OnnxPolicy
-
         self.onnx = OnnxPolicy(path, threads=threads)
         meta = self.onnx.meta
         if self.onnx.privileged:

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from textop.robot import NUM_DOF
-from textop.runtime.backend import JointCommand, RobotState
+from textop.robot.state import JointCommand, RobotState
 from textop.runtime.unitree.messages import (
     MODE_PR,
     MOTOR_SLOT,

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from textop.geometry import quat_to_euler
-from textop.runtime.backend import JointCommand
+from textop.robot.state import JointCommand
 from textop.runtime.sim import MujocoBackend, MujocoConfig
 from textop.runtime.unitree.messages import (
     MODE_PR,

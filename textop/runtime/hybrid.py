@@ -1,0 +1,200 @@
+"""The locomotion-backed whole-body controller (``--controller hybrid``).
+
+Legs and waist come from a pretrained G1 walking policy (textop.runtime.loco), commanded each tick with the
+reference's own root velocity and yaw rate (in the robot's heading frame, smoothed, dead-banded, clipped to
+the prior's command ranges) plus a P-correction toward the reference's root position and heading; the arms
+(shoulders, elbows, wrists) follow the reference's joint angles with the G1's PD gains.
+
+Facts this is built on (measured in our MuJoCo G1, see the model card): the prior falls within seconds when
+the arms move while it observes their true state (or their target), and stays up when it sees its *own* arm
+target (where it aimed them, as if it still drove them) with zero arm velocity; overriding its waist makes it
+fall every time, so the waist stays with the prior.
+
+``hybrid_step`` is written once for numpy and torch arrays (batched over N robots): the runtime calls it with
+numpy and the prior's ONNX session, the export traces it with torch and the prior's weights re-embedded, so
+the deploy artefact is one ONNX graph that computes exactly what this module does.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from textop.geometry import quat_yaw, rotate_z
+from textop.geometry.rotations import array_namespace, wrap_angle
+from textop.robot import ARM_JOINTS, DAMPING, STIFFNESS
+from textop.robot.state import JointCommand, ReferenceWindow, RobotState
+from textop.runtime import loco
+
+log = logging.getLogger(__name__)
+
+LEG_WAIST = ~ARM_JOINTS  # joints the prior drives
+
+
+@dataclass(frozen=True)
+class HybridConfig:
+    prior: str = "ppo"  # ppo | fastsac (textop.runtime.loco.PRIORS); ppo: more robust to pushes, see the card
+    window: int = 5  # reference frames observed (the velocity is taken over them)
+    smooth_s: float = 0.5  # time constant of the low-pass on the reference's velocity
+    # Standing starts walking when a command component reaches the deadband (m/s, rad/s) and stops once all
+    # fall below half of it: a command flickering around one threshold made the robot start and stop steps.
+    deadband: float = 0.08
+    pos_gain: float = 1.0  # 1/s: m/s of command per m of root position error (simulation only)
+    yaw_gain: float = 1.0  # 1/s: rad/s per rad of heading error
+    pos_tolerance: float = 0.05  # m of position error the correction ignores (the pelvis sways while walking)
+    yaw_tolerance: float = 0.05  # rad of heading error it ignores
+    max_correction: float = 0.5  # m/s and rad/s: cap of the P-correction
+    arm_lead: int = 1  # the arms aim at this many frames ahead (the PD lags ~20 ms)
+    # What the prior observes of the arms (position; their velocity always reads 0): "prior_target", where
+    # it aimed them itself as if it still drove them; "reference", the arms' actual target; "measured".
+    # Measured on the 6-command script, seeds 0-5: prior_target 0 falls in 6; reference and measured fell
+    # in all 6 while the hand waved.
+    arm_observation: str = "prior_target"
+    speed_gain: float = 1.0  # feed-forward scale of the reference velocity (the prior walks slower than told)
+    dt: float = 0.02
+    saturation_speed: float = 0.55  # m/s the prior reaches at its top command (measured; logged when exceeded)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> HybridConfig:
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(d) - known)
+        if unknown:
+            raise ValueError(f"unknown hybrid controller setting(s) {unknown}; known: {sorted(known)}")
+        return cls(**d)
+
+    def __post_init__(self):
+        if self.arm_observation not in ("prior_target", "reference", "measured"):
+            raise ValueError(f"arm_observation must be prior_target, reference or measured, got {self.arm_observation!r}")
+        if self.prior not in loco.PRIORS:
+            raise ValueError(f"unknown locomotion prior {self.prior!r}; choose from {sorted(loco.PRIORS)}")
+
+
+MEMORY_FIELDS = (("last_action", 29), ("phase", 2), ("standing", 1), ("velocity", 3), ("frame", 3))
+MEMORY_DIM = sum(w for _, w in MEMORY_FIELDS)
+
+
+def initial_memory(base_quat, root_pos, ref_root_pos, ref_root_quat):
+    """(N, MEMORY_DIM): no last action, standing, zero velocity, and the transform that maps the reference's
+    frame onto the robot's (heading offset and, where the position is known, planar offset)."""
+    xp = array_namespace(base_quat)
+    n = base_quat.shape[0]
+    dyaw = wrap_angle(quat_yaw(base_quat) - quat_yaw(ref_root_quat[:, 0]))
+    shift = root_pos - rotate_z(dyaw, ref_root_pos[:, 0])
+    zeros = base_quat[:, :1] * 0.0
+    parts = [xp.zeros((n, 29), dtype=base_quat.dtype), zeros + math.pi, zeros + math.pi, zeros + 1.0,
+             xp.zeros((n, 3), dtype=base_quat.dtype), dyaw[:, None], shift[:, :2]]  # fmt: skip
+    return xp.concat(parts, axis=-1)
+
+
+def split_memory(memory) -> dict:
+    out, a = {}, 0
+    for name, width in MEMORY_FIELDS:
+        out[name] = memory[:, a : a + width]
+        a += width
+    return out
+
+
+def hybrid_step(cfg: HybridConfig, policy, dof_pos, dof_vel, base_quat, base_ang_vel, root_pos, pos_known,
+                ref_root_pos, ref_root_quat, ref_dof_pos, memory, command_low, command_high):  # fmt: skip
+    """One 50 Hz tick for N robots -> (joint targets (N,29), command (N,3), new memory (N, MEMORY_DIM)).
+
+    ``policy(obs (N,100)) -> (N,29)`` is the prior; ``pos_known`` (N,1) is 1 where ``root_pos`` is measured.
+    """
+    xp = array_namespace(dof_pos)
+    m = split_memory(memory)
+    dyaw, shift = m["frame"][:, 0], m["frame"][:, 1:3]
+    k = ref_root_pos.shape[1]
+    # The reference in the robot's world frame.
+    ref_xy = rotate_z(dyaw[:, None], ref_root_pos)[..., :2] + shift[:, None, :]
+    ref_yaw = quat_yaw(ref_root_quat) + dyaw[:, None]
+    span = (k - 1) * cfg.dt
+    vel_w = xp.concat([(ref_xy[:, -1] - ref_xy[:, 0]) / span,
+                       wrap_angle(ref_yaw[:, -1] - ref_yaw[:, 0])[:, None] / span], axis=-1)  # fmt: skip
+    alpha = cfg.dt / (cfg.smooth_s + cfg.dt)
+    velocity = m["velocity"] + alpha * (vel_w - m["velocity"])
+    # Into the robot's heading frame, plus the P-correction toward the reference's root pose.
+    yaw = quat_yaw(base_quat)
+    zeros = velocity[:, :1] * 0.0
+    v_b = cfg.speed_gain * rotate_z(-yaw, xp.concat([velocity[:, :2], zeros], axis=-1))[:, :2]
+    err_b = rotate_z(-yaw, xp.concat([ref_xy[:, 0] - root_pos[:, :2], zeros], axis=-1))[:, :2] * pos_known
+    err_b = _dead_zone(xp, err_b, cfg.pos_tolerance)
+    err_yaw = _dead_zone(xp, wrap_angle(ref_yaw[:, 0] - yaw)[:, None], cfg.yaw_tolerance)
+    correction = xp.clip(xp.concat([cfg.pos_gain * err_b, cfg.yaw_gain * err_yaw], axis=-1),
+                         -cfg.max_correction, cfg.max_correction)  # fmt: skip
+    command = xp.concat([v_b, velocity[:, 2:3]], axis=-1) + correction
+    threshold = xp.where(m["standing"] > 0.5, velocity[:, :1] * 0.0 + cfg.deadband, velocity[:, :1] * 0.0 + cfg.deadband / 2)
+    moving = (xp.abs(command) >= threshold).any(**{"axis" if xp is np else "dim": -1, "keepdims" if xp is np else "keepdim": True})
+    command = xp.clip(xp.where(moving, command, command * 0.0), command_low, command_high)
+    phase, standing = loco.advance_gait_clock(m["phase"], m["standing"], command, cfg.dt)
+    # The arms: the reference's angles; the prior sees them as already reached (target, zero velocity).
+    arm_target = ref_dof_pos[:, min(cfg.arm_lead, k - 1)]
+    arm = xp.asarray(ARM_JOINTS) if xp is np else xp.as_tensor(ARM_JOINTS)
+    default = xp.asarray(loco.LOCO_DEFAULT_DOF_POS) if xp is np else xp.as_tensor(loco.LOCO_DEFAULT_DOF_POS,
+                                                                                  dtype=dof_pos.dtype)  # fmt: skip
+    if cfg.arm_observation == "prior_target":  # where the prior itself last aimed its arms
+        seen_arm = default + loco.LOCO_ACTION_SCALE * m["last_action"]
+    elif cfg.arm_observation == "reference":
+        seen_arm = arm_target
+    else:
+        seen_arm = dof_pos
+    seen_pos = xp.where(arm, seen_arm, dof_pos)
+    seen_vel = xp.where(arm, dof_vel * 0.0, dof_vel)
+    terms = {"actions": m["last_action"], "base_ang_vel": base_ang_vel, "command_ang_vel": command[:, 2:3],
+             "command_lin_vel": command[:, :2], "cos_phase": xp.cos(phase), "dof_pos": seen_pos - default,
+             "dof_vel": seen_vel, "projected_gravity": loco.projected_gravity(base_quat), "sin_phase": xp.sin(phase)}  # fmt: skip
+    action = xp.clip(policy(loco.loco_observation(terms)), -loco.LOCO_ACTION_CLIP, loco.LOCO_ACTION_CLIP)
+    targets = xp.where(arm, arm_target, default + loco.LOCO_ACTION_SCALE * action)
+    new_memory = xp.concat([action, phase, standing, velocity, m["frame"]], axis=-1)
+    return targets, command, new_memory
+
+
+def _dead_zone(xp, v, tolerance: float):
+    """Shrink vectors (N, d) toward zero by ``tolerance`` in norm (zero inside it)."""
+    norm = xp.sqrt((v * v).sum(**{"axis" if xp is np else "dim": -1, "keepdims" if xp is np else "keepdim": True}))
+    return v * xp.clip(1.0 - tolerance / (norm + 1e-9), 0.0, None)
+
+
+class HybridController:
+    """The runtime Controller: ``act(state, reference window) -> JointCommand`` at 50 Hz, one robot."""
+
+    def __init__(self, config: HybridConfig | None = None, threads: int = 1):
+        self.config = cfg = config or HybridConfig()
+        self.policy = loco.LocoPolicy(cfg.prior, threads=threads)
+        self.window = cfg.window
+        self.kp, self.kd = STIFFNESS.copy(), DAMPING.copy()
+        self.memory = None
+        self.command = np.zeros(3)
+        self._lag_logged: set[int] = set()
+
+    def reset(self, state: RobotState, ref: ReferenceWindow) -> None:
+        root = state.root_pos if state.root_pos is not None else ref.root_pos[0]
+        self.memory = initial_memory(state.base_quat[None], np.asarray(root)[None], ref.root_pos[None],
+                                     ref.root_quat[None])  # fmt: skip
+        self._lag_logged.clear()
+
+    def act(self, state: RobotState, ref: ReferenceWindow) -> JointCommand:
+        if self.memory is None:
+            self.reset(state, ref)
+        known = state.root_pos is not None
+        root = state.root_pos if known else np.zeros(3)
+        targets, command, self.memory = hybrid_step(
+            self.config, self.policy, state.dof_pos[None], state.dof_vel[None], state.base_quat[None],
+            state.base_ang_vel[None], root[None], np.array([[float(known)]]), ref.root_pos[None],
+            ref.root_quat[None], ref.dof_pos[None], self.memory, self.policy.command_low, self.policy.command_high,
+        )  # fmt: skip
+        self.command = command[0]
+        self._note_lag(ref)
+        return JointCommand(q=targets[0], kp=self.kp.copy(), kd=self.kd.copy())
+
+    def _note_lag(self, ref: ReferenceWindow) -> None:
+        """Once per command: say so when the reference moves faster than the prior can walk."""
+        speed = float(np.hypot(*split_memory(self.memory)["velocity"][0, :2]))
+        seq = ref.seqs[0] if ref.seqs else -1
+        if speed > self.config.saturation_speed * 1.1 and seq not in self._lag_logged:
+            self._lag_logged.add(seq)
+            text = ref.texts[0] if ref.texts else ""
+            log.warning("command %r: the reference moves at %.2f m/s; the locomotion prior walks at most ~%.2f m/s, "
+                        "so the robot lags behind it", text, speed, self.config.saturation_speed)  # fmt: skip
