@@ -72,11 +72,13 @@ def test_report_writes_every_table_plot_and_file(tmp_path, labelled_dir, tiny_po
     seg = res["generation"]["methods"]["Ours"]["segment"]
     assert {"FID", "Diversity", "MM-Dist"} <= set(seg) and all(np.isfinite(v[0]) for v in seg.values())
     for sec in ("tracking_dataset", "tracking_generated"):
-        for key in ("dr_off", "dr_on"):
-            o = res[sec][key]["overall"]
-            assert 0.0 <= o["succ"][0] <= 1.0 and o["g_mpjpe"][0] > 0
+        assert set(res[sec]["controllers"]) == {"tracker", "hybrid"}  # a row per controller, same clips
+        for res_c in res[sec]["controllers"].values():
+            for key in ("dr_off", "dr_on"):
+                o = res_c[key]["overall"]
+                assert 0.0 <= o["succ"][0] <= 1.0 and o["g_mpjpe"][0] > 0
     assert res["tracking_dataset"]["windows"] == 3
-    assert set(res["tracking_dataset"]["dr_off"]["categories"]) <= {"walk", "run", "stand"}
+    assert set(res["tracking_dataset"]["controllers"]["tracker"]["dr_off"]["categories"]) <= {"walk", "run", "stand"}
     md = (out / "report.md").read_text()
     for title in (
         "Generation and representation ablation",
@@ -84,6 +86,7 @@ def test_report_writes_every_table_plot_and_file(tmp_path, labelled_dir, tiny_po
         "Tracking on generated motions",
         "paper: TextOp",
         "paper: TextOp-M+G",
+        "hybrid: all (DR on)",
     ):
         assert title in md
     html = page.read_text()
@@ -97,6 +100,7 @@ def test_report_without_a_policy_still_reports_generation(tmp_path, labelled_dir
         out=str(tmp_path / "rep"),
         data=str(labelled_dir),
         policy=str(tmp_path / "none.onnx"),
+        controllers=("tracker",),
         ablation=[],
         replications=1,
         max_segments=4,
@@ -104,8 +108,8 @@ def test_report_without_a_policy_still_reports_generation(tmp_path, labelled_dir
     )
     page = run_report(cfg, argv=[])
     res = json.loads((page.parent / "results.json").read_text())
-    assert "tracking_dataset" not in res and "none.onnx" in res["tracking_note"]
-    assert "Tracking tables skipped" in page.read_text()
+    assert "tracking_dataset" not in res and "none.onnx" in " ".join(res["tracking_note"])
+    assert "Tracking rows skipped" in page.read_text()
 
 
 def test_stream_sampling_follows_label_spans():

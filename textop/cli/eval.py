@@ -28,6 +28,8 @@ def register(sub) -> None:
     rp.add_argument("--generator", default="default", help="generator model.pt ('default': the bundled one)")
     rp.add_argument("--evaluator", default="default", help="evaluator.pt or folder ('default': the bundled one)")
     rp.add_argument("--policy", default="default", help="tracker policy.onnx ('default': the bundled one)")
+    rp.add_argument("--controller", default="tracker,hybrid",
+                    help="controllers with a tracking row: tracker, hybrid, auto or a comma list (default: both)")
     rp.add_argument(
         "--ablation",
         action="append",
@@ -47,13 +49,21 @@ def register(sub) -> None:
     rp.set_defaults(func=cmd_report)
 
 
+def _controllers(text: str) -> tuple[str, ...]:
+    from textop.runtime.controller import resolve_controller
+
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    return tuple(dict.fromkeys(resolve_controller(n) if n == "auto" else n for n in names))
+
+
 def cmd_report(args) -> int:
     from textop.eval.report import ReportConfig, run_report
     from textop.generator.model import GeneratorFileError
     from textop.motion.motion import MotionError
 
     cfg = ReportConfig(out=args.out, data=args.data, generator=args.generator, evaluator=args.evaluator,
-                       policy=args.policy, ablation=[] if args.ablation == ["none"] else args.ablation,
+                       policy=args.policy, controllers=_controllers(args.controller),
+                       ablation=[] if args.ablation == ["none"] else args.ablation,
                        replications=args.replications, seed=args.seed,
                        max_segments=args.max_segments, window_s=args.window, max_windows=args.max_windows,
                        stream_s=args.stream_seconds, streams=args.streams, threads=args.threads)  # fmt: skip

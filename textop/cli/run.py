@@ -12,6 +12,9 @@ log = logging.getLogger("textop.run")
 def _common(p) -> None:
     p.add_argument("--model", default=None, help="generator checkpoint (default: the bundled model)")
     p.add_argument("--policy", default=None, help="tracker ONNX (default: the bundled policy)")
+    p.add_argument("--controller", default="auto", choices=["auto", "tracker", "hybrid"],
+                   help="who turns the reference into joint targets: the tracker, the loco-prior hybrid, or auto (the "
+                        "best-ranked installed one; default)")  # fmt: skip
     p.add_argument("--generator", default=None, help="tcp://HOST:PORT of a `textop serve generator`")
     p.add_argument("--token", default=None, help="token for the remote generator / API beyond loopback")
     p.add_argument("--seed", type=int, default=0)
@@ -74,7 +77,8 @@ def _options(args, **extra):
     from textop.runtime.app import RunOptions
 
     return RunOptions(
-        model=args.model, policy=args.policy, generator=args.generator, token=args.token, seed=args.seed,
+        model=args.model, policy=args.policy, controller=args.controller, generator=args.generator, token=args.token,
+        seed=args.seed,
         cfg_scale=args.cfg, backend=args.gen_backend, robot=args.robot, physics=args.physics, net=args.net,
         record=args.record,
         api_port=args.api_port, host=args.host, respawn_s=args.respawn_s or 0.0, **extra,

@@ -29,8 +29,10 @@ def register(sub) -> None:
     tr.add_argument("--init", default=None, help="start a new run from this checkpoint .pt (fine-tuning)")
     tr.set_defaults(func=cmd_train)
 
-    ex = tsub.add_parser("export", help="export a run's policy to one self-contained ONNX file")
-    ex.add_argument("run", help="run folder or checkpoint .pt")
+    ex = tsub.add_parser("export", help="export a run's policy, or the hybrid controller, to one ONNX file")
+    ex.add_argument("run", nargs="?", default=None, help="run folder or checkpoint .pt (the tracker)")
+    ex.add_argument("--controller", default="tracker", choices=["tracker", "hybrid"],
+                    help="hybrid: the locomotion-backed controller with its prior embedded (no run needed)")
     ex.add_argument("--out", required=True, help="policy.onnx")
     ex.add_argument("--int8", action="store_true", help="dynamically quantised weights (for the paper-size MLP)")
     ex.set_defaults(func=cmd_export)
@@ -55,8 +57,12 @@ def register(sub) -> None:
     bd.add_argument("--eval", nargs="*", default=[], help="report.json files from `textop track eval` for the card")
     bd.add_argument("--data-note", default="", help="what the motions are, their source and license")
     bd.set_defaults(func=cmd_bundle)
-    ev = tsub.add_parser("eval", help="run an ONNX policy in MuJoCo on motions; paper's tracking metrics")
-    ev.add_argument("--policy", default="default", help="policy.onnx, or 'default' for the bundled policy")
+    ev = tsub.add_parser("eval", help="run controllers in MuJoCo on motions; the paper's tracking metrics")
+    ev.add_argument("--controller", default="tracker",
+                    help="tracker, hybrid, auto, or a comma list (a row each, same clips)")  # fmt: skip
+    ev.add_argument("--policy", default="default", help="tracker policy.onnx, or 'default' for the bundled policy")
+    ev.add_argument("--rank", action="store_true",
+                    help="write the ranking that --controller auto reads (textop/assets/controllers.json)")
     ev.add_argument("--motions", nargs="+", default=None, help="motion files or directories")
     ev.add_argument("--stand", type=float, default=None, help="also evaluate standing still for this many seconds")
     ev.add_argument("--dr", default="off", choices=["on", "off"], help="domain randomisation and pushes")
@@ -95,11 +101,22 @@ def cmd_train(args) -> int:
 
 
 def cmd_export(args) -> int:
-    from textop.tracker.export import export_onnx
+    from textop.robot import AssetNotFoundError
 
     try:
-        out = export_onnx(args.run, args.out, int8=args.int8)
-    except FileNotFoundError as e:
+        if args.controller == "hybrid":
+            from textop.runtime.hybrid_export import export_hybrid
+
+            if args.run or args.int8:
+                raise ValueError("--controller hybrid takes no run folder and no --int8 (its prior ships as is)")
+            out = export_hybrid(args.out)
+        else:
+            from textop.tracker.export import export_onnx
+
+            if not args.run:
+                raise ValueError("give the run folder or checkpoint to export (or --controller hybrid)")
+            out = export_onnx(args.run, args.out, int8=args.int8)
+    except (FileNotFoundError, ValueError, AssetNotFoundError) as e:
         log.error("%s", e)
         return 1
     log.info("wrote %s", out)
@@ -107,11 +124,11 @@ def cmd_export(args) -> int:
 
 
 def cmd_bundle(args) -> int:
+    from textop.bundled import ASSETS
     from textop.tracker.card import bundle
-    from textop.tracker.evaluate import ASSET_DIR
 
     try:
-        card = bundle(args.run, args.out or ASSET_DIR, [Path(p) for p in args.eval], args.data_note)
+        card = bundle(args.run, args.out or ASSETS / "tracker", [Path(p) for p in args.eval], args.data_note)
     except (FileNotFoundError, ValueError) as e:
         log.error("%s", e)
         return 1
@@ -120,20 +137,32 @@ def cmd_bundle(args) -> int:
 
 
 def cmd_eval(args) -> int:
+    from textop.motion.motion import atomic_write
+    from textop.robot import AssetNotFoundError
+    from textop.runtime.controller import resolve_controller
     from textop.tracker.evaluate import evaluate
 
+    names = [n.strip() for n in args.controller.split(",") if n.strip()]
+    reports = {}
     try:
-        report = evaluate(args.policy, args.motions, dr=args.dr == "on", window_s=args.window, video=args.video,
-                          seed=args.seed, stand_s=args.stand)  # fmt: skip
-    except (FileNotFoundError, ValueError) as e:
+        names = list(dict.fromkeys(resolve_controller(n, None) if n == "auto" else n for n in names))
+        for name in names:
+            reports[name] = evaluate(args.policy, args.motions, dr=args.dr == "on", window_s=args.window,
+                                     video=args.video, seed=args.seed, stand_s=args.stand, controller=name)  # fmt: skip
+    except (FileNotFoundError, ValueError, AssetNotFoundError) as e:
         log.error("%s", e)
         return 1
-    from textop.motion.motion import atomic_write
-
+    report = reports[names[0]] if len(names) == 1 else {"controllers": reports}
     atomic_write(args.out, lambda tmp: Path(tmp).write_text(json.dumps(report, indent=1)))
-    o = report["overall"]
-    log.info("Succ %.3f  g-MPJPE %.1f  MPJPE %.1f  E_acc %.2f  E_vel %.2f  falls %d / %d clips -> %s",
-             o["succ"], o["g_mpjpe"], o["mpjpe"], o["e_acc"], o["e_vel"], o["falls"], o["clips"], args.out)  # fmt: skip
+    for name, rep in reports.items():
+        o = rep["overall"]
+        log.info("%-8s Succ %.3f  g-MPJPE %.1f  MPJPE %.1f  E_acc %.2f  E_vel %.2f  falls %d / %d clips", name,
+                 o["succ"], o["g_mpjpe"], o["mpjpe"], o["e_acc"], o["e_vel"], o["falls"], o["clips"])  # fmt: skip
+    log.info("report -> %s", args.out)
+    if args.rank:
+        from textop.runtime.controller import write_ranking
+
+        log.info("ranking -> %s", write_ranking(reports, args))
     return 0
 
 

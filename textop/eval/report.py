@@ -62,6 +62,7 @@ class ReportConfig:
     generator: str = "default"
     evaluator: str = "default"
     policy: str = "default"
+    controllers: tuple[str, ...] = ("tracker", "hybrid")  # a tracking row per controller (those installed)
     ablation: list[str] | None = None  # NAME=MODEL.pt; None: the bundled ablation models (bundled_ablations)
     replications: int = 3
     seed: int = 0
@@ -189,22 +190,24 @@ def _summarise_reps(reps: list[dict]) -> dict:
     return {k: list(M.mean_ci([r[k] for r in reps])) for k in (*TRACK_METRICS, "falls", "clips")}
 
 
-def tracking_dataset_section(policy, motions: list[Motion], cfg: ReportConfig) -> dict:
+def tracking_dataset_section(drivers: dict, motions: list[Motion], cfg: ReportConfig) -> dict:
     clips = dataset_windows(motions, cfg.window_s, cfg.max_windows, cfg.seed)
-    out = {"windows": len(clips), "window_s": cfg.window_s}
-    for dr in (False, True):
-        reps, cats, curve = [], {}, None
-        for r in range(cfg.replications if dr else 1):  # without DR the rollout is deterministic
-            overall, per_cat, curve_r, _ = track(policy, clips, dr, cfg.seed + r)
-            reps.append(overall)
-            for k, v in per_cat.items():
-                cats.setdefault(k, []).append(v)
-            curve = curve_r if curve is None else curve
-        out["dr_on" if dr else "dr_off"] = {"overall": _summarise_reps(reps),
-                                            "categories": {k: _summarise_reps(v) for k, v in cats.items()},
-                                            "error_curve": curve}  # fmt: skip
-        log.info("tracking dataset DR %s: %s", "on" if dr else "off",
-                 {k: round(v[0], 3) for k, v in out["dr_on" if dr else "dr_off"]["overall"].items()})  # fmt: skip
+    out: dict = {"windows": len(clips), "window_s": cfg.window_s, "controllers": {}}
+    for name, driver in drivers.items():
+        res = out["controllers"][name] = {}
+        for dr in (False, True):
+            reps, cats, curve = [], {}, None
+            for r in range(cfg.replications if dr else 1):  # without DR the rollout is deterministic
+                overall, per_cat, curve_r, _ = track(driver, clips, dr, cfg.seed + r)
+                reps.append(overall)
+                for k, v in per_cat.items():
+                    cats.setdefault(k, []).append(v)
+                curve = curve_r if curve is None else curve
+            key = "dr_on" if dr else "dr_off"
+            res[key] = {"overall": _summarise_reps(reps), "error_curve": curve,
+                        "categories": {k: _summarise_reps(v) for k, v in cats.items()}}  # fmt: skip
+            log.info("tracking dataset, %s, DR %s: %s", name, "on" if dr else "off",
+                     {k: round(v[0], 3) for k, v in res[key]["overall"].items()})  # fmt: skip
     return out
 
 
@@ -226,32 +229,37 @@ def sample_stream(train: list[Motion], seconds: float, rng: np.random.Generator)
     return [(t, d * scale) for t, d in picked]
 
 
-def tracking_generated_section(policy, model, evaluator, train: list[Motion], val: list[Motion],
+def tracking_generated_section(drivers: dict, model, evaluator, train: list[Motion], val: list[Motion],
                                cfg: ReportConfig) -> dict:  # fmt: skip
+    """Every controller tracks the same generated streams."""
     from textop.eval.protocols import segments
     from textop.generator.stream import StreamingGenerator, generate_schedule
     from textop.motion.features import motion_to_features
 
     real_segs = segments(val)
     real_emb = evaluator.embed_motions([motion_to_features(s.motion)[0] for s in real_segs])
-    runs: dict[str, dict[str, list]] = {k: {"reps": [], "quality": [], "curves": []} for k in ("dr_off", "dr_on")}
+    runs = {n: {k: {"reps": [], "quality": [], "curves": []} for k in ("dr_off", "dr_on")} for n in drivers}
     for r in range(cfg.replications):
         seed = cfg.seed + r
         rng = np.random.default_rng(seed)
         gen = StreamingGenerator(model, seed=seed)
         clips = [(f"stream{k}", generate_schedule(gen, sample_stream(train, cfg.stream_s, rng))[0])
                  for k in range(cfg.streams)]  # fmt: skip
-        for key, dr in (("dr_off", False), ("dr_on", True)):
-            overall, _, curve, qpos = track(policy, clips, dr, seed)
-            runs[key]["reps"].append(overall)
-            runs[key]["curves"].append(curve)
-            runs[key]["quality"].append(_executed_quality(evaluator, clips, qpos, real_emb, seed))
-    out = {"streams": cfg.streams, "stream_s": cfg.stream_s}
-    for key, run in runs.items():
-        quality = run["quality"]
-        out[key] = {"overall": _summarise_reps(run["reps"]), "error_curve": run["curves"][0],
-                    "quality": {k: list(M.mean_ci([q[k] for q in quality])) for k in quality[0]}}  # fmt: skip
-        log.info("tracking generated %s: %s", key, {k: round(v[0], 3) for k, v in out[key]["overall"].items()})
+        for name, driver in drivers.items():
+            for key, dr in (("dr_off", False), ("dr_on", True)):
+                overall, _, curve, qpos = track(driver, clips, dr, seed)
+                runs[name][key]["reps"].append(overall)
+                runs[name][key]["curves"].append(curve)
+                runs[name][key]["quality"].append(_executed_quality(evaluator, clips, qpos, real_emb, seed))
+    out: dict = {"streams": cfg.streams, "stream_s": cfg.stream_s, "controllers": {}}
+    for name, by_dr in runs.items():
+        res = out["controllers"][name] = {}
+        for key, run in by_dr.items():
+            quality = run["quality"]
+            res[key] = {"overall": _summarise_reps(run["reps"]), "error_curve": run["curves"][0],
+                        "quality": {k: list(M.mean_ci([q[k] for q in quality])) for k in quality[0]}}  # fmt: skip
+            log.info("tracking generated, %s, %s: %s", name, key,
+                     {k: round(v[0], 3) for k, v in res[key]["overall"].items()})  # fmt: skip
     return out
 
 
@@ -315,7 +323,8 @@ def run_report(cfg: ReportConfig, argv: list[str] | None = None) -> Path:
     import torch
 
     from textop.eval.evaluator import Evaluator
-    from textop.tracker.evaluate import OnnxPolicy, bundled_policy
+    from textop.robot import AssetNotFoundError
+    from textop.tracker.evaluate import make_driver
 
     torch.set_num_threads(max(1, cfg.threads))
     out = Path(cfg.out)
@@ -330,17 +339,18 @@ def run_report(cfg: ReportConfig, argv: list[str] | None = None) -> Path:
     results: dict = {"config": asdict(cfg), "command": _command(argv), "data": str(data),
                      "train_motions": len(train), "val_motions": len(val)}  # fmt: skip
     results["generation"] = generation_section(models, evaluator, val, cfg)
-    try:
-        policy_path = bundled_policy() if cfg.policy == "default" else Path(cfg.policy)
-        policy = OnnxPolicy(policy_path)
-    except (FileNotFoundError, ValueError) as e:
-        log.warning("tracking tables skipped: %s", e)
-        results["tracking_note"] = str(e)
-        policy = None
-    if policy is not None:
-        results["policy"] = str(policy_path)
-        results["tracking_dataset"] = tracking_dataset_section(policy, train + val, cfg)
-        results["tracking_generated"] = tracking_generated_section(policy, ours, evaluator, train, val, cfg)
+    drivers = {}
+    for name in cfg.controllers:
+        try:
+            drivers[name] = make_driver(name, None if cfg.policy == "default" else cfg.policy)
+        except (FileNotFoundError, ValueError, AssetNotFoundError) as e:
+            log.warning("no tracking rows for the %s controller: %s", name, e)
+            results.setdefault("tracking_note", []).append(f"{name}: {e}")
+    if drivers:
+        if "tracker" in drivers:
+            results["policy"] = str(drivers["tracker"].policy.path)
+        results["tracking_dataset"] = tracking_dataset_section(drivers, train + val, cfg)
+        results["tracking_generated"] = tracking_generated_section(drivers, ours, evaluator, train, val, cfg)
     results["seconds"] = round(time.perf_counter() - t_start, 1)
     text = json.dumps(results, indent=1, default=float)
     atomic_write(out / "results.json", lambda tmp: Path(tmp).write_text(text))
@@ -397,29 +407,33 @@ def tables(results: dict) -> list[tuple[str, list[str], list[list[str]], str]]:
     if "tracking_dataset" in results:
         t = results["tracking_dataset"]
         rows = []
-        for key, label in (("dr_off", "DR off"), ("dr_on", "DR on")):
-            for cat, o in [("all", t[key]["overall"]), *sorted(t[key]["categories"].items())]:
-                rows.append([f"{cat} ({label})", *_track_cells(o), _fmt(o["falls"], 1)])
+        for ctrl, res in t["controllers"].items():
+            for key, label in (("dr_off", "DR off"), ("dr_on", "DR on")):
+                for cat, o in [("all", res[key]["overall"]), *sorted(res[key]["categories"].items())]:
+                    rows.append([f"{ctrl}: {cat} ({label})", *_track_cells(o), _fmt(o["falls"], 1)])
         for name, v in PAPER_TRACK_DATASET.items():
             rows.append([f"*paper: {name}*", *_paper(v), "–"])
-        out.append(("Tracking on dataset motions", ["Motions", *TRACK_HEAD, "falls"], rows,
+        out.append(("Tracking on dataset motions", ["Controller: motions", *TRACK_HEAD, "falls"], rows,
                     f"{t['windows']} windows of {t['window_s']:g} s from the labelled motions; errors in mm "
-                    "(E_vel mm/frame, E_acc mm/frame²)."))  # fmt: skip
+                    "(E_vel mm/frame, E_acc mm/frame²). tracker: our PPO policy; hybrid: legs and waist from the "
+                    "pretrained locomotion prior, arms on the reference."))  # fmt: skip
     if "tracking_generated" in results:
         t = results["tracking_generated"]
         rows = []
-        for key, label in (("dr_off", "DR off"), ("dr_on", "DR on")):
-            o, q = t[key]["overall"], t[key]["quality"]
-            rows.append([f"Ours ({label})", *_track_cells(o), *[_fmt(q.get(k)) for k in GEN_METRICS]])
+        for ctrl, res in t["controllers"].items():
+            for key, label in (("dr_off", "DR off"), ("dr_on", "DR on")):
+                o, q = res[key]["overall"], res[key]["quality"]
+                rows.append([f"{ctrl} ({label})", *_track_cells(o), *[_fmt(q.get(k)) for k in GEN_METRICS]])
         for name, (tr, q) in PAPER_TRACK_GENERATED.items():
             rows.append([f"*paper: {name}*", *_paper(tr), *_paper(q)])
         out.append(
             (
                 "Tracking on generated motions",
-                ["Method", *TRACK_HEAD, *GEN_METRICS],
+                ["Controller", *TRACK_HEAD, *GEN_METRICS],
                 rows,
                 f"{t['streams']} text streams of {t['stream_s']:g} s per seed (texts from the training labels, "
-                "durations proportional to their spans); motion quality of the executed motion per text span.",
+                "durations proportional to their spans), the same streams for every controller; motion quality of "
+                "the executed motion per text span.",
             )
         )
     return out
@@ -477,9 +491,9 @@ def plots(results: dict, out: Path) -> list[tuple[str, str]]:
         save(fig, "transition_jerk.png", "Jerk around text switches: generated vs dataset.")
     curves = []
     for sec, label in (("tracking_dataset", "dataset"), ("tracking_generated", "generated")):
-        for key in ("dr_off", "dr_on"):
-            if sec in results:
-                curves.append((f"{label}, {key.replace('_', ' ')}", results[sec][key]["error_curve"]))
+        for ctrl, res in results.get(sec, {}).get("controllers", {}).items():
+            for key in ("dr_off", "dr_on"):
+                curves.append((f"{ctrl}, {label}, {key.replace('_', ' ')}", res[key]["error_curve"]))
     if curves:
         fig, ax = plt.subplots(figsize=(6, 3.2))
         for n, c in curves:
@@ -511,10 +525,10 @@ def write_report(results: dict, out: Path) -> None:
              f"{results['config']['replications']} replications). Data: `{results['data']}` "
              f"({results['train_motions']} train / {results['val_motions']} validation motions). "
              f"Wall time {results['seconds'] / 60:.1f} min.")  # fmt: skip
-    note = results.get("tracking_note")
+    note = "; ".join(results.get("tracking_note", []))
     md = ["# textop evaluation report", "", intro, ""]
     if note:
-        md += [f"Tracking tables skipped: {note}", ""]
+        md += [f"Tracking rows skipped: {note}", ""]
     for title, head, rows, caption in tabs:
         md += [f"## {title}", "", _md_table(head, rows), "", caption, ""]
     for f, caption in figs:
@@ -522,7 +536,7 @@ def write_report(results: dict, out: Path) -> None:
     atomic_write(out / "report.md", lambda tmp: Path(tmp).write_text("\n".join(md)))
     body = [f"<h1>textop evaluation report</h1><p>{html.escape(intro)}</p>"]
     if note:
-        body.append(f"<p class='warn'>Tracking tables skipped: {html.escape(note)}</p>")
+        body.append(f"<p class='warn'>Tracking rows skipped: {html.escape(note)}</p>")
     for title, head, rows, caption in tabs:
         body.append(f"<h2>{html.escape(title)}</h2><table><tr>" + "".join(f"<th>{html.escape(h)}</th>" for h in head)
                     + "</tr>" + "".join("<tr>" + "".join(_html_cell(c) for c in r) + "</tr>" for r in rows)

@@ -97,7 +97,8 @@ def sample_feeds(model: MotionGenerator, text: str = "walk", seed: int = 0) -> d
     gen.reset(None)
     hist = model.normalize(torch.from_numpy(gen.history)[None]).numpy()
     return {"history": hist.astype(np.float32), "text": gen.text_encoder.encode([text])[:1].astype(np.float32),
-            "noises": gen.noises().numpy().astype(np.float32), "cfg": np.array([gen.cfg_scale], dtype=np.float32)}  # fmt: skip
+            "noises": gen.noises().numpy().astype(np.float32),
+            "cfg": np.array([gen.cfg_scale], dtype=np.float32)}  # fmt: skip
 
 
 def quantize_sampler(model: MotionGenerator, fp32_path: str | os.PathLike, path: str | os.PathLike) -> Path:

@@ -30,6 +30,7 @@ class RunOptions:
     generator: str | None = None  # tcp://HOST:PORT of `textop serve generator`
     token: str | None = None
     policy: str | None = None  # tracker ONNX; default: the bundled one
+    controller: str = "auto"  # auto | tracker | hybrid (textop.runtime.controller)
     robot: str = "sim"  # sim | g1
     physics: str = "auto"  # on | off (kinematic preview) | auto: on when a tracker policy is available
     net: str | None = None  # network interface of the G1
@@ -68,8 +69,8 @@ def load_generator(opts: RunOptions):
 
 
 def resolve_physics(opts: RunOptions) -> bool:
-    """Whether to simulate physics with the tracker (True) or preview the reference kinematically."""
-    from textop.runtime.controller import bundled_policy_path
+    """Whether to simulate physics with a controller (True) or preview the reference kinematically."""
+    from textop.runtime.controller import available_controllers
 
     if opts.physics not in ("auto", "on", "off"):
         raise ValueError(f"--physics must be auto, on or off, got {opts.physics!r}")
@@ -77,10 +78,10 @@ def resolve_physics(opts: RunOptions) -> bool:
         return True
     if opts.physics == "off":
         return False
-    if opts.policy or bundled_policy_path().exists():
+    if available_controllers(opts.policy):
         return True
-    log.warning("no tracker policy bundled yet (textop/assets/tracker/policy.onnx) and none given with --policy: "
-                "showing the generated motion kinematically, without physics")  # fmt: skip
+    log.warning("no controller is installed (no tracker policy, no locomotion prior): showing the generated motion "
+                "kinematically, without physics")  # fmt: skip
     return False
 
 
@@ -120,7 +121,7 @@ class Session:
 
     def __init__(self, opts: RunOptions):
         from textop.generator.stream import default_pose_motion
-        from textop.runtime.controller import TrackerController
+        from textop.runtime.controller import make_controller, resolve_controller
 
         self.opts = opts
         self.board = CommandBoard(text=opts.initial_text)
@@ -129,8 +130,12 @@ class Session:
         self.buffer.reset(default_pose_motion(3), text=opts.initial_text)  # the robot starts standing there
         self.physics = resolve_physics(opts)
         if self.physics:
-            self.controller = TrackerController(opts.policy)
+            self.controller_name = resolve_controller(opts.controller, opts.policy)
+            log.info("controller: %s%s", self.controller_name, " (auto: best-ranked installed)" if
+                     opts.controller == "auto" else "")  # fmt: skip
+            self.controller = make_controller(self.controller_name, opts.policy)
         else:
+            self.controller_name = "kinematic"
             from textop.runtime.kinematic import ReferenceFollower
 
             self.controller = ReferenceFollower()
@@ -158,6 +163,7 @@ class Session:
         if opts.respawn_s > 0 and self.sim is not None:
             self.robot.on_trip(self._fell)
             self.loop.hooks.append(self._maybe_respawn)
+        self.event("controller", name=self.controller_name, requested=opts.controller)
         self.event("command", seq=0, text=opts.initial_text, source="initial")
 
     # ------------------------------------------------------------------ events and hooks
@@ -277,6 +283,7 @@ class Session:
     def summary(self, stats) -> dict:
         ms = self.worker.step_ms
         out = {
+            "controller": self.controller_name,
             **stats.summary(),
             "generator_ms_mean": float(np.mean(ms)) if ms else float("nan"),
             "generator_ms_p99": float(np.percentile(ms, 99)) if ms else float("nan"),

@@ -107,3 +107,26 @@ def make_controller(name: str, policy: str | Path | None = None, threads: int = 
 
         return HybridController(threads=threads)
     raise ValueError(f"unknown controller {name!r}; choose from {CONTROLLERS}")
+
+
+def write_ranking(reports: dict, args) -> Path:
+    """Rank controllers by Succ (then lower MPJPE) from `textop track eval` reports; what ``auto`` reads."""
+    import subprocess
+    import sys
+
+    from textop.motion.motion import atomic_write
+
+    rows = {}
+    for name, rep in reports.items():
+        o = rep["overall"]
+        rows[name] = {"score": round(float(o["succ"]) - 1e-6 * float(o["mpjpe"]), 6), "succ": o["succ"],
+                      "mpjpe": o["mpjpe"], "falls": o["falls"], "clips": o["clips"]}  # fmt: skip
+    try:
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                                cwd=Path(__file__).parent, check=False).stdout.strip()  # fmt: skip
+    except OSError:
+        commit = ""
+    doc = {"command": "textop " + " ".join(sys.argv[1:]), "commit": commit, "dr": args.dr, "window_s": args.window,
+           "controllers": rows}  # fmt: skip
+    atomic_write(RANKING, lambda tmp: Path(tmp).write_text(json.dumps(doc, indent=1) + "\n"))
+    return RANKING

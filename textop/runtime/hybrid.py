@@ -42,7 +42,7 @@ class HybridConfig:
     # Standing starts walking when a command component reaches the deadband (m/s, rad/s) and stops once all
     # fall below half of it: a command flickering around one threshold made the robot start and stop steps.
     deadband: float = 0.08
-    pos_gain: float = 1.0  # 1/s: m/s of command per m of root position error (simulation only)
+    pos_gain: float = 1.5  # 1/s: m/s of command per m of root position error (simulation only)
     yaw_gain: float = 1.0  # 1/s: rad/s per rad of heading error
     pos_tolerance: float = 0.05  # m of position error the correction ignores (the pelvis sways while walking)
     yaw_tolerance: float = 0.05  # rad of heading error it ignores
@@ -53,7 +53,7 @@ class HybridConfig:
     # Measured on the 6-command script, seeds 0-5: prior_target 0 falls in 6; reference and measured fell
     # in all 6 while the hand waved.
     arm_observation: str = "prior_target"
-    speed_gain: float = 1.0  # feed-forward scale of the reference velocity (the prior walks slower than told)
+    speed_gain: float = 1.3  # feed-forward scale of the reference velocity: the prior walks ~0.8x what it is told
     dt: float = 0.02
     saturation_speed: float = 0.55  # m/s the prior reaches at its top command (measured; logged when exceeded)
 
@@ -67,7 +67,9 @@ class HybridConfig:
 
     def __post_init__(self):
         if self.arm_observation not in ("prior_target", "reference", "measured"):
-            raise ValueError(f"arm_observation must be prior_target, reference or measured, got {self.arm_observation!r}")
+            raise ValueError(
+                f"arm_observation must be prior_target, reference or measured, got {self.arm_observation!r}"
+            )
         if self.prior not in loco.PRIORS:
             raise ValueError(f"unknown locomotion prior {self.prior!r}; choose from {sorted(loco.PRIORS)}")
 
@@ -125,11 +127,15 @@ def hybrid_step(cfg: HybridConfig, policy, dof_pos, dof_vel, base_quat, base_ang
     correction = xp.clip(xp.concat([cfg.pos_gain * err_b, cfg.yaw_gain * err_yaw], axis=-1),
                          -cfg.max_correction, cfg.max_correction)  # fmt: skip
     command = xp.concat([v_b, velocity[:, 2:3]], axis=-1) + correction
-    threshold = xp.where(m["standing"] > 0.5, velocity[:, :1] * 0.0 + cfg.deadband, velocity[:, :1] * 0.0 + cfg.deadband / 2)
-    moving = (xp.abs(command) >= threshold).any(**{"axis" if xp is np else "dim": -1, "keepdims" if xp is np else "keepdim": True})
+    threshold = xp.where(
+        m["standing"] > 0.5, velocity[:, :1] * 0.0 + cfg.deadband, velocity[:, :1] * 0.0 + cfg.deadband / 2
+    )
+    moving = (xp.abs(command) >= threshold).any(
+        **{"axis" if xp is np else "dim": -1, "keepdims" if xp is np else "keepdim": True}
+    )
     command = xp.clip(xp.where(moving, command, command * 0.0), command_low, command_high)
     phase, standing = loco.advance_gait_clock(m["phase"], m["standing"], command, cfg.dt)
-    # The arms: the reference's angles; the prior sees them as already reached (target, zero velocity).
+    # The arms: the reference's angles, with the robot's PD gains.
     arm_target = ref_dof_pos[:, min(cfg.arm_lead, k - 1)]
     arm = xp.asarray(ARM_JOINTS) if xp is np else xp.as_tensor(ARM_JOINTS)
     default = xp.asarray(loco.LOCO_DEFAULT_DOF_POS) if xp is np else xp.as_tensor(loco.LOCO_DEFAULT_DOF_POS,
@@ -144,7 +150,8 @@ def hybrid_step(cfg: HybridConfig, policy, dof_pos, dof_vel, base_quat, base_ang
     seen_vel = xp.where(arm, dof_vel * 0.0, dof_vel)
     terms = {"actions": m["last_action"], "base_ang_vel": base_ang_vel, "command_ang_vel": command[:, 2:3],
              "command_lin_vel": command[:, :2], "cos_phase": xp.cos(phase), "dof_pos": seen_pos - default,
-             "dof_vel": seen_vel, "projected_gravity": loco.projected_gravity(base_quat), "sin_phase": xp.sin(phase)}  # fmt: skip
+             "dof_vel": seen_vel, "projected_gravity": loco.projected_gravity(base_quat),
+             "sin_phase": xp.sin(phase)}  # fmt: skip
     action = xp.clip(policy(loco.loco_observation(terms)), -loco.LOCO_ACTION_CLIP, loco.LOCO_ACTION_CLIP)
     targets = xp.where(arm, arm_target, default + loco.LOCO_ACTION_SCALE * action)
     new_memory = xp.concat([action, phase, standing, velocity, m["frame"]], axis=-1)
@@ -198,3 +205,41 @@ class HybridController:
             text = ref.texts[0] if ref.texts else ""
             log.warning("command %r: the reference moves at %.2f m/s; the locomotion prior walks at most ~%.2f m/s, "
                         "so the robot lags behind it", text, speed, self.config.saturation_speed)  # fmt: skip
+
+
+class ExportedHybridController:
+    """The hybrid controller from its single-file export (``textop track export --controller hybrid``): the
+    same Controller interface, onnxruntime only."""
+
+    name = "hybrid"
+
+    def __init__(self, path, threads: int = 1):
+        import onnxruntime as ort
+
+        opts = ort.SessionOptions()
+        opts.intra_op_num_threads = threads
+        opts.inter_op_num_threads = 1
+        self.session = ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
+        meta = self.session.get_modelmeta().custom_metadata_map
+        if meta.get("format") != "textop-hybrid-1":
+            raise ValueError(f"{path} is not a hybrid controller export (format {meta.get('format')!r})")
+        self.window = int(meta["window"])
+        self.kp = np.array([float(v) for v in meta["joint_stiffness"].split(",")])
+        self.kd = np.array([float(v) for v in meta["joint_damping"].split(",")])
+        self.memory = np.zeros((1, int(meta["memory_dim"])))
+        self._reset = True
+
+    def reset(self, state: RobotState, ref: ReferenceWindow) -> None:
+        self._reset = True
+
+    def act(self, state: RobotState, ref: ReferenceWindow) -> JointCommand:
+        known = state.root_pos is not None
+        f = lambda x: np.asarray(x, dtype=np.float64)[None]  # noqa: E731
+        feeds = {"dof_pos": f(state.dof_pos), "dof_vel": f(state.dof_vel), "base_quat": f(state.base_quat),
+                 "base_ang_vel": f(state.base_ang_vel), "root_pos": f(state.root_pos if known else np.zeros(3)),
+                 "pos_known": np.array([[float(known)]]), "ref_root_pos": f(ref.root_pos[: self.window]),
+                 "ref_root_quat": f(ref.root_quat[: self.window]), "ref_dof_pos": f(ref.dof_pos[: self.window]),
+                 "memory": self.memory, "reset": np.array([[float(self._reset)]])}  # fmt: skip
+        targets, self.command, self.memory = self.session.run(None, feeds)
+        self._reset = False
+        return JointCommand(q=targets[0], kp=self.kp.copy(), kd=self.kd.copy())

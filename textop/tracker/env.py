@@ -156,8 +156,16 @@ class TrackingEnv:
         if self.cfg.arm_feedforward or self.cfg.body_feedforward:
             ref_q = self.lib.dof_pos[self.lib.rows(self.clip, self.frame)].astype(np.float64)
             a = a + feedforward_action(ref_q, self.cfg.arm_feedforward, self.cfg.body_feedforward)
+        return self._advance(a, self.default_pos + ACTION_SCALE * a)
+
+    def step_targets(self, targets: np.ndarray):
+        """Step with joint position targets (N,29) from another controller (evaluation of the hybrid); the
+        action the rewards see is the equivalent policy action."""
+        targets = np.asarray(targets, dtype=np.float64)
+        return self._advance((targets - self.default_pos) / ACTION_SCALE, targets)
+
+    def _advance(self, a: np.ndarray, target: np.ndarray):
         self.action = a
-        target = self.default_pos + ACTION_SCALE * a
         self.sim.step(target, self.assist_wrench() if self.assist > 0 else None)
         self.frame += 1
         self.episode_length += 1

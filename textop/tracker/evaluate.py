@@ -16,48 +16,82 @@ import numpy as np
 import torch
 
 from textop.motion import Motion
-from textop.robot import DEFAULT_DOF_POS, DEFAULT_ROOT_HEIGHT, JOINT_NAMES
+from textop.robot import DEFAULT_DOF_POS, DEFAULT_ROOT_HEIGHT
 from textop.tracker import metrics as M
 from textop.tracker.config import EnvConfig, ResetConfig
 from textop.tracker.env import TrackingEnv
 from textop.tracker.motion_lib import MotionLibrary, read_motion_paths
+from textop.tracker.policy import OnnxPolicy
 
 log = logging.getLogger(__name__)
 
-ASSET_DIR = Path(__file__).resolve().parents[1] / "assets" / "tracker"
-
-
 def bundled_policy() -> Path:
-    path = ASSET_DIR / "policy.onnx"
+    from textop.bundled import bundled_path
+
+    return bundled_path("tracker", "policy.onnx", hint="pass --policy PATH.onnx")
+
+
+class PolicyDriver:
+    """Drives the env with an exported tracker: observation -> ONNX -> action."""
+
+    name = "tracker"
+
+    def __init__(self, policy: OnnxPolicy):
+        self.policy = policy
+
+    def reset(self, env: TrackingEnv) -> None:
+        pass
+
+    def step(self, env: TrackingEnv, obs):
+        return env.step(torch.from_numpy(self.policy(obs["actor"].numpy())))
+
+
+class HybridDriver:
+    """Drives the env with the hybrid controller, batched over the envs (the same ``hybrid_step`` as at run time)."""
+
+    name = "hybrid"
+
+    def __init__(self, config=None):
+        from textop.runtime.hybrid import HybridConfig
+        from textop.runtime.loco import LocoPolicy
+
+        self.config = config or HybridConfig()
+        self.policy = LocoPolicy(self.config.prior)
+
+    def _inputs(self, env: TrackingEnv):
+        lib, k = env.lib, self.config.window
+        rows = lib.rows(env.clip[:, None], env.frame[:, None] + np.arange(k))
+        q, v = env.sim.qpos, env.sim.qvel
+        return q, v, lib.body_pos[rows, 0].astype(np.float64), lib.body_quat[rows, 0].astype(np.float64), \
+            lib.dof_pos[rows].astype(np.float64)  # fmt: skip
+
+    def reset(self, env: TrackingEnv) -> None:
+        from textop.runtime.hybrid import initial_memory
+
+        q, _, ref_pos, ref_quat, _ = self._inputs(env)
+        self.memory = initial_memory(q[:, 3:7], q[:, :3], ref_pos, ref_quat)
+
+    def step(self, env: TrackingEnv, obs):
+        from textop.runtime.hybrid import hybrid_step
+
+        q, v, ref_pos, ref_quat, ref_dof = self._inputs(env)
+        targets, _, self.memory = hybrid_step(
+            self.config, self.policy, q[:, 7:], v[:, 6:], q[:, 3:7], v[:, 3:6], q[:, :3], np.ones((len(q), 1)),
+            ref_pos, ref_quat, ref_dof, self.memory, self.policy.command_low, self.policy.command_high,
+        )  # fmt: skip
+        return env.step_targets(targets)
+
+
+def make_driver(controller: str = "tracker", policy: str | os.PathLike | None = None):
+    """The env driver of a controller: ``tracker`` (``policy`` ONNX, default bundled) or ``hybrid``."""
+    if controller == "hybrid":
+        return HybridDriver()
+    if controller != "tracker":
+        raise ValueError(f"unknown controller {controller!r}; choose tracker or hybrid")
+    path = bundled_policy() if policy in (None, "default") else Path(policy)
     if not path.is_file():
-        raise FileNotFoundError(f"no bundled tracker policy at {path} yet; pass --policy PATH.onnx")
-    return path
-
-
-class OnnxPolicy:
-    """ONNX Runtime session + the metadata that configures the env around it."""
-
-    def __init__(self, path: str | os.PathLike, threads: int = 1):
-        import onnxruntime as ort
-
-        if not Path(path).is_file():
-            raise FileNotFoundError(f"no tracker policy at {path}")
-        opts = ort.SessionOptions()
-        opts.intra_op_num_threads = threads
-        opts.inter_op_num_threads = 1
-        self.path = Path(path)
-        self.session = ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
-        self.meta = dict(self.session.get_modelmeta().custom_metadata_map)
-        names = tuple(self.meta.get("joint_names", "").split(","))
-        if names != JOINT_NAMES:
-            raise ValueError(f"{path}: joint order in the metadata does not match the G1's ({names[:3]}...)")
-        self.obs_dim = int(self.meta["observation_dim"])
-        self.future_steps = int(self.meta.get("future_steps", 5))
-        self.anchor = self.meta.get("anchor_body_name", "pelvis")
-        self.privileged = self.meta.get("privileged", "false") == "true"
-
-    def __call__(self, obs: np.ndarray) -> np.ndarray:
-        return self.session.run(None, {"obs": np.asarray(obs, dtype=np.float32)})[0]
+        raise FileNotFoundError(f"no policy file at {path}")
+    return PolicyDriver(OnnxPolicy(path))
 
 
 def standing_motion(seconds: float, fps: float = 50.0) -> Motion:
@@ -82,39 +116,46 @@ def windows(motions: list[tuple[str, Motion]], window_s: float | None, min_s: fl
     return out
 
 
-def eval_env_config(policy: OnnxPolicy, num_envs: int, dr: bool, longest_s: float, **terminations) -> EnvConfig:
+def eval_env_config(policy: OnnxPolicy | None, num_envs: int, dr: bool, longest_s: float,
+                    **terminations) -> EnvConfig:  # fmt: skip
+    """The env around an exported tracker (``policy``) or, with None, around another controller."""
     cfg = EnvConfig(num_envs=num_envs)
-    cfg.obs = dataclasses.replace(cfg.obs, noise=False, future_steps=policy.future_steps, anchor_body=policy.anchor,
-                                  privileged_actor=policy.privileged)  # fmt: skip
+    if policy is not None:
+        cfg.obs = dataclasses.replace(cfg.obs, noise=False, future_steps=policy.future_steps, anchor_body=policy.anchor,
+                                      privileged_actor=policy.privileged)  # fmt: skip
+    else:
+        cfg.obs = dataclasses.replace(cfg.obs, noise=False)
     cfg.reset = ResetConfig(0.0, 0.0, 0.0, 0.0, (0.0,) * 6, 0.0)
     cfg.dr = dataclasses.replace(cfg.dr, enabled=dr, push=dr)
     cfg.terminations = dataclasses.replace(cfg.terminations, episode_s=longest_s + 1.0, **terminations)
     return cfg
 
 
-def run_policy(policy: OnnxPolicy, motions: list[tuple[str, Motion]], dr: bool = False, seed: int = 0,
-               **terminations):  # fmt: skip
+def run_policy(policy, motions: list[tuple[str, Motion]], dr: bool = False, seed: int = 0, **terminations):
     """Roll out every clip; returns per-clip (name, pol_pos, ref_pos, fell), each clip's executed qpos, the library.
 
-    ``terminations`` override TerminationConfig fields (e.g. ``ee_height=False`` for relaxed checks).
+    ``policy``: an OnnxPolicy (tracker) or a driver (PolicyDriver, HybridDriver). ``terminations`` override
+    TerminationConfig fields (e.g. ``ee_height=False`` for relaxed checks).
     """
+    driver = PolicyDriver(policy) if isinstance(policy, OnnxPolicy) else policy
     lib = MotionLibrary(motions)
     n = lib.num_clips
-    cfg = eval_env_config(policy, n, dr, float(lib.clip_length.max() / lib.fps), **terminations)
+    onnx = driver.policy if isinstance(driver, PolicyDriver) else None
+    cfg = eval_env_config(onnx, n, dr, float(lib.clip_length.max() / lib.fps), **terminations)
     env = TrackingEnv(cfg, lib, seed=seed)
     try:
         env.auto_reset = False
         ids = np.arange(n)
         env.reset(ids, clip=ids, frame=np.zeros(n, dtype=np.int64))
         obs = env.observe()
+        driver.reset(env)
         pol = [[env.sim.xpos[i].copy()] for i in ids]
         ref = [[lib.body_pos[lib.clip_start[i]].astype(np.float64)] for i in ids]
         qpos = [[env.sim.qpos[i].copy()] for i in ids]
         active = np.ones(n, dtype=bool)
         fell = np.zeros(n, dtype=bool)
         for _ in range(int(lib.clip_length.max()) - 1):
-            actions = policy(obs["actor"].numpy())
-            obs, _, done, extras = env.step(torch.from_numpy(actions))
+            obs, _, done, extras = driver.step(env, obs)
             done = done.numpy()
             terminated = done & ~extras["time_outs"].numpy()
             rows = lib.rows(env.clip, env.frame)
@@ -137,13 +178,12 @@ def executed_motion(qpos: np.ndarray, fps: float = 50.0) -> Motion:
     return Motion(fps=fps, root_pos=qpos[:, :3], root_quat=qpos[:, 3:7], dof_pos=qpos[:, 7:], source="executed")
 
 
-def evaluate(policy: str | os.PathLike = "default", motions=None, dr: bool = False, window_s: float | None = None,
-             video: str | None = None, seed: int = 0, stand_s: float | None = None) -> dict:  # fmt: skip
-    """Report dict: per clip and overall Succ, g-MPJPE, MPJPE, E_acc, E_vel (mm), falls."""
-    path = bundled_policy() if policy in (None, "default") else Path(policy)
-    if not path.is_file():
-        raise FileNotFoundError(f"no policy file at {path}")
-    pol = OnnxPolicy(path)
+def evaluate(policy: str | os.PathLike | None = None, motions=None, dr: bool = False, window_s: float | None = None,
+             video: str | None = None, seed: int = 0, stand_s: float | None = None,
+             controller: str = "tracker") -> dict:  # fmt: skip
+    """Report dict: per clip and overall Succ, g-MPJPE, MPJPE, E_acc, E_vel (mm), falls, for one controller
+    (``tracker``: the ONNX ``policy``, None = bundled; ``hybrid``)."""
+    driver = make_driver(controller, policy)
     clips: list[tuple[str, Motion]] = []
     if motions:
         clips += [(name, m) for name, m, _ in read_motion_paths(motions)]
@@ -152,12 +192,14 @@ def evaluate(policy: str | os.PathLike = "default", motions=None, dr: bool = Fal
         clips.append((f"stand_{stand_s:g}s", standing_motion(stand_s)))
     if not clips:
         raise ValueError("no motions to evaluate")
-    log.info("evaluating %s on %d clip(s), DR %s", path.name, len(clips), "on" if dr else "off")
-    results, qpos, lib = run_policy(pol, clips, dr=dr, seed=seed)
+    label = driver.policy.path.name if isinstance(driver, PolicyDriver) else "the hybrid controller"
+    log.info("evaluating %s on %d clip(s), DR %s", label, len(clips), "on" if dr else "off")
+    results, qpos, lib = run_policy(driver, clips, dr=dr, seed=seed)
     per_clip = {}
     for name, p, r, fell in results:
         per_clip[name] = M.clip_metrics(p, r, fell)
-    report = {"policy": str(path), "dr": dr, "seed": seed, "window_s": window_s,
+    report = {"controller": controller, "policy": str(getattr(driver.policy, "path", "")), "dr": dr, "seed": seed,
+              "window_s": window_s,
               "overall": M.summarize(list(per_clip.values())), "per_clip": per_clip}  # fmt: skip
     if video:
         from textop.motion.render import render_motion

@@ -1,0 +1,198 @@
+"""The locomotion-backed controller: the prior's contract, what it observes, and that it walks where the
+reference walks (short closed-loop runs in MuJoCo)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from textop.robot import ARM_JOINTS, DAMPING, DEFAULT_DOF_POS, STIFFNESS
+from textop.robot.state import JointCommand, ReferenceWindow, RobotState
+from textop.runtime import loco
+from textop.runtime.hybrid import HybridConfig, HybridController, hybrid_step, initial_memory, split_memory
+
+
+def _standing_state(dof=None) -> RobotState:
+    dof = DEFAULT_DOF_POS.copy() if dof is None else dof
+    return RobotState(time=0.0, dof_pos=dof, dof_vel=np.zeros(29), base_quat=np.array([1.0, 0, 0, 0]),
+                      base_ang_vel=np.zeros(3), root_pos=np.array([0.0, 0.0, 0.76]),
+                      root_lin_vel=np.zeros(3))  # fmt: skip
+
+
+def _window(vx=0.0, k=5, dof=None, start=0.0) -> ReferenceWindow:
+    t = start + np.arange(k) * 0.02
+    pos = np.stack([vx * t, np.zeros(k), np.full(k, 0.76)], -1)
+    return ReferenceWindow(root_pos=pos, root_quat=np.tile([1.0, 0, 0, 0], (k, 1)),
+                           dof_pos=np.tile(DEFAULT_DOF_POS if dof is None else dof, (k, 1)),
+                           dof_vel=np.zeros((k, 29)))  # fmt: skip
+
+
+def test_the_priors_contract_matches_the_g1_tables():
+    pol = loco.LocoPolicy("ppo")
+    np.testing.assert_allclose(pol.kp, STIFFNESS, atol=1e-6)
+    np.testing.assert_allclose(pol.kd, DAMPING, atol=1e-6)
+    assert loco.LOCO_OBS_DIM == 100
+    names = [n for n, _, _ in loco.LOCO_OBS_TERMS]
+    assert names == sorted(names)
+    np.testing.assert_allclose(pol.command_low, -1.0)
+    np.testing.assert_allclose(pol.command_high, 1.0)
+
+
+def test_a_permuted_observation_order_changes_the_action():
+    pol = loco.LocoPolicy("ppo")
+    rng = np.random.default_rng(0)
+    terms = {n: rng.normal(size=(1, w)) * 0.3 for n, w, _ in loco.LOCO_OBS_TERMS}
+    listed = ["base_ang_vel", "projected_gravity", "command_lin_vel", "command_ang_vel", "dof_pos", "dof_vel",
+              "actions", "sin_phase", "cos_phase"]  # fmt: skip
+    a = pol(loco.loco_observation(terms))
+    b = pol(loco.loco_observation(terms, order=listed))
+    assert np.abs(a - b).max() > 0.1
+    obs = loco.loco_observation(terms)
+    np.testing.assert_allclose(obs[0, :29], terms["actions"][0])  # sorted: actions first...
+    np.testing.assert_allclose(obs[0, 29:32], 0.25 * terms["base_ang_vel"][0])  # ...then the scaled gyro
+
+
+def test_a_zero_command_holds_the_gait_clock_and_motion_restarts_it():
+    phase, standing = np.array([[0.3, 0.3 + np.pi]]), np.zeros((1, 1))
+    held, standing = loco.advance_gait_clock(phase, standing, np.zeros((1, 3)))
+    np.testing.assert_allclose(held, [[np.pi, np.pi]])
+    assert standing[0, 0] == 1.0
+    again, _ = loco.advance_gait_clock(held, standing, np.zeros((1, 3)))
+    np.testing.assert_allclose(again, [[np.pi, np.pi]])
+    restarted, standing = loco.advance_gait_clock(again, standing, np.array([[0.5, 0.0, 0.0]]))
+    np.testing.assert_allclose(restarted, [[0.0, np.pi]])
+    stepped, _ = loco.advance_gait_clock(restarted, standing, np.array([[0.5, 0.0, 0.0]]))
+    np.testing.assert_allclose(stepped, [[2 * np.pi / 50, -np.pi + 2 * np.pi / 50]], atol=1e-12)
+
+
+def _observed(cfg, state, ref, memory):
+    """The observation hybrid_step hands the prior (captured by a fake policy)."""
+    seen = {}
+
+    def policy(obs):
+        seen["obs"] = obs
+        return np.zeros((len(obs), 29))
+
+    targets, command, _ = hybrid_step(cfg, policy, state.dof_pos[None], state.dof_vel[None], state.base_quat[None],
+                                      state.base_ang_vel[None], state.root_pos[None], np.ones((1, 1)),
+                                      ref.root_pos[None], ref.root_quat[None], ref.dof_pos[None], memory,
+                                      -np.ones(3), np.ones(3))  # fmt: skip
+    return seen["obs"][0], targets[0], command[0]
+
+
+def test_the_prior_sees_its_own_arm_target_not_the_measured_arms():
+    cfg = HybridConfig()
+    arm_ref = DEFAULT_DOF_POS.copy()
+    arm_ref[ARM_JOINTS] += 0.7  # the reference raises the arms
+    state = _standing_state()
+    ref = _window(dof=arm_ref)
+    memory = initial_memory(state.base_quat[None], state.root_pos[None], ref.root_pos[None], ref.root_quat[None])
+    memory[:, :29] = np.linspace(-1, 1, 29)  # the prior's last action
+    obs_a, targets, _ = _observed(cfg, state, ref, memory.copy())
+    moved = _standing_state(DEFAULT_DOF_POS + np.where(ARM_JOINTS, 0.4, 0.0))
+    moved.dof_vel = np.where(ARM_JOINTS, 3.0, 0.0)
+    obs_b, _, _ = _observed(cfg, moved, ref, memory.copy())
+    np.testing.assert_allclose(obs_a, obs_b)  # measured arm position/velocity do not reach the prior
+    start = sum(w for n, w, _ in loco.LOCO_OBS_TERMS[:5])
+    dof_obs = obs_a[start : start + 29]
+    np.testing.assert_allclose(dof_obs[ARM_JOINTS], loco.LOCO_ACTION_SCALE * memory[0, :29][ARM_JOINTS])
+    vel_obs = obs_a[start + 29 : start + 58]
+    assert np.all(vel_obs[ARM_JOINTS] == 0)
+    np.testing.assert_allclose(targets[ARM_JOINTS], arm_ref[ARM_JOINTS])  # the arms follow the reference
+
+
+def test_the_command_follows_the_reference_velocity_with_a_deadband():
+    cfg = HybridConfig(smooth_s=0.0)  # no low-pass: the command is the window's velocity at once
+    state = _standing_state()
+    still = _window(0.0)
+    memory = initial_memory(state.base_quat[None], state.root_pos[None], still.root_pos[None], still.root_quat[None])
+    _, _, command = _observed(cfg, state, still, memory.copy())
+    np.testing.assert_allclose(command, 0.0)
+    _, _, command = _observed(cfg, state, _window(0.02), memory.copy())  # below the deadband: stand
+    np.testing.assert_allclose(command, 0.0)
+    _, _, command = _observed(cfg, state, _window(0.5), memory.copy())
+    assert command[0] == pytest.approx(0.5 * cfg.speed_gain, abs=1e-6) and abs(command[1]) < 1e-9
+    _, _, command = _observed(cfg, state, _window(3.0), memory.copy())
+    assert command[0] == pytest.approx(1.0)  # clipped to the prior's command range
+
+
+def test_hybrid_walks_with_a_walking_reference_and_stands_with_a_standing_one():
+    from textop.runtime.sim import MujocoBackend, MujocoConfig
+    from textop.tracker.config import SimConfig
+    from textop.tracker.sim import build_model
+
+    def run(vx: float, seconds: float = 4.0) -> np.ndarray:
+        sim = MujocoBackend(MujocoConfig(realtime=False), model=build_model(SimConfig()))
+        sim.start()
+        ctrl = HybridController()
+        ctrl.reset(sim.read_state(), _window(vx))
+        for i in range(int(seconds * 50)):
+            cmd = ctrl.act(sim.read_state(), _window(vx, start=i * 0.02))
+            assert isinstance(cmd, JointCommand)
+            sim.send(cmd)
+            sim.advance(0.02)
+        return sim.read_state().root_pos
+
+    walked = run(0.4)
+    assert walked[2] > 0.6 and 0.8 < walked[0] < 2.2, walked  # the reference went 1.6 m
+    stood = run(0.0)
+    assert stood[2] > 0.6 and np.hypot(*stood[:2]) < 0.15, stood
+
+
+def test_the_runtime_controllers_import_no_torch():
+    code = ("import sys; import textop.runtime.controller, textop.runtime.hybrid, textop.runtime.loco; "
+            "from textop.runtime.controller import make_controller; "
+            "make_controller('hybrid'); make_controller('tracker'); "
+            "bad = [m for m in ('torch', 'tensordict', 'rsl_rl', 'textop.tracker.env') if m in sys.modules]; "
+            "sys.exit(f'deploy path imported {bad}' if bad else 0)")  # fmt: skip
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_split_memory_covers_the_memory():
+    m = split_memory(np.arange(38.0)[None])
+    assert m["last_action"].shape == (1, 29) and m["frame"].shape == (1, 3)
+
+
+def test_the_single_file_export_matches_the_python_controller(tmp_path):
+    """Closed loop on a walking-and-turning reference with a waving arm: the exported graph (prior inside)
+    gives the Python controller's joint targets to 1e-5, tick by tick, from the same states."""
+    import onnx
+
+    from textop.runtime.hybrid import ExportedHybridController
+    from textop.runtime.hybrid_export import export_hybrid
+    from textop.runtime.sim import MujocoBackend, MujocoConfig
+    from textop.tracker.config import SimConfig
+    from textop.tracker.sim import build_model
+
+    path = export_hybrid(tmp_path / "hybrid.onnx")
+    meta = {p.key: p.value for p in onnx.load(str(path)).metadata_props}
+    assert "Apache-2.0" in meta["embedded_prior_license"] and meta["joint_names"].startswith("left_hip_pitch")
+    sim = MujocoBackend(MujocoConfig(realtime=False), model=build_model(SimConfig()))
+    sim.start()
+    py, ex = HybridController(), ExportedHybridController(path)
+
+    def window(i):
+        t = (i + np.arange(5)) * 0.02
+        yaw = 0.4 * t
+        pos = np.stack([0.4 * t, 0.05 * np.sin(3 * t), np.full(5, 0.76)], -1)
+        quat = np.stack([np.cos(yaw / 2), 0 * t, 0 * t, np.sin(yaw / 2)], -1)
+        dof = np.tile(DEFAULT_DOF_POS, (5, 1))
+        dof[:, 22] = -1.2 + 0.5 * np.sin(6 * t)  # right shoulder pitch: a wave
+        return ReferenceWindow(pos, quat, dof, np.zeros((5, 29)))
+
+    state = sim.read_state()
+    py.reset(state, window(0))
+    ex.reset(state, window(0))
+    worst = 0.0
+    for i in range(150):
+        state = sim.read_state()
+        a, b = py.act(state, window(i)), ex.act(state, window(i))
+        worst = max(worst, float(np.abs(a.q - b.q).max()))
+        sim.send(a)
+        sim.advance(0.02)
+    assert worst <= 1e-5, worst
+    np.testing.assert_allclose(ex.command[0], py.command, atol=1e-6)
+    assert np.abs(py.command).max() > 0.1  # it walked: the comparison covered the gait, not only a stand

@@ -1,0 +1,126 @@
+"""``textop track export --controller hybrid``: the whole hybrid controller as one ONNX graph.
+
+The graph is ``hybrid_step`` traced with torch (the same function the runtime runs with numpy) with the
+locomotion prior's MLP re-embedded from its ONNX weights, so the deploy side stays "one ONNX file":
+
+inputs (float64, one robot): dof_pos, dof_vel (1,29); base_quat (1,4) wxyz; base_ang_vel (1,3) pelvis gyro;
+root_pos (1,3) and pos_known (1,1: 1 in simulation, 0 on a robot without odometry); ref_root_pos (1,K,3),
+ref_root_quat (1,K,4), ref_dof_pos (1,K,29): the next K reference frames; memory (1,M) and reset (1,1)
+(1 on the first tick: the memory is then built from this tick's inputs).
+outputs: joint_targets (1,29) for PD with the metadata's kp/kd; command (1,3) the prior's vx, vy, yaw rate;
+memory (1,M) to feed back next tick.
+
+Torch is imported here, never on the deploy path (textop.runtime.hybrid runs the file with onnxruntime).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import json
+import os
+import warnings
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from textop.robot import DAMPING, JOINT_NAMES, STIFFNESS
+from textop.runtime import loco
+from textop.runtime.hybrid import MEMORY_DIM, HybridConfig, hybrid_step, initial_memory
+
+INPUTS = ("dof_pos", "dof_vel", "base_quat", "base_ang_vel", "root_pos", "pos_known", "ref_root_pos",
+          "ref_root_quat", "ref_dof_pos", "memory", "reset")  # fmt: skip
+OUTPUTS = ("joint_targets", "command", "memory_out")
+FORMAT = "textop-hybrid-1"
+
+
+class PriorMLP(nn.Module):
+    """The prior's Gemm/ELU stack in float32, as its own ONNX file computes it."""
+
+    def __init__(self, name: str):
+        super().__init__()
+        layers = []
+        for i, (w, b) in enumerate(loco.prior_weights(name)):
+            lin = nn.Linear(w.shape[1], w.shape[0])
+            lin.weight.data, lin.bias.data = torch.from_numpy(w.copy()), torch.from_numpy(b.copy())
+            layers += [lin] if i == 0 else [nn.ELU(), lin]
+        self.net = nn.Sequential(*layers)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.net(obs.float()).double()
+
+
+class HybridGraph(nn.Module):
+    def __init__(self, config: HybridConfig, command_low: np.ndarray, command_high: np.ndarray):
+        super().__init__()
+        self.config = config
+        self.prior = PriorMLP(config.prior)
+        self.register_buffer("low", torch.tensor(command_low, dtype=torch.float64)[None])
+        self.register_buffer("high", torch.tensor(command_high, dtype=torch.float64)[None])
+
+    def forward(self, dof_pos, dof_vel, base_quat, base_ang_vel, root_pos, pos_known, ref_root_pos, ref_root_quat,
+                ref_dof_pos, memory, reset):  # fmt: skip
+        fresh = initial_memory(base_quat, root_pos * pos_known + ref_root_pos[:, 0] * (1 - pos_known), ref_root_pos,
+                               ref_root_quat)  # fmt: skip
+        memory = torch.where(reset > 0.5, fresh, memory)
+        return hybrid_step(self.config, self.prior, dof_pos, dof_vel, base_quat, base_ang_vel, root_pos, pos_known,
+                           ref_root_pos, ref_root_quat, ref_dof_pos, memory, self.low, self.high)  # fmt: skip
+
+
+@contextlib.contextmanager
+def _float32_inverse_trig():
+    """ONNX Runtime's CPU Atan/Asin take float32 only: trace those two in float32 (yaw then agrees with the
+    float64 Python controller to ~1e-7 rad) and everything else in float64."""
+    atan2, asin = torch.atan2, torch.asin
+    torch.atan2 = lambda y, x: atan2(y.float(), x.float()).to(y.dtype)
+    torch.asin = lambda x: asin(x.float()).to(x.dtype)
+    try:
+        yield
+    finally:
+        torch.atan2, torch.asin = atan2, asin
+
+
+def export_hybrid(out: str | os.PathLike, config: HybridConfig | None = None) -> Path:
+    """Write the hybrid controller's single-file ONNX graph (atomically) with its metadata."""
+    import onnx
+
+    from textop.motion.motion import atomic_write
+
+    cfg = config or HybridConfig()
+    prior = loco.LocoPolicy(cfg.prior)
+    module = HybridGraph(cfg, prior.command_low, prior.command_high).eval()
+    k = cfg.window
+    z = lambda *s: torch.zeros(*s, dtype=torch.float64)  # noqa: E731
+    quat = torch.tensor([[1.0, 0.0, 0.0, 0.0]], dtype=torch.float64)
+    example = (z(1, 29), z(1, 29), quat, z(1, 3), z(1, 3), torch.ones(1, 1, dtype=torch.float64), z(1, k, 3),
+               quat[:, None].repeat(1, k, 1), z(1, k, 29), z(1, MEMORY_DIM),
+               torch.ones(1, 1, dtype=torch.float64))  # fmt: skip
+    metadata = {
+        "format": FORMAT,
+        "joint_names": ",".join(JOINT_NAMES),
+        "joint_stiffness": ",".join(f"{v:.9g}" for v in STIFFNESS),
+        "joint_damping": ",".join(f"{v:.9g}" for v in DAMPING),
+        "window": str(k),
+        "memory_dim": str(MEMORY_DIM),
+        "policy_dt": f"{cfg.dt:g}",
+        "inputs": ",".join(INPUTS),
+        "outputs": ",".join(OUTPUTS),
+        "hybrid_config": json.dumps(dataclasses.asdict(cfg)),
+        "embedded_prior": f"{loco.PRIORS[cfg.prior]} from {loco.PACKAGE}",
+        "embedded_prior_license": loco.LICENSE,
+    }
+
+    def write(tmp):
+        with warnings.catch_warnings(), _float32_inverse_trig():
+            warnings.simplefilter("ignore")
+            torch.onnx.export(module, example, str(tmp), input_names=list(INPUTS), output_names=list(OUTPUTS),
+                              opset_version=17, dynamo=False)  # fmt: skip
+        model = onnx.load(str(tmp))
+        del model.metadata_props[:]
+        for key, value in metadata.items():
+            model.metadata_props.add(key=key, value=value)
+        onnx.save(model, str(tmp))
+
+    return atomic_write(out, write)
