@@ -25,3 +25,15 @@ def lafan_walk(shared_data):
     from textop.motion.io import read_motions
 
     return read_motions(shared_data / "g1_lafan1_unitree" / "walk2_subject1.csv.gz")[0][1]
+
+
+# Tests that train something (trainer fixtures, resume checks) or drive a real browser: `-m "not slow"` is the
+# fast lane while coding; CI and the README's test command run everything.
+SLOW_FIXTURES = {"tiny_run", "trained", "tiny_config", "tiny_policy"}
+SLOW_FILES = {"test_browser.py", "test_train.py", "test_report.py", "test_train_export.py"}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if SLOW_FIXTURES & set(getattr(item, "fixturenames", ())) or item.path.name in SLOW_FILES:
+            item.add_marker(pytest.mark.slow)

@@ -162,7 +162,6 @@ def test_rest_history_is_rebased_for_window_relative(tmp_path):
 
 @pytest.mark.parametrize("name", ["humanml3d", "beyondmimic"])
 def test_onnx_matches_torch(name, tmp_path):
-    pytest.importorskip("onnxruntime")
     from textop.generator.export import export_sampler
 
     torch.manual_seed(0)

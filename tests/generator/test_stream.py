@@ -78,7 +78,6 @@ def test_seeded_and_global_pose_continuity(model, lafan_walk):
 
 
 def test_onnx_matches_torch(model, tmp_path):
-    pytest.importorskip("onnxruntime")
     from textop.generator.export import export_sampler
 
     path = export_sampler(model, tmp_path / "s.onnx")
@@ -90,8 +89,8 @@ def test_onnx_matches_torch(model, tmp_path):
 
 def test_int8_sampler_quantises_every_denoiser_step(model, tmp_path):
     """The unrolled graph reuses the denoiser's weights K times; all K uses must be quantised."""
-    onnx = pytest.importorskip("onnx")
-    pytest.importorskip("onnxruntime")
+    import onnx
+
     from textop.generator.export import export_sampler, quantize_sampler
 
     fp32 = export_sampler(model, tmp_path / "s.onnx")

@@ -54,7 +54,6 @@ def test_minilm_embeddings(minilm):
 
 
 def test_minilm_onnx_matches_torch(minilm, tmp_path, monkeypatch):
-    pytest.importorskip("onnxruntime")
     from textop.text.minilm import MiniLMEncoder
 
     monkeypatch.setenv("TEXTOP_CACHE", str(tmp_path))

@@ -28,8 +28,11 @@ def register(sub) -> None:
     rp.add_argument("--generator", default="default", help="generator model.pt ('default': the bundled one)")
     rp.add_argument("--evaluator", default="default", help="evaluator.pt or folder ('default': the bundled one)")
     rp.add_argument("--policy", default="default", help="tracker policy.onnx ('default': the bundled one)")
-    rp.add_argument("--controller", default="tracker,hybrid",
-                    help="controllers with a tracking row: tracker, hybrid, auto or a comma list (default: both)")
+    rp.add_argument(
+        "--controller",
+        default="tracker,hybrid",
+        help="controllers with a tracking row: tracker, hybrid, auto or a comma list (default: both)",
+    )
     rp.add_argument(
         "--ablation",
         action="append",

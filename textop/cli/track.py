@@ -31,8 +31,12 @@ def register(sub) -> None:
 
     ex = tsub.add_parser("export", help="export a run's policy, or the hybrid controller, to one ONNX file")
     ex.add_argument("run", nargs="?", default=None, help="run folder or checkpoint .pt (the tracker)")
-    ex.add_argument("--controller", default="tracker", choices=["tracker", "hybrid"],
-                    help="hybrid: the locomotion-backed controller with its prior embedded (no run needed)")
+    ex.add_argument(
+        "--controller",
+        default="tracker",
+        choices=["tracker", "hybrid"],
+        help="hybrid: the locomotion-backed controller with its prior embedded (no run needed)",
+    )
     ex.add_argument("--out", required=True, help="policy.onnx")
     ex.add_argument("--int8", action="store_true", help="dynamically quantised weights (for the paper-size MLP)")
     ex.set_defaults(func=cmd_export)
@@ -61,8 +65,11 @@ def register(sub) -> None:
     ev.add_argument("--controller", default="tracker",
                     help="tracker, hybrid, auto, or a comma list (a row each, same clips)")  # fmt: skip
     ev.add_argument("--policy", default="default", help="tracker policy.onnx, or 'default' for the bundled policy")
-    ev.add_argument("--rank", action="store_true",
-                    help="write the ranking that --controller auto reads (textop/assets/controllers.json)")
+    ev.add_argument(
+        "--rank",
+        action="store_true",
+        help="write the ranking that --controller auto reads (textop/assets/controllers.json)",
+    )
     ev.add_argument("--motions", nargs="+", default=None, help="motion files or directories")
     ev.add_argument("--stand", type=float, default=None, help="also evaluate standing still for this many seconds")
     ev.add_argument("--dr", default="off", choices=["on", "off"], help="domain randomisation and pushes")

@@ -25,6 +25,7 @@ from textop.tracker.policy import OnnxPolicy
 
 log = logging.getLogger(__name__)
 
+
 def bundled_policy() -> Path:
     from textop.bundled import bundled_path
 
