@@ -2,6 +2,7 @@
 command -> motion onset with buffer underruns over a real-time headless run.
 
 Run: .venv/bin/python bench/runtime.py [--seconds 60] [--policy P.onnx|none] [--gen-backend torch|onnx]
+Controller step latency is printed for every installed controller (tracker, hybrid) on the same machine first.
 The tracker is the bundled policy unless --policy names another; with none (--policy none, or nothing
 bundled) the run uses the kinematic preview and the tracker row is skipped.
 """
@@ -18,6 +19,41 @@ import numpy as np
 def stats(ms) -> str:
     ms = np.asarray(ms)
     return f"mean {ms.mean():7.2f} ms   p99 {np.percentile(ms, 99):7.2f} ms   (n={len(ms)})"
+
+
+def controller_latency(ticks: int = 500) -> dict[str, np.ndarray]:
+    """ms per ``act`` of every installed controller, each driving the simulated G1 for ``ticks`` lock-step ticks
+    of a walking reference (one thread, same machine, same run)."""
+    from textop.robot import DEFAULT_DOF_POS
+    from textop.robot.state import ReferenceWindow
+    from textop.runtime.controller import available_controllers, make_controller
+    from textop.runtime.sim import MujocoBackend, MujocoConfig
+    from textop.tracker.config import SimConfig
+    from textop.tracker.sim import build_model
+
+    out = {}
+    for name in available_controllers():
+        ctrl = make_controller(name)
+        sim = MujocoBackend(MujocoConfig(realtime=False), model=build_model(SimConfig()))
+        sim.start()
+
+        def window(i, k=ctrl.window):
+            t = (i + np.arange(k)) * 0.02
+            pos = np.stack([0.4 * t, 0 * t, np.full(k, 0.76)], -1)
+            return ReferenceWindow(pos, np.tile([1.0, 0, 0, 0], (k, 1)), np.tile(DEFAULT_DOF_POS, (k, 1)),
+                                   np.zeros((k, 29)))  # fmt: skip
+
+        ctrl.reset(sim.read_state(), window(0))
+        ms = []
+        for i in range(ticks):
+            state = sim.read_state()
+            t0 = time.perf_counter()
+            cmd = ctrl.act(state, window(i))
+            ms.append((time.perf_counter() - t0) * 1e3)
+            sim.send(cmd)
+            sim.advance(0.02)
+        out[name] = np.array(ms[20:])
+    return out
 
 
 def main() -> None:
@@ -58,6 +94,9 @@ def main() -> None:
         gen.step("walk" if i % 20 < 10 else "stand")
         steps.append((time.perf_counter() - t0) * 1e3)
     print(f"generator step ({args.gen_backend:5s})     {stats(steps[5:])}")
+
+    for name, ms in controller_latency().items():
+        print(f"{name + ' step':<27}{stats(ms)}   (lock-step, walking reference)")
 
     from textop.runtime.controller import bundled_policy_path
 

@@ -157,6 +157,11 @@ def main() -> None:
     if not args.skip_policy:
         print("policy latency (batch 1):")
         bench_policy()
+        from runtime import controller_latency, stats  # bench/runtime.py, beside this file
+
+        print("controller step in the runtime (act: observation + ONNX + targets):")
+        for name, ms in controller_latency().items():
+            print(f"  {name:8s} {stats(ms)}")
 
 
 if __name__ == "__main__":

@@ -68,7 +68,7 @@ def register(sub) -> None:
     ev.add_argument(
         "--rank",
         action="store_true",
-        help="write the ranking that --controller auto reads (textop/assets/controllers.json)",
+        help="write the ranking that --controller auto reads (textop/assets/controllers/ranking.json)",
     )
     ev.add_argument("--motions", nargs="+", default=None, help="motion files or directories")
     ev.add_argument("--stand", type=float, default=None, help="also evaluate standing still for this many seconds")

@@ -4,7 +4,7 @@ switch between them (``--controller auto|tracker|hybrid``).
 - ``tracker``: the paper's universal tracking policy (textop.tracker.policy), one ONNX file.
 - ``hybrid``: legs + waist from a pretrained G1 walking policy, arms on the reference (textop.runtime.hybrid).
 - ``auto``: whichever of the installed ones scored best on the tracking benchmark
-  (``textop/assets/controllers.json``, written by ``textop track eval --controller tracker,hybrid --rank``).
+  (``textop/assets/controllers/ranking.json``, written by ``textop track eval --controller tracker,hybrid --rank``).
 
 Only numpy and onnxruntime are imported here: this is the deploy path.
 """
@@ -23,7 +23,7 @@ from textop.robot.state import JointCommand, ReferenceWindow, RobotState
 log = logging.getLogger(__name__)
 
 CONTROLLERS = ("tracker", "hybrid")
-RANKING = ASSETS / "controllers.json"
+RANKING = ASSETS / "controllers" / "ranking.json"
 
 
 def bundled_policy_path() -> Path:
