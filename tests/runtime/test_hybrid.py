@@ -196,3 +196,33 @@ def test_the_single_file_export_matches_the_python_controller(tmp_path):
     assert worst <= 1e-5, worst
     np.testing.assert_allclose(ex.command[0], py.command, atol=1e-6)
     assert np.abs(py.command).max() > 0.1  # it walked: the comparison covered the gait, not only a stand
+
+
+def test_auto_picks_the_best_ranked_controller_unless_a_policy_is_named(tmp_path, monkeypatch):
+    import json
+
+    from textop.runtime import controller as C
+
+    ranking = tmp_path / "ranking.json"
+    monkeypatch.setattr(C, "RANKING", ranking)
+    assert C.resolve_controller("auto") == "tracker"  # no ranking: our own policy
+    ranking.write_text(json.dumps({"controllers": {"tracker": {"score": 0.03}, "hybrid": {"score": 0.2}}}))
+    assert C.resolve_controller("auto") == "hybrid"
+    assert C.resolve_controller("auto", policy="some.onnx") == "tracker"
+    with pytest.raises(ValueError, match="--controller"):
+        C.resolve_controller("walker")
+
+
+def test_the_default_run_walks_and_waves_with_the_hybrid(tmp_path):
+    """The bundled generator through `textop run`'s session with the hybrid: it walks, then waves the named hand."""
+    from textop.runtime.app import RunOptions, Session
+    from textop.runtime.replay import command_table
+
+    opts = RunOptions(script="stand:1, walk forward:4, wave right hand:4", realtime=False, headless=True,
+                      physics="on", controller="hybrid", record=str(tmp_path / "run"))  # fmt: skip
+    summary = Session(opts).run()
+    assert summary["controller"] == "hybrid" and summary["safety_trips"] == []
+    _, walk, wave = command_table(tmp_path / "run")
+    assert walk["robot_travel_m"] > 0.6 * walk["ref_travel_m"] and walk["robot_travel_m"] > 0.4
+    left, right = wave["robot_wrist_z"]
+    assert right > left + 0.15

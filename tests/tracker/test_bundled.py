@@ -29,7 +29,7 @@ def test_stands_then_waves_without_falling(policy, tmp_path):
     from textop.runtime.replay import command_table
 
     opts = RunOptions(script="stand:3, wave right hand:7", realtime=False, headless=True, physics="on",
-                      record=str(tmp_path / "run"))  # fmt: skip
+                      controller="tracker", record=str(tmp_path / "run"))  # fmt: skip
     summary = Session(opts).run()
     assert summary["safety_trips"] == [] and summary["min_pelvis_height_m"] > 0.5
     stand, wave = command_table(tmp_path / "run")

@@ -79,7 +79,8 @@ def ranking() -> dict:
 
 
 def resolve_controller(name: str, policy: str | Path | None = None) -> str:
-    """The concrete controller for ``name`` (auto: the best-ranked installed one); clear errors otherwise."""
+    """The concrete controller for ``name`` (auto: the tracker when a ``policy`` is given, else the best-ranked
+    installed one); clear errors otherwise."""
     if name not in ("auto", *CONTROLLERS):
         raise ValueError(f"--controller must be auto, {', '.join(CONTROLLERS)}; got {name!r}")
     have = available_controllers(policy)
@@ -87,6 +88,8 @@ def resolve_controller(name: str, policy: str | Path | None = None) -> str:
         if not have:
             raise FileNotFoundError("no controller is installed: neither a tracker policy nor the locomotion prior "
                                     "(run scripts/setup)")  # fmt: skip
+        if policy:  # a tracker policy named on the command line is what the user wants run
+            return "tracker"
         scores = ranking()
         return max(have, key=lambda c: (scores.get(c, -np.inf), c == "tracker"))
     if name not in have:
