@@ -40,11 +40,7 @@ def cmd_build(args) -> int:
     cfg = BuildConfig(mirror=not args.no_mirror, limit=args.limit)
     if args.groups:
         cfg.groups = tuple(g.strip() for g in args.groups.split(",") if g.strip())
-    try:
-        summary = build_corpus(args.src, args.out, cfg, force=args.force)
-    except FileNotFoundError as e:
-        log.error("%s", e)
-        return 1
+    summary = build_corpus(args.src, args.out, cfg, force=args.force)
     log.info(
         "%d clips, %.2f h (%.2f h with mirror), %d tracker segments, %d labels; %d/%d files rebuilt in %.1f s",
         summary["clips"], summary["hours"], summary["hours_with_mirror"], summary["tracker_segments"],
@@ -61,11 +57,7 @@ def cmd_build(args) -> int:
 def cmd_report(args) -> int:
     from textop.data.report import write_report
 
-    try:
-        path = write_report(args.corpus, args.out, gifs=args.gifs)
-    except FileNotFoundError as e:
-        log.error("%s", e)
-        return 1
+    path = write_report(args.corpus, args.out, gifs=args.gifs)
     log.info("wrote %s", path)
     return 0
 
@@ -75,13 +67,9 @@ def cmd_settle(args) -> int:
 
     from textop.data.primitives import load_motion_folder
     from textop.data.settle import SettleConfig, settle_clips
-    from textop.motion.motion import MotionError, save_motion
+    from textop.motion.motion import save_motion
 
-    try:
-        clips = settle_clips(load_motion_folder(args.corpus), SettleConfig(count=args.count))
-    except MotionError as e:
-        log.error("%s", e)
-        return 1
+    clips = settle_clips(load_motion_folder(args.corpus), SettleConfig(count=args.count))
     for i, clip in enumerate(clips):
         save_motion(clip, Path(args.out) / f"settle_{i:02d}.npz")
     log.info("wrote %d settle clips to %s", len(clips), args.out)

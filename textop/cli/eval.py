@@ -61,8 +61,6 @@ def _controllers(text: str) -> tuple[str, ...]:
 
 def cmd_report(args) -> int:
     from textop.eval.report import ReportConfig, run_report
-    from textop.generator.model import GeneratorFileError
-    from textop.motion.motion import MotionError
 
     cfg = ReportConfig(out=args.out, data=args.data, generator=args.generator, evaluator=args.evaluator,
                        policy=args.policy, controllers=_controllers(args.controller),
@@ -73,11 +71,7 @@ def cmd_report(args) -> int:
     if cfg.replications < 1 or cfg.streams < 1 or cfg.max_segments < 2:
         log.error("--replications and --streams must be >= 1, --max-segments >= 2")
         return 2
-    try:
-        page = run_report(cfg)
-    except (FileNotFoundError, ValueError, GeneratorFileError, MotionError) as e:
-        log.error("%s", e)
-        return 1
+    page = run_report(cfg)
     log.info("open %s", page)
     return 0
 
@@ -87,14 +81,9 @@ def cmd_train_evaluator(args) -> int:
 
     from textop.data.primitives import load_motion_folder, split_by_source
     from textop.eval.evaluator import EvaluatorConfig, make_pairs, train_evaluator
-    from textop.motion.motion import MotionError
 
     torch.manual_seed(args.seed)
-    try:
-        motions = [m for m in load_motion_folder(args.data) if m.labels]
-    except MotionError as e:
-        log.error("%s", e)
-        return 1
+    motions = [m for m in load_motion_folder(args.data) if m.labels]
     if not motions:
         log.error("no labelled motions in %s: the evaluator needs text labels", args.data)
         return 1

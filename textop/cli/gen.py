@@ -59,8 +59,7 @@ def register(sub) -> None:
 
 def cmd_train(args) -> int:
     from textop.generator.config import get_preset
-    from textop.generator.train import TrainError, train
-    from textop.motion.motion import MotionError
+    from textop.generator.train import train
     from textop.overrides import apply_overrides
 
     cfg = get_preset(args.preset)
@@ -76,12 +75,8 @@ def cmd_train(args) -> int:
     if not args.resume and not args.data:
         log.error("--data DIR is required (unless --resume)")
         return 2
-    try:
-        res = train(cfg, args.data, args.out, resume=args.resume, threads=args.threads, stop_after=args.steps,
-                    overrides=args.set)  # fmt: skip
-    except (TrainError, MotionError) as e:
-        log.error("%s", e)
-        return 1
+    res = train(cfg, args.data, args.out, resume=args.resume, threads=args.threads, stop_after=args.steps,
+                overrides=args.set)  # fmt: skip
     log.info("stopped at stage %s step %d: %s", res.stage, res.step,
              {k: round(v, 5) for k, v in res.last_losses.items()})  # fmt: skip
     return 0
@@ -117,15 +112,11 @@ def cmd_bundle(args) -> int:
     from pathlib import Path
 
     from textop.generator.card import write_card
-    from textop.generator.model import GeneratorFileError, MotionGenerator, bundled_model_path
+    from textop.generator.model import MotionGenerator, bundled_model_path
 
     run = Path(args.run)
     out = Path(args.out) if args.out else bundled_model_path().parent
-    try:
-        model = MotionGenerator.load(run / "model.pt")
-    except GeneratorFileError as e:
-        log.error("%s", e)
-        return 1
+    model = MotionGenerator.load(run / "model.pt")
     if model.meta.get("stage") != "done":
         log.warning("bundling a model whose training is not finished (stage %s)", model.meta.get("stage"))
     out.mkdir(parents=True, exist_ok=True)

@@ -38,11 +38,17 @@ def main(argv: list[str] | None = None) -> int:
         format="%(levelname)s %(name)s: %(message)s",
     )
     logging.getLogger("OpenGL").setLevel(logging.WARNING)
+    from textop.errors import TextopError
+
     try:
         return int(args.func(args) or 0)
     except KeyboardInterrupt:
         logging.getLogger("textop").warning("interrupted")
         return 130
+    except (TextopError, OSError, ValueError) as e:  # the one place errors meet the user: a line, no traceback
+        log = logging.getLogger(f"textop.{args.command}")
+        log.error("%s", e, exc_info=args.verbose)
+        return getattr(e, "exit_code", 1)
 
 
 if __name__ == "__main__":

@@ -61,13 +61,9 @@ def cmd_import(args) -> int:
 
 def cmd_export(args) -> int:
     from textop.motion.io import export_motion
-    from textop.motion.motion import MotionError, load_motion
+    from textop.motion.motion import load_motion
 
-    try:
-        out = export_motion(load_motion(args.file), args.format, args.out)
-    except MotionError as e:
-        log.error("%s", e)
-        return 1
+    out = export_motion(load_motion(args.file), args.format, args.out)
     log.info("wrote %s", out)
     return 0
 
@@ -96,13 +92,9 @@ def motion_info(motion) -> dict:
 
 
 def cmd_info(args) -> int:
-    from textop.motion.motion import MotionError, load_motion
+    from textop.motion.motion import load_motion
 
-    try:
-        info = motion_info(load_motion(args.file))
-    except MotionError as e:
-        log.error("%s", e)
-        return 1
+    info = motion_info(load_motion(args.file))
     if args.json:
         print(json.dumps(info, indent=2))
         return 0
@@ -122,20 +114,16 @@ def cmd_info(args) -> int:
 
 def cmd_render(args) -> int:
     from textop.motion.motion import MotionError, load_motion
-    from textop.motion.render import RenderError, render_motion
+    from textop.motion.render import render_motion
 
-    try:
-        motion = load_motion(args.file)
-        start = int(round(args.start * motion.fps))
-        end = motion.num_frames if args.duration is None else start + int(round(args.duration * motion.fps))
-        if start >= motion.num_frames - 1:
-            raise MotionError(f"--start {args.start} s is past the end ({motion.duration:.2f} s)")
-        motion = motion.slice(start, min(end, motion.num_frames))
-        t0 = time.perf_counter()
-        out = render_motion(motion, Path(args.out), args.width, args.height, fps=args.fps)
-    except (MotionError, RenderError) as e:
-        log.error("%s", e)
-        return 1
+    motion = load_motion(args.file)
+    start = int(round(args.start * motion.fps))
+    end = motion.num_frames if args.duration is None else start + int(round(args.duration * motion.fps))
+    if start >= motion.num_frames - 1:
+        raise MotionError(f"--start {args.start} s is past the end ({motion.duration:.2f} s)")
+    motion = motion.slice(start, min(end, motion.num_frames))
+    t0 = time.perf_counter()
+    out = render_motion(motion, Path(args.out), args.width, args.height, fps=args.fps)
     dt = time.perf_counter() - t0
     n = len(range(0, motion.num_frames, max(1, int(round(motion.fps / args.fps)))))
     log.info("wrote %s (%d frames in %.1f s, %.1f frames/s)", out, n, dt, n / dt)

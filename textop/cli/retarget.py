@@ -44,11 +44,7 @@ def cmd_retarget(args) -> int:
     from textop.retarget.pipeline import RetargetConfig, retarget_file
     from textop.retarget.skeleton import SkeletonError
 
-    try:
-        files = find_human_sources(args.sources)
-    except FileNotFoundError as e:
-        log.error("%s", e)
-        return 1
+    files = find_human_sources(args.sources)
     if not files:
         log.error("no human motion files in %s", " ".join(args.sources))
         return 1

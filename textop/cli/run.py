@@ -88,11 +88,7 @@ def _options(args, **extra):
 def _run(opts) -> int:
     from textop.runtime.app import Session
 
-    try:
-        session = Session(opts)
-    except (FileNotFoundError, ValueError, RuntimeError) as e:
-        log.error("%s", e)
-        return 1
+    session = Session(opts)
     summary = session.run()
     log.info("run summary: %s", json.dumps({k: v for k, v in summary.items() if k != "commands"}, default=str))
     return 0 if not summary["safety_trips"] else 2
@@ -104,11 +100,7 @@ def cmd_demo(args) -> int:
     if args.respawn_s is None:
         args.respawn_s = 2.0  # a demo carries on after a fall
     opts = _options(args, web=True, port=args.port, duration=args.duration, realtime=True)
-    try:
-        session = Session(opts)
-    except (FileNotFoundError, ValueError, RuntimeError) as e:
-        log.error("%s", e)
-        return 1
+    session = Session(opts)
     session.start_interfaces()
     session.start_interfaces = lambda: None  # already up
     if not args.no_browser:
@@ -132,11 +124,7 @@ def cmd_serve_generator(args) -> int:
     from textop.runtime.remote import GeneratorServer
 
     gen = load_generator(RunOptions(model=args.model, seed=args.seed, cfg_scale=args.cfg, backend=args.gen_backend))
-    try:
-        server = GeneratorServer(gen, args.bind, token=args.token)
-    except ValueError as e:
-        log.error("%s", e)
-        return 1
+    server = GeneratorServer(gen, args.bind, token=args.token)
     try:
         server.serve_forever()
     except KeyboardInterrupt:
@@ -152,11 +140,7 @@ def cmd_replay(args) -> int:
     from textop.runtime.recorder import load_recording
     from textop.runtime.replay import replay_video
 
-    try:
-        data, events, _ = load_recording(args.run_dir)
-    except FileNotFoundError as e:
-        log.error("%s", e)
-        return 1
+    data, events, _ = load_recording(args.run_dir)
     n = len(data["t"])
     cmds = [e["text"] for e in events if e["kind"] == "command"]
     log.info("%s: %d ticks (%.1f s), commands: %s", args.run_dir, n, n / 50.0, ", ".join(cmds))

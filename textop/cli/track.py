@@ -95,37 +95,28 @@ def cmd_train(args) -> int:
             cfg.torch_threads = args.threads
         if args.device:
             cfg.device = args.device
-    try:
-        if cfg is not None:
-            apply_overrides(cfg, args.set)
-        ckpt = train(args.motions, args.out, cfg, resume=args.resume, iterations=args.iterations,
-                     progress=not args.no_progress, init=args.init)  # fmt: skip
-    except (FileExistsError, FileNotFoundError, ValueError) as e:
-        log.error("%s", e)
-        return 1
+    if cfg is not None:
+        apply_overrides(cfg, args.set)
+    ckpt = train(args.motions, args.out, cfg, resume=args.resume, iterations=args.iterations,
+                 progress=not args.no_progress, init=args.init)  # fmt: skip
     log.info("last checkpoint: %s", ckpt)
     return 0
 
 
 def cmd_export(args) -> int:
-    from textop.robot import AssetNotFoundError
 
-    try:
-        if args.controller == "hybrid":
-            from textop.runtime.hybrid_export import export_hybrid
+    if args.controller == "hybrid":
+        from textop.runtime.hybrid_export import export_hybrid
 
-            if args.run or args.int8:
-                raise ValueError("--controller hybrid takes no run folder and no --int8 (its prior ships as is)")
-            out = export_hybrid(args.out)
-        else:
-            from textop.tracker.export import export_onnx
+        if args.run or args.int8:
+            raise ValueError("--controller hybrid takes no run folder and no --int8 (its prior ships as is)")
+        out = export_hybrid(args.out)
+    else:
+        from textop.tracker.export import export_onnx
 
-            if not args.run:
-                raise ValueError("give the run folder or checkpoint to export (or --controller hybrid)")
-            out = export_onnx(args.run, args.out, int8=args.int8)
-    except (FileNotFoundError, ValueError, AssetNotFoundError) as e:
-        log.error("%s", e)
-        return 1
+        if not args.run:
+            raise ValueError("give the run folder or checkpoint to export (or --controller hybrid)")
+        out = export_onnx(args.run, args.out, int8=args.int8)
     log.info("wrote %s", out)
     return 0
 
@@ -134,31 +125,22 @@ def cmd_bundle(args) -> int:
     from textop.bundled import ASSETS
     from textop.tracker.card import bundle
 
-    try:
-        card = bundle(args.run, args.out or ASSETS / "tracker", [Path(p) for p in args.eval], args.data_note)
-    except (FileNotFoundError, ValueError) as e:
-        log.error("%s", e)
-        return 1
+    card = bundle(args.run, args.out or ASSETS / "tracker", [Path(p) for p in args.eval], args.data_note)
     log.info("bundled %s", card.parent / "policy.onnx")
     return 0
 
 
 def cmd_eval(args) -> int:
     from textop.motion.motion import atomic_write
-    from textop.robot import AssetNotFoundError
     from textop.runtime.controller import resolve_controller
     from textop.tracker.evaluate import evaluate
 
     names = [n.strip() for n in args.controller.split(",") if n.strip()]
     reports = {}
-    try:
-        names = list(dict.fromkeys(resolve_controller(n, None) if n == "auto" else n for n in names))
-        for name in names:
-            reports[name] = evaluate(args.policy, args.motions, dr=args.dr == "on", window_s=args.window,
-                                     video=args.video, seed=args.seed, stand_s=args.stand, controller=name)  # fmt: skip
-    except (FileNotFoundError, ValueError, AssetNotFoundError) as e:
-        log.error("%s", e)
-        return 1
+    names = list(dict.fromkeys(resolve_controller(n, None) if n == "auto" else n for n in names))
+    for name in names:
+        reports[name] = evaluate(args.policy, args.motions, dr=args.dr == "on", window_s=args.window,
+                                 video=args.video, seed=args.seed, stand_s=args.stand, controller=name)  # fmt: skip
     report = reports[names[0]] if len(names) == 1 else {"controllers": reports}
     atomic_write(args.out, lambda tmp: Path(tmp).write_text(json.dumps(report, indent=1)))
     for name, rep in reports.items():
@@ -176,12 +158,8 @@ def cmd_eval(args) -> int:
 def cmd_filter(args) -> int:
     from textop.tracker.filter import filter_motions
 
-    try:
-        rep = filter_motions(args.policy, args.motions, args.out, max_fail=args.max_fail, stride_s=args.stride,
-                             seed=args.seed)  # fmt: skip
-    except (FileNotFoundError, ValueError) as e:
-        log.error("%s", e)
-        return 1
+    rep = filter_motions(args.policy, args.motions, args.out, max_fail=args.max_fail, stride_s=args.stride,
+                         seed=args.seed)  # fmt: skip
     log.info("kept %d of %d motions (%d dropped) -> %s", rep["kept"], rep["motions"], rep["dropped"], args.out)
     return 0
 
@@ -189,10 +167,6 @@ def cmd_filter(args) -> int:
 def cmd_curves(args) -> int:
     from textop.tracker.curves import plot_curves
 
-    try:
-        out = plot_curves(args.run, args.out)
-    except (FileNotFoundError, ValueError) as e:
-        log.error("%s", e)
-        return 1
+    out = plot_curves(args.run, args.out)
     log.info("wrote %s", out)
     return 0

@@ -34,13 +34,14 @@ from pathlib import Path
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
+from textop.errors import TextopError
 from textop.geometry import quat_conj, quat_mul, quat_to_axis_angle, quat_to_euler
 
 TABLE_DIR = Path(__file__).resolve().parent / "tables"
 STAND = "stand"
 
 
-class LabelError(ValueError):
+class LabelError(TextopError, ValueError):
     """Label data in an unexpected shape; the message names the file and the entry."""
 
 

@@ -13,6 +13,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from textop.errors import TextopError
 from textop.generator.config import GeneratorConfig
 from textop.generator.diffusion import Schedule
 from textop.generator.models import Denoiser, MotionVAE
@@ -22,7 +23,7 @@ from textop.motion.representations import get_representation
 MODEL_FORMAT = 1
 
 
-class GeneratorFileError(ValueError):
+class GeneratorFileError(TextopError, ValueError):
     """A model file that is missing, truncated or of another format."""
 
 

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from textop.errors import UsageError
 from textop.generator.diffusion import sample
 from textop.generator.model import MotionGenerator
 from textop.geometry import quat_to_euler, rotate_z
@@ -261,7 +262,7 @@ def rest_history(dataset, text: str = "stand", history: int = 2, context: int = 
 
 
 # -------------------------------------------------------------------- text schedules
-class TextScheduleError(ValueError):
+class TextScheduleError(UsageError, ValueError):
     pass
 
 

@@ -28,6 +28,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from textop.errors import TextopError
 from textop.generator.config import GeneratorConfig
 from textop.generator.diffusion import q_sample
 from textop.generator.losses import GeometricLoss, huber, kl_loss
@@ -40,7 +41,7 @@ log = logging.getLogger(__name__)
 CHECKPOINT_FORMAT = 1
 
 
-class TrainError(RuntimeError):
+class TrainError(TextopError, RuntimeError):
     pass
 
 

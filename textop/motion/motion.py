@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from textop.errors import TextopError
 from textop.geometry import quat_continuous
 from textop.robot.g1 import NUM_DOF
 
@@ -19,7 +20,7 @@ QUAT_NORM_TOLERANCE = 1e-3
 Label = tuple[int, int, str]  # (start_frame, end_frame exclusive, text)
 
 
-class MotionError(ValueError):
+class MotionError(TextopError, ValueError):
     """Bad motion data; the message names the problem (and the file, where there is one)."""
 
 

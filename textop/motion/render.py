@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
+from textop.errors import TextopError
+
 log = logging.getLogger(__name__)
 
 GL_HINT = (
@@ -17,7 +19,7 @@ GL_HINT = (
 )
 
 
-class RenderError(RuntimeError):
+class RenderError(TextopError, RuntimeError):
     pass
 
 

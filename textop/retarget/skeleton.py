@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from textop.errors import TextopError
+
 # Rotation taking a y-up world (BVH, ASF/AMC, SMPL model frame) to our z-up world: y -> z, z -> -y.
 Y_UP_TO_Z_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
 
@@ -20,7 +22,7 @@ UNIT_SCALES = {"m": 1.0, "cm": 0.01, "mm": 0.001, "inch": 0.0254}
 TYPICAL_BODY_EXTENT_M = 1.6
 
 
-class SkeletonError(ValueError):
+class SkeletonError(TextopError, ValueError):
     """Unreadable or unsupported mocap input; the message names the file and the problem."""
 
 

@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from textop.errors import TextopError
+
 JOINT_NAMES: tuple[str, ...] = (
     "left_hip_pitch_joint", "left_hip_roll_joint", "left_hip_yaw_joint",
     "left_knee_joint", "left_ankle_pitch_joint", "left_ankle_roll_joint",
@@ -135,7 +137,7 @@ ACTION_SCALE = 0.25 * EFFORT_LIMIT / STIFFNESS
 SOFT_LIMIT_FACTOR = 0.9
 
 
-class AssetNotFoundError(RuntimeError):
+class AssetNotFoundError(TextopError, RuntimeError):
     pass
 
 

@@ -7,10 +7,12 @@ import time
 import unicodedata
 from dataclasses import dataclass, field
 
+from textop.errors import TextopError
+
 MAX_TEXT_CHARS = 200
 
 
-class CommandError(ValueError):
+class CommandError(TextopError, ValueError):
     """A command we refuse; the message says why. The run continues with the previous text."""
 
 

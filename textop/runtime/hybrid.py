@@ -34,7 +34,7 @@ log = logging.getLogger(__name__)
 LEG_WAIST = ~ARM_JOINTS  # joints the prior drives
 
 
-@dataclass(frozen=True)
+@dataclass
 class HybridConfig:
     prior: str = "ppo"  # ppo | fastsac (textop.runtime.loco.PRIORS); ppo: more robust to pushes, see the card
     window: int = 5  # reference frames observed (the velocity is taken over them)
@@ -55,7 +55,6 @@ class HybridConfig:
     arm_observation: str = "prior_target"
     speed_gain: float = 1.3  # feed-forward scale of the reference velocity: the prior walks ~0.8x what it is told
     dt: float = 0.02
-    saturation_speed: float = 0.55  # m/s the prior reaches at its top command (measured; logged when exceeded)
 
     @classmethod
     def from_dict(cls, d: dict) -> HybridConfig:
@@ -175,6 +174,7 @@ class HybridController:
         self.memory = None
         self.command = np.zeros(3)
         self._lag_logged: set[int] = set()
+        self._lag_seq, self._lag_ticks = None, 0
 
     def reset(self, state: RobotState, ref: ReferenceWindow) -> None:
         root = state.root_pos if state.root_pos is not None else ref.root_pos[0]
@@ -197,14 +197,18 @@ class HybridController:
         return JointCommand(q=targets[0], kp=self.kp.copy(), kd=self.kd.copy())
 
     def _note_lag(self, ref: ReferenceWindow) -> None:
-        """Once per command: say so when the reference moves faster than the prior can walk."""
-        speed = float(np.hypot(*split_memory(self.memory)["velocity"][0, :2]))
+        """Once per command: say so when its reference moves faster than the prior can walk for 0.5 s."""
         seq = ref.seqs[0] if ref.seqs else -1
-        if speed > self.config.saturation_speed * 1.1 and seq not in self._lag_logged:
+        span = (len(ref.root_pos) - 1) * self.config.dt
+        speed = float(np.hypot(*(ref.root_pos[-1, :2] - ref.root_pos[0, :2]))) / span
+        if seq != self._lag_seq:
+            self._lag_seq, self._lag_ticks = seq, 0
+        self._lag_ticks = self._lag_ticks + 1 if speed > loco.TOP_SPEED[self.config.prior] * 1.1 else 0
+        if self._lag_ticks == int(0.5 / self.config.dt) and seq not in self._lag_logged:
             self._lag_logged.add(seq)
             text = ref.texts[0] if ref.texts else ""
             log.warning("command %r: the reference moves at %.2f m/s; the locomotion prior walks at most ~%.2f m/s, "
-                        "so the robot lags behind it", text, speed, self.config.saturation_speed)  # fmt: skip
+                        "so the robot lags behind it", text, speed, loco.TOP_SPEED[self.config.prior])  # fmt: skip
 
 
 class ExportedHybridController:

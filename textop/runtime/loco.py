@@ -26,6 +26,9 @@ from textop.robot import DEFAULT_DOF_POS, JOINT_NAMES, AssetNotFoundError
 PACKAGE = "holosoma-inference==0.1.3"
 LICENSE = "Apache-2.0 (holosoma-inference 0.1.3, Amazon FAR; https://pypi.org/project/holosoma-inference/)"
 PRIORS = {"ppo": "ppo_g1_29dof.onnx", "fastsac": "fastsac_g1_29dof.onnx"}
+# m/s each reaches at its top command (1.0) in our MuJoCo G1 (reference-facts §9; the hybrid logs a reference
+# that is faster than this).
+TOP_SPEED = {"ppo": 0.55, "fastsac": 0.73}
 
 # (name, width, scale): the order the network was trained with, i.e. sorted by name.
 LOCO_OBS_TERMS: tuple[tuple[str, int, float], ...] = (

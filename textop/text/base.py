@@ -8,8 +8,10 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from textop.errors import TextopError
 
-class TextEncoderError(RuntimeError):
+
+class TextEncoderError(TextopError, RuntimeError):
     """An encoder that cannot be loaded (missing package or weights); the message says how to fix it."""
 
 

@@ -17,6 +17,7 @@ import zlib
 
 import numpy as np
 
+from textop.errors import TextopError
 from textop.robot import JOINT_NAMES
 
 NUM_MOTOR_SLOTS = 35  # unitree_hg messages carry 35 motor slots; the 29-DoF G1 uses the first 29
@@ -222,7 +223,7 @@ def lowstate_from_cdr(buf: bytes) -> np.ndarray:
     return a
 
 
-class CdrFormatError(ValueError):
+class CdrFormatError(TextopError, ValueError):
     pass
 
 
