@@ -170,6 +170,10 @@ def test_the_single_file_export_matches_the_python_controller(tmp_path):
     path = export_hybrid(tmp_path / "hybrid.onnx")
     meta = {p.key: p.value for p in onnx.load(str(path)).metadata_props}
     assert "Apache-2.0" in meta["embedded_prior_license"] and meta["joint_names"].startswith("left_hip_pitch")
+    from textop.runtime.controller import make_controller, resolve_controller
+
+    assert resolve_controller("auto", policy=path) == "hybrid"  # `--policy hybrid.onnx` runs the export
+    assert isinstance(make_controller("hybrid", policy=path), ExportedHybridController)
     sim = MujocoBackend(MujocoConfig(realtime=False), model=build_model(SimConfig()))
     sim.start()
     py, ex = HybridController(), ExportedHybridController(path)

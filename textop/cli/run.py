@@ -12,6 +12,7 @@ log = logging.getLogger("textop.run")
 def _common(p) -> None:
     p.add_argument("--model", default=None, help="generator checkpoint (default: the bundled model)")
     p.add_argument("--policy", default=None, help="tracker ONNX (default: the bundled policy)")
+    p.add_argument("--loco-prior", default="ppo", choices=["ppo", "fastsac"], help="the hybrid's walking policy")
     p.add_argument("--controller", default="auto", choices=["auto", "tracker", "hybrid"],
                    help="who turns the reference into joint targets: the tracker, the loco-prior hybrid, or auto (the "
                         "best-ranked installed one; default)")  # fmt: skip
@@ -77,8 +78,8 @@ def _options(args, **extra):
     from textop.runtime.app import RunOptions
 
     return RunOptions(
-        model=args.model, policy=args.policy, controller=args.controller, generator=args.generator, token=args.token,
-        seed=args.seed,
+        model=args.model, policy=args.policy, controller=args.controller, loco_prior=args.loco_prior,
+        generator=args.generator, token=args.token, seed=args.seed,
         cfg_scale=args.cfg, backend=args.gen_backend, robot=args.robot, physics=args.physics, net=args.net,
         record=args.record,
         api_port=args.api_port, host=args.host, respawn_s=args.respawn_s or 0.0, **extra,

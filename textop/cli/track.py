@@ -133,14 +133,24 @@ def cmd_bundle(args) -> int:
 def cmd_eval(args) -> int:
     from textop.motion.motion import atomic_write
     from textop.runtime.controller import resolve_controller
+    from textop.runtime.hybrid import HybridConfig
     from textop.tracker.evaluate import evaluate
 
     names = [n.strip() for n in args.controller.split(",") if n.strip()]
-    reports = {}
     names = list(dict.fromkeys(resolve_controller(n, None) if n == "auto" else n for n in names))
+    streams = []
+    if args.streams:
+        from textop.generator.model import MotionGenerator, bundled_model_path
+        from textop.generator.stream import random_text_streams
+
+        log.info("generating %d text streams of %g s with the bundled generator", args.streams, args.stream_seconds)
+        streams = random_text_streams(MotionGenerator.load(bundled_model_path()), args.streams, args.stream_seconds,
+                                      seed=args.seed)  # fmt: skip
+    reports = {}
     for name in names:
         reports[name] = evaluate(args.policy, args.motions, dr=args.dr == "on", window_s=args.window,
-                                 video=args.video, seed=args.seed, stand_s=args.stand, controller=name)  # fmt: skip
+                                 video=args.video, seed=args.seed, stand_s=args.stand, controller=name, clips=streams,
+                                 hybrid=HybridConfig(prior=args.loco_prior))  # fmt: skip
     report = reports[names[0]] if len(names) == 1 else {"controllers": reports}
     atomic_write(args.out, lambda tmp: Path(tmp).write_text(json.dumps(report, indent=1)))
     for name, rep in reports.items():

@@ -305,3 +305,22 @@ def generate_schedule(gen: StreamingGenerator, schedule, initial: Motion | None 
     motion = Motion(fps=50.0, root_pos=cat("root_pos"), root_quat=cat("root_quat"), dof_pos=cat("dof_pos"),
                     contacts=cat("contacts"), labels=labels, source="textop generate")  # fmt: skip
     return motion, float(np.mean(times[1:] if len(times) > 1 else times))
+
+
+def random_text_streams(model, count: int, seconds: float, seed: int = 0, texts=None) -> list[tuple[str, Motion]]:
+    """``count`` generated motions of ``seconds`` each, commands drawn uniformly from ``texts`` (default: every
+    text the model was trained on), 2-5 s each: what a tracking benchmark on generated motion runs."""
+    texts = list(texts or model.meta.get("texts") or [])
+    if not texts:
+        raise ValueError("the model lists no training texts; pass texts")
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(count):
+        schedule, total = [], 0.0
+        while total < seconds - 1e-9:
+            d = min(float(rng.uniform(2.0, 5.0)), seconds - total)
+            schedule.append((texts[int(rng.integers(len(texts)))], max(d, 0.32)))
+            total += d
+        gen = StreamingGenerator(model, seed=seed * 1000 + k)
+        out.append((f"stream{k}", generate_schedule(gen, schedule)[0]))
+    return out

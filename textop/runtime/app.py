@@ -31,6 +31,7 @@ class RunOptions:
     token: str | None = None
     policy: str | None = None  # tracker ONNX; default: the bundled one
     controller: str = "auto"  # auto | tracker | hybrid (textop.runtime.controller)
+    loco_prior: str = "ppo"  # the hybrid's walking policy: ppo | fastsac
     robot: str = "sim"  # sim | g1
     physics: str = "auto"  # on | off (kinematic preview) | auto: on when a tracker policy is available
     net: str | None = None  # network interface of the G1
@@ -133,7 +134,7 @@ class Session:
             self.controller_name = resolve_controller(opts.controller, opts.policy)
             log.info("controller: %s%s", self.controller_name, " (auto: best-ranked installed)" if
                      opts.controller == "auto" else "")  # fmt: skip
-            self.controller = make_controller(self.controller_name, opts.policy)
+            self.controller = make_controller(self.controller_name, opts.policy, loco_prior=opts.loco_prior)
         else:
             self.controller_name = "kinematic"
             from textop.runtime.kinematic import ReferenceFollower

@@ -71,6 +71,16 @@ def available_controllers(policy: str | Path | None = None) -> list[str]:
     return out
 
 
+def _is_hybrid_export(path) -> bool:
+    import onnxruntime as ort
+
+    try:
+        meta = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"]).get_modelmeta()
+    except Exception:  # not an ONNX file: the tracker's loader says what is wrong with it
+        return False
+    return meta.custom_metadata_map.get("format") == "textop-hybrid-1"
+
+
 def ranking() -> dict:
     """{controller: score} from the bundled benchmark ranking (empty when there is none)."""
     if not RANKING.is_file():
@@ -88,8 +98,8 @@ def resolve_controller(name: str, policy: str | Path | None = None) -> str:
         if not have:
             raise FileNotFoundError("no controller is installed: neither a tracker policy nor the locomotion prior "
                                     "(run scripts/setup)")  # fmt: skip
-        if policy:  # a tracker policy named on the command line is what the user wants run
-            return "tracker"
+        if policy:  # a file named on the command line is what the user wants run
+            return "hybrid" if _is_hybrid_export(policy) else "tracker"
         scores = ranking()
         return max(have, key=lambda c: (scores.get(c, -np.inf), c == "tracker"))
     if name not in have:
@@ -101,14 +111,17 @@ def resolve_controller(name: str, policy: str | Path | None = None) -> str:
     return name
 
 
-def make_controller(name: str, policy: str | Path | None = None, threads: int = 1):
-    """A Controller instance: ``tracker`` (``policy`` = its ONNX, default bundled) or ``hybrid``."""
+def make_controller(name: str, policy: str | Path | None = None, threads: int = 1, loco_prior: str = "ppo"):
+    """A Controller instance: ``tracker`` (``policy`` = its ONNX, default bundled) or ``hybrid`` (``loco_prior``:
+    its walking policy; ``policy`` may name a ``textop track export --controller hybrid`` file)."""
     if name == "tracker":
         return TrackerController(policy, threads=threads)
     if name == "hybrid":
-        from textop.runtime.hybrid import HybridController
+        from textop.runtime.hybrid import ExportedHybridController, HybridConfig, HybridController
 
-        return HybridController(threads=threads)
+        if policy:
+            return ExportedHybridController(policy, threads=threads)
+        return HybridController(HybridConfig(prior=loco_prior), threads=threads)
     raise ValueError(f"unknown controller {name!r}; choose from {CONTROLLERS}")
 
 

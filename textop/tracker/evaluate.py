@@ -83,10 +83,11 @@ class HybridDriver:
         return env.step_targets(targets)
 
 
-def make_driver(controller: str = "tracker", policy: str | os.PathLike | None = None):
-    """The env driver of a controller: ``tracker`` (``policy`` ONNX, default bundled) or ``hybrid``."""
+def make_driver(controller: str = "tracker", policy: str | os.PathLike | None = None, hybrid=None):
+    """The env driver of a controller: ``tracker`` (``policy`` ONNX, default bundled) or ``hybrid`` (``hybrid``:
+    its HybridConfig, default the runtime's)."""
     if controller == "hybrid":
-        return HybridDriver()
+        return HybridDriver(hybrid)
     if controller != "tracker":
         raise ValueError(f"unknown controller {controller!r}; choose tracker or hybrid")
     path = bundled_policy() if policy in (None, "default") else Path(policy)
@@ -181,14 +182,17 @@ def executed_motion(qpos: np.ndarray, fps: float = 50.0) -> Motion:
 
 def evaluate(policy: str | os.PathLike | None = None, motions=None, dr: bool = False, window_s: float | None = None,
              video: str | None = None, seed: int = 0, stand_s: float | None = None,
-             controller: str = "tracker") -> dict:  # fmt: skip
+             controller: str = "tracker", clips: list[tuple[str, Motion]] | None = None,
+             hybrid=None) -> dict:  # fmt: skip
     """Report dict: per clip and overall Succ, g-MPJPE, MPJPE, E_acc, E_vel (mm), falls, for one controller
-    (``tracker``: the ONNX ``policy``, None = bundled; ``hybrid``)."""
-    driver = make_driver(controller, policy)
-    clips: list[tuple[str, Motion]] = []
+    (``tracker``: the ONNX ``policy``, None = bundled; ``hybrid``, with ``hybrid`` its HybridConfig). ``clips``:
+    motions in memory (e.g. generated streams), evaluated whole after the files' windows."""
+    driver = make_driver(controller, policy, hybrid)
+    extra = list(clips or [])
+    clips = []
     if motions:
         clips += [(name, m) for name, m, _ in read_motion_paths(motions)]
-    clips = windows(clips, window_s) if window_s else clips
+    clips = (windows(clips, window_s) if window_s else clips) + extra
     if stand_s:  # never windowed: standing the whole time under pushes is the check
         clips.append((f"stand_{stand_s:g}s", standing_motion(stand_s)))
     if not clips:
