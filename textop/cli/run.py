@@ -71,6 +71,8 @@ def register(sub) -> None:
     rep.add_argument("run_dir")
     rep.add_argument("--video", default=None, help="write out.mp4 / out.gif")
     rep.add_argument("--fps", type=float, default=25.0)
+    rep.add_argument("--sheet", default=None, help="write a contact sheet (PNG): frames with the ghost, time, command")
+    rep.add_argument("--frames", type=int, default=12, help="frames on the contact sheet")
     rep.set_defaults(func=cmd_replay)
 
 
@@ -156,4 +158,8 @@ def cmd_replay(args) -> int:
     if args.video:
         out = replay_video(args.run_dir, args.video, fps=args.fps)
         log.info("wrote %s", out)
+    if args.sheet:
+        from textop.runtime.replay import replay_sheet
+
+        log.info("wrote %s", replay_sheet(args.run_dir, args.sheet, frames=args.frames))
     return 0

@@ -130,6 +130,35 @@ def render_motion(motion, out, width: int = 640, height: int = 480, fps: float =
         renderer.close()
 
 
+def render_sheet(motion, out, frames: int = 12, cols: int = 4, width: int = 400, height: int = 300, ghost=None,
+                 captions=None) -> Path:  # fmt: skip
+    """A contact sheet (PNG): ``frames`` evenly spaced frames of ``motion`` (and its ghost) tiled ``cols`` wide,
+    each stamped with its time and ``captions[i]`` (one text per motion frame, e.g. the command)."""
+    from PIL import Image, ImageDraw
+
+    from textop.motion.motion import atomic_write
+
+    out = Path(out)
+    if out.suffix.lower() != ".png":
+        raise RenderError(f"a contact sheet is a .png, got {out}")
+    idx = np.linspace(0, motion.num_frames - 1, max(1, frames)).round().astype(int)
+    qpos = np.concatenate([motion.root_pos, motion.root_quat, motion.dof_pos], axis=1)
+    gq = None if ghost is None else np.concatenate([ghost.root_pos, ghost.root_quat, ghost.dof_pos], axis=1)
+    renderer = MotionRenderer(width, height, ghost=ghost is not None)
+    rows = (len(idx) + cols - 1) // cols
+    sheet = Image.new("RGB", (cols * width, rows * height), "white")
+    try:
+        for k, i in enumerate(idx):
+            renderer._lookat = None  # frames far apart: centre each on the robot
+            im = Image.fromarray(renderer.frame(qpos[i], None if gq is None else gq[min(i, len(gq) - 1)]))
+            text = f"t = {i / motion.fps:.1f} s" + (f"  {captions[i]}" if captions is not None else "")
+            ImageDraw.Draw(im).text((8, 8), text, fill=(255, 255, 0))
+            sheet.paste(im, ((k % cols) * width, (k // cols) * height))
+    finally:
+        renderer.close()
+    return atomic_write(out, lambda tmp: sheet.save(tmp, format="PNG"))
+
+
 def default_gl() -> None:
     """Pick EGL for headless machines unless the user chose a backend."""
     if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):

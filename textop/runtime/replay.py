@@ -83,3 +83,16 @@ def replay_video(run_dir, out, width: int = 640, height: int = 480, fps: float =
 
     robot, ref = recorded_motions(run_dir)
     return render_motion(robot, out, width, height, fps=fps, ghost=ref)
+
+
+def replay_sheet(run_dir, out, frames: int = 12, cols: int = 4) -> Path:
+    """Contact sheet of a recorded run: the robot with its reference as a ghost, each frame stamped with time
+    and command."""
+    from textop.motion.render import render_sheet
+    from textop.runtime.recorder import load_recording
+
+    robot, ref = recorded_motions(run_dir)
+    data, events, _ = load_recording(run_dir)
+    texts = {e["seq"]: e["text"] for e in events if e["kind"] == "command"}
+    captions = [texts.get(int(q), "") for q in data["seq"]]
+    return render_sheet(robot, out, frames=frames, cols=cols, ghost=ref, captions=captions)
