@@ -6,6 +6,7 @@ feature decoding and Motion validation). Medians over --reps primitives after wa
 also state the output error vs fp32 on the same inputs (normalised features and joint angles).
 Weights: the bundled/--model file for `cpu` when present, else random (speed does not depend on them).
 Usage: .venv/bin/python bench/generator.py [--reps 50] [--presets cpu paper] [--model PATH]
+       .venv/bin/python bench/generator.py --behaviour [--model PATH] [--seeds 20]   # behaviour pass counts
 """
 
 from __future__ import annotations
@@ -58,14 +59,23 @@ def behaviour(model_path, data=None, seeds: int = 3) -> None:
     model = MotionGenerator.load(model_path or bundled_model_path())
     run = lambda spec, seed: generate_schedule(StreamingGenerator(model, seed=seed), parse_schedule(spec))[0]  # noqa: E731
     travel = lambda m: float(np.linalg.norm(m.root_pos[-1, :2] - m.root_pos[0, :2]))  # noqa: E731
-    for text in ("walk", "stand", "run"):
-        d = [travel(run(f"{text}:3", s)) for s in range(seeds)]
-        print(f"3 s of {text!r}: root moves {', '.join(f'{x:.2f}' for x in d)} m (seeds 0..{seeds - 1})")
-    for s in range(seeds):
-        m = run("stand:1, wave left hand:3", s)
-        z = wrist_heights(m.root_pos, m.root_quat, m.dof_pos)[50:]
-        print(f"'wave left hand' seed {s}: wrist height above pelvis, mean L {z[:, 0].mean():.3f} m, "
-              f"R {z[:, 1].mean():.3f} m")  # fmt: skip
+    wrists = lambda m: wrist_heights(m.root_pos, m.root_quat, m.dof_pos)  # noqa: E731
+    n = seeds
+    walk = np.array([travel(run("walk:3", s)) for s in range(n)])
+    run_ = np.array([travel(run("run:3", s)) for s in range(n)])
+    stand = [run("stand:3", s) for s in range(n)]
+    stand_travel = np.array([travel(m) for m in stand])
+    stand_hand = np.array([wrists(m).max() for m in stand])
+    lr = np.array([np.subtract(*wrists(run("stand:1, wave left hand:3", s))[50:].mean(0)) for s in range(n)])
+    rl = np.array([np.subtract(*wrists(run("stand:1, wave right hand:3", s))[50:].mean(0)) for s in range(n)])
+    print(f"{model_path or 'bundled model'}: {n} seeds (0..{n - 1})")
+    print(f"walk 3 s >= 1 m: {np.sum(walk >= 1)}/{n} (min {walk.min():.2f}, median {np.median(walk):.2f} m)")
+    print(f"run 3 s: median {np.median(run_):.2f} m (min {run_.min():.2f})")
+    print(f"stand 3 s < 0.3 m: {np.sum(stand_travel < 0.3)}/{n} (max {stand_travel.max():.2f} m); "
+          f"highest wrist above pelvis: median {np.median(stand_hand):.2f}, max {stand_hand.max():.2f} m")  # fmt: skip
+    print(f"wave left L > R + 0.05: {np.sum(lr > 0.05)}/{n} (L - R min {lr.min():+.2f}, median {np.median(lr):+.2f} m)")
+    print(f"wave right R > L + 0.05: {np.sum(rl < -0.05)}/{n} (R - L min {-rl.max():+.2f}, "
+          f"median {-np.median(rl):+.2f} m)")  # fmt: skip
     from textop.data.primitives import load_motion_folder
 
     m = run("walk:1.5, stand:1.5, run:1.5, walk:1.5, dance:1.5", 1)
@@ -87,9 +97,10 @@ def main() -> None:
     ap.add_argument("--threads", nargs="+", type=int, default=[1, 2])
     ap.add_argument("--behaviour", action="store_true", help="acceptance checks of a trained model instead")
     ap.add_argument("--data", default=None, help="the model's training motions (default: data/corpus/clips)")
+    ap.add_argument("--seeds", type=int, default=3, help="--behaviour: seeds 0..N-1 per check (pass counts)")
     args = ap.parse_args()
     if args.behaviour:
-        behaviour(args.model, args.data)
+        behaviour(args.model, args.data, seeds=args.seeds)
         return
 
     import onnxruntime as ort

@@ -84,8 +84,9 @@ def main() -> None:
                 errs.append(r["path_err"])
                 walks += r["walk"]
                 waves = "  ".join(f"{t}: L {z[0]:+.2f} R {z[1]:+.2f}" for t, z in r["wave"])
-                print(f"  {prior:8s} kick {kick:.1f}  seed {seed}: fell {r['fell_at'] or 'no'}  path {r['path_err']:.3f} m"
-                      f"  walked {' '.join(f'{w:.2f}' for w in r['walk'])}  {waves}", flush=True)  # fmt: skip
+                walked = " ".join(f"{w:.2f}" for w in r["walk"])
+                print(f"  {prior:8s} kick {kick:.1f}  seed {seed}: fell {r['fell_at'] or 'no'}  "
+                      f"path {r['path_err']:.3f} m  walked {walked}  {waves}", flush=True)  # fmt: skip
             w = f"walked/ref min {min(walks):.2f}" if walks else ""
             print(f"{prior:8s} kick {kick:.1f} m/s: falls {falls}/{len(seeds(args.seeds))}, path error "
                   f"{min(errs):.3f}-{max(errs):.3f} m, {w}", flush=True)  # fmt: skip

@@ -177,6 +177,11 @@ def test_ema_weights_are_saved_and_survive_a_resume(tiny_config, labelled_clips,
     assert any(not torch.equal(v, raw[k]) for k, v in saved.items())  # the average, not the last step
     resumed = denoiser(tmp_path / "b" / "model.pt")
     assert all(torch.equal(v, resumed[k]) for k, v in saved.items())
+    from textop.generator.train import model_from_checkpoint  # `textop gen bundle --checkpoint`
+
+    restored = model_from_checkpoint(tmp_path / "a" / "checkpoints" / "last.pt")
+    assert all(torch.equal(v, restored.state_dict()[k]) for k, v in saved.items())  # the EMA, as model.pt
+    assert restored.meta["stage"] == "done" and restored.meta["texts"]
 
 
 def test_paraphrases_are_embedded_and_swapped_in(tiny_config, labelled_clips, tmp_path):

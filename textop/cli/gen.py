@@ -35,10 +35,26 @@ def register(sub) -> None:
 
     bd = gsub.add_parser("bundle", help="copy a finished run's model.pt + model card into textop/assets/generator")
     bd.add_argument("run", help="run folder with model.pt, metrics.jsonl, config.json")
+    bd.add_argument("--checkpoint", default=None,
+                    help="bundle this training checkpoint (e.g. RUN/checkpoints/last.pt; its EMA weights if it has "
+                         "them) instead of the run's model.pt")  # fmt: skip
     bd.add_argument("--out", default=None, help="destination folder (default: the package's assets)")
     bd.add_argument("--data-note", default=None, help="markdown paragraph on data sources and licenses")
     bd.add_argument("--data", default=None, help="training data: (re)computes the rest pose the stream starts from")
     bd.set_defaults(func=cmd_bundle)
+
+    st = gsub.add_parser("streams", help="generated text streams as motion files (tracker training/eval data)")
+    st.add_argument("--out", required=True, help="folder for gen_NNN.npz")
+    st.add_argument("--count", type=int, default=80, help="streams to generate")
+    st.add_argument("--texts", default="gestures+moves",
+                    help="gestures | gestures+moves (every other stream also walks and turns) | all (the model's "
+                         "training texts) | a ';'-separated list")  # fmt: skip
+    st.add_argument("--commands", type=int, default=5, help="commands per stream, 2-5 s each")
+    st.add_argument("--seed", type=int, default=4, help="draws the schedules")
+    st.add_argument("--seed-base", type=int, default=1000, help="stream i is generated with seed seed-base + i")
+    st.add_argument("--min-pelvis", type=float, default=0.6, help="drop streams whose pelvis goes lower (falls)")
+    st.add_argument("--model", default=None, help="generator model.pt (default: bundled)")
+    st.set_defaults(func=cmd_streams)
 
     ex = gsub.add_parser("export", help="export a model's sampler to ONNX")
     ex.add_argument("--model", default=None, help="model.pt (default: bundled)")
@@ -116,7 +132,13 @@ def cmd_bundle(args) -> int:
 
     run = Path(args.run)
     out = Path(args.out) if args.out else bundled_model_path().parent
-    model = MotionGenerator.load(run / "model.pt")
+    if args.checkpoint:
+        from textop.generator.train import model_from_checkpoint
+
+        model = model_from_checkpoint(args.checkpoint)
+        log.info("%s: stage %s step %s", args.checkpoint, model.meta.get("stage"), model.meta.get("stage_step"))
+    else:
+        model = MotionGenerator.load(run / "model.pt")
     if model.meta.get("stage") != "done":
         log.warning("bundling a model whose training is not finished (stage %s)", model.meta.get("stage"))
     out.mkdir(parents=True, exist_ok=True)
@@ -126,10 +148,51 @@ def cmd_bundle(args) -> int:
 
         train_ds = build_datasets(args.data, model.config.data)[0]
         model.save(out / "model.pt", meta={"rest_history": rest_history(train_ds)})
+    elif args.checkpoint:
+        model.save(out / "model.pt")
     else:
         shutil.copyfile(run / "model.pt", out / "model.pt")
     card = write_card(run, out, args.data_note or CORPUS_NOTE)
     log.info("bundled %s (%.1f MB) with %s", out / "model.pt", (out / "model.pt").stat().st_size / 1e6, card)
+    return 0
+
+
+def cmd_streams(args) -> int:
+    from pathlib import Path
+
+    import numpy as np
+    import torch
+    from tqdm import tqdm
+
+    from textop.errors import UsageError
+    from textop.generator.stream import TEXT_SETS, StreamingGenerator, generate_schedule, random_schedules
+    from textop.motion.motion import save_motion
+
+    model = _load_model(args.model)
+    if model is None:
+        return 1
+    every_other = None
+    if args.texts == "gestures":
+        texts = TEXT_SETS["gestures"]
+    elif args.texts == "gestures+moves":
+        texts, every_other = TEXT_SETS["gestures"], TEXT_SETS["moves"]
+    elif args.texts == "all":
+        texts = model.meta.get("texts") or []
+    else:
+        texts = [t.strip() for t in args.texts.split(";") if t.strip()]
+    if not texts or args.count < 1 or args.commands < 1:
+        raise UsageError("--texts must name at least one text, --count and --commands must be >= 1")
+    torch.set_num_threads(1)
+    schedules = random_schedules(args.count, texts, np.random.default_rng(args.seed), commands=args.commands,
+                                 every_other=every_other)  # fmt: skip
+    kept = 0
+    for i, sched in enumerate(tqdm(schedules, desc="streams", unit="stream")):
+        m, _ = generate_schedule(StreamingGenerator(model, seed=args.seed_base + i), sched)
+        if m.root_pos[:, 2].min() < args.min_pelvis:
+            continue
+        save_motion(m, Path(args.out) / f"gen_{i:03d}.npz")
+        kept += 1
+    log.info("kept %d of %d streams (pelvis >= %.2f m) in %s", kept, args.count, args.min_pelvis, args.out)
     return 0
 
 

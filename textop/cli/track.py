@@ -61,6 +61,14 @@ def register(sub) -> None:
     bd.add_argument("--eval", nargs="*", default=[], help="report.json files from `textop track eval` for the card")
     bd.add_argument("--data-note", default="", help="what the motions are, their source and license")
     bd.set_defaults(func=cmd_bundle)
+    pr = tsub.add_parser("probe", help="a policy (or checkpoint) through the whole runtime on a text script, per seed")
+    pr.add_argument("policy", help="policy.onnx, a tracker checkpoint .pt (exported first), or 'hybrid'")
+    pr.add_argument("--script", default="stand:6, wave right hand:8, raise up left hand:8, wave both hands:8")
+    pr.add_argument("--seeds", default="0,1,2", help="comma list")
+    pr.add_argument("--model", default=None, help="generator model.pt (default: bundled)")
+    pr.add_argument("--out", default="runs/probe", help="folder for the recordings")
+    pr.set_defaults(func=cmd_probe)
+
     ev = tsub.add_parser("eval", help="run controllers in MuJoCo on motions; the paper's tracking metrics")
     ev.add_argument("--controller", default="tracker",
                     help="tracker, hybrid, auto, or a comma list (a row each, same clips)")  # fmt: skip
@@ -167,6 +175,37 @@ def cmd_eval(args) -> int:
         from textop.runtime.controller import write_ranking
 
         log.info("ranking -> %s", write_ranking(reports, args))
+    return 0
+
+
+def cmd_probe(args) -> int:
+    """Falls and the per-command table (wrist heights, travel, arm error) of `textop run` per seed."""
+    from textop.runtime.app import RunOptions, Session
+    from textop.runtime.replay import command_table
+
+    out = Path(args.out)
+    policy, controller = args.policy, "tracker"
+    if policy == "hybrid":
+        policy, controller = None, "hybrid"
+    elif policy.endswith(".pt"):
+        from textop.tracker.export import export_onnx
+
+        policy = str(export_onnx(policy, out / (Path(policy).stem + ".onnx")))
+    falls = 0
+    for seed in [int(s) for s in args.seeds.split(",")]:
+        rec = out / f"{Path(args.policy).stem}_{seed}"
+        opts = RunOptions(script=args.script, realtime=False, headless=True, physics="on", seed=seed,
+                          policy=policy, controller=controller, model=args.model, record=str(rec))  # fmt: skip
+        summary = Session(opts).run()
+        trips = [t for t in summary["safety_trips"] if t["reason"] == "fall"]
+        falls += bool(trips)
+        log.info("seed %d: %s, min pelvis %.2f m", seed, f"fall at {trips[0]['time']:.1f} s" if trips else "no fall",
+                 summary["min_pelvis_height_m"])  # fmt: skip
+        for r in command_table(rec):
+            log.info("  %5.1f s %-24s wrists %s -> %s  travel %.2f -> %.2f m  arm error %.3f rad", r["start_s"],
+                     r["text"][:24], r["ref_wrist_z"], r["robot_wrist_z"], r["ref_travel_m"], r["robot_travel_m"],
+                     r["arm_error_rad"])  # fmt: skip
+    log.info("%s: %d fall(s) in %d run(s); recordings in %s", args.policy, falls, len(args.seeds.split(",")), out)
     return 0
 
 

@@ -41,7 +41,7 @@ class PrimitiveConfig:
     # (kept) text names only the left side - their mirror copies, which name the right side, teach it - and
     # the sampler mirrors the history, the text and the output for such texts. MiniLM puts 'wave left hand'
     # and 'wave right hand' at cosine 0.96, too close for a small model; the robot's mirror symmetry makes
-    # the two exact mirror images instead. The windows stay: dropping them (session 5) also dropped the
+    # the two exact mirror images instead. The windows stay: dropping them (as first done) also dropped the
     # sideless primitives next to left-side ones, so 'stand' learnt the lead-in of right waves only.
     canonical_side: bool = False
 

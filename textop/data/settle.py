@@ -2,7 +2,7 @@
 
 The runtime starts the robot, and the generator its stream, in the G1 default pose (knees bent, arms
 out), a pose no one in the corpus stands in; without such clips the model's 'stand' from there is
-arbitrary (session 5: it raised the right hand within 3 s). Each clip holds the default pose, eases into
+arbitrary (an earlier model raised the right hand within 3 s). Each clip holds the default pose, eases into
 the stillest standing moment of one corpus clip (cosine blend of joints, root height, roll and pitch; the
 yaw and xy are that moment's) and continues with the real frames that follow."""
 

@@ -90,7 +90,7 @@ class TrainConfig:
     text_balance: float = 0.0
     # Exponential moving average of the denoiser's weights over the LDM stage (0 = off; the paper names
     # none): model.pt and validation use the average. A small model at guidance 5 changes behaviour from
-    # one checkpoint to the next (session 6: 'stand' drifted a hand up at 38k steps, not at 35k).
+    # one checkpoint to the next (the bundled lineage: 'stand' drifted a hand up at 38k steps, not at 35k).
     ema_decay: float = 0.0
     # Probability that a primitive's label is swapped for one of its paraphrases (textop.text.paraphrase)
     # in the LDM stage, so "walk forward" means `walk`; 0 = off (the paper trains on its labels as they are).

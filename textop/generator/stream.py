@@ -116,7 +116,7 @@ class StreamingGenerator(PrimitiveSampler):
     def reset(self, initial: Motion | None = None, seed: int | None = None) -> None:
         """Start from the last frames of ``initial`` (>= history + 1 frames) or, without one, from the G1
         default pose, where the runtime starts the robot; with ``start="rest"`` from the model's rest pose
-        instead (a real standing moment of its training data, if it has one). Measured on the session-5
+        instead (a real standing moment of its training data, if it has one). Measured on an earlier
         candidate: its rest pose, a still moment of a LAFAN1 take, sets a slow style (3 s of "walk" 0.7 m
         against 1.5 m from the default pose)."""
         self.frame = 0
@@ -307,20 +307,37 @@ def generate_schedule(gen: StreamingGenerator, schedule, initial: Motion | None 
     return motion, float(np.mean(times[1:] if len(times) > 1 else times))
 
 
+# Named text sets for generated training/evaluation streams (`textop gen streams --texts`).
+TEXT_SETS: dict[str, tuple[str, ...]] = {
+    "gestures": ("stand", "wave right hand", "wave left hand", "wave both hands", "bow", "raise up left hand",
+                 "raise up right hand", "beckon someone over", "wave goodbye", "guide the way", "stand"),
+    "moves": ("walk", "walk forward", "turn left", "turn right", "walk backward"),
+}  # fmt: skip
+
+
+def random_schedules(count: int, texts, rng: np.random.Generator, commands: int = 5, seconds: float | None = None,
+                     every_other=None) -> list[list[tuple[str, float]]]:  # fmt: skip
+    """``count`` schedules of commands lasting 2-5 s each, drawn from ``texts``: ``commands`` of them, or as many
+    as fill ``seconds``; with ``every_other``, odd-numbered schedules draw from ``texts`` + ``every_other``."""
+    out = []
+    for i in range(count):
+        pool = list(texts) + (list(every_other) if every_other and i % 2 else [])
+        sched: list[tuple[str, float]] = []
+        while (len(sched) < commands) if seconds is None else (sum(d for _, d in sched) < seconds - 1e-9):
+            text, d = str(rng.choice(pool)), float(rng.uniform(2.0, 5.0))
+            if seconds is not None:
+                d = max(min(d, seconds - sum(x for _, x in sched)), 0.32)
+            sched.append((text, d))
+        out.append(sched)
+    return out
+
+
 def random_text_streams(model, count: int, seconds: float, seed: int = 0, texts=None) -> list[tuple[str, Motion]]:
     """``count`` generated motions of ``seconds`` each, commands drawn uniformly from ``texts`` (default: every
     text the model was trained on), 2-5 s each: what a tracking benchmark on generated motion runs."""
     texts = list(texts or model.meta.get("texts") or [])
     if not texts:
         raise ValueError("the model lists no training texts; pass texts")
-    rng = np.random.default_rng(seed)
-    out = []
-    for k in range(count):
-        schedule, total = [], 0.0
-        while total < seconds - 1e-9:
-            d = min(float(rng.uniform(2.0, 5.0)), seconds - total)
-            schedule.append((texts[int(rng.integers(len(texts)))], max(d, 0.32)))
-            total += d
-        gen = StreamingGenerator(model, seed=seed * 1000 + k)
-        out.append((f"stream{k}", generate_schedule(gen, schedule)[0]))
-    return out
+    schedules = random_schedules(count, texts, np.random.default_rng(seed), seconds=seconds)
+    return [(f"stream{k}", generate_schedule(StreamingGenerator(model, seed=seed * 1000 + k), sched)[0])
+            for k, sched in enumerate(schedules)]  # fmt: skip

@@ -620,3 +620,18 @@ def train(config: GeneratorConfig, data, out, resume: bool = False, threads: int
           stop_after: int | None = None, progress: bool = True, motions=None, overrides=()) -> TrainResult:  # fmt: skip
     trainer = Trainer(config, data, out, resume=resume, threads=threads, motions=motions, overrides=overrides)
     return trainer.run(stop_after, progress)
+
+
+def model_from_checkpoint(path) -> MotionGenerator:
+    """The model of a training checkpoint (its EMA weights where it kept them), with the checkpoint's texts
+    and stage as metadata; the rest pose is the one the checkpoint's data implies only after `gen bundle --data`."""
+    ck = torch.load(path, map_location="cpu", weights_only=False)
+    if ck.get("format") != CHECKPOINT_FORMAT:
+        raise TrainError(f"{path} is not a generator training checkpoint (format {ck.get('format')!r})")
+    model = MotionGenerator(GeneratorConfig.from_dict(ck["config"]))
+    model.load_state_dict(ck["model"])
+    if ck.get("ema"):  # torch's AveragedModel of the denoiser: "module." + the denoiser's keys
+        avg = {k[len("module.") :]: v for k, v in ck["ema"].items() if k.startswith("module.")}
+        model.denoiser.load_state_dict(avg)
+    model.meta.update({"stage": ck["stage"], "stage_step": ck["step"], "texts": list(ck.get("texts", []))[1:]})
+    return model

@@ -2,7 +2,7 @@
 
 The corpus names a walk `walk` and a still moment `stand`; people type "walk forward" or "stand still".
 MiniLM does not always land those near the label: "walk forward" is nearer `walk backwards` (cosine 0.82)
-and `step forward and back` (0.78) than `walk` (0.76), and the session-6 model bent over for it. With
+and `step forward and back` (0.78) than `walk` (0.76), and a model trained without paraphrases bent over for it. With
 ``train.paraphrase`` > 0 the generator's training swaps a label for one of these, so they mean the label."""
 
 from __future__ import annotations
