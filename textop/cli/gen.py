@@ -101,7 +101,7 @@ def cmd_train(args) -> int:
 def cmd_label_takes(args) -> int:
     from pathlib import Path
 
-    from textop.generator.prep import write_labelled_takes
+    from textop.data.takes import write_labelled_takes
     from textop.motion.io import files_below
 
     files = []
