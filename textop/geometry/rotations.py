@@ -130,10 +130,16 @@ def quat_from_axis_angle(axis: Array, angle: Array) -> Array:
     return xp.concatenate([xp.cos(half), axis * xp.sin(half)], axis=-1)
 
 
+def quat_positive_w(q: Array) -> Array:
+    """The same rotation with w >= 0 (one hemisphere: q and -q are one rotation)."""
+    xp = array_namespace(q)
+    return q * xp.where(q[..., :1] < 0, -1.0, 1.0)
+
+
 def quat_to_axis_angle(q: Array) -> Array:
     """Rotation vector (..., 3) of the shortest rotation represented by q."""
     xp = array_namespace(q)
-    q = q * xp.where(q[..., :1] < 0, -1.0, 1.0)
+    q = quat_positive_w(q)
     v = q[..., 1:]
     s = xp.linalg.norm(v, axis=-1, keepdims=True)
     angle = 2.0 * xp.atan2(s, q[..., :1])

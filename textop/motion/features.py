@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from textop.geometry import array_namespace, quat_from_euler, quat_to_euler, rotate_z
+from textop.geometry import array_namespace, quat_from_euler, quat_to_euler, rotate_z, wrap_angle
 from textop.robot.g1 import NUM_DOF
 
 ROLL_PITCH = slice(0, 4)
@@ -45,7 +45,7 @@ def encode(root_pos, root_quat, dof_pos, contacts):
     """
     xp = array_namespace(root_pos)
     roll, pitch, yaw = quat_to_euler(root_quat)
-    dyaw = (yaw[1:] - yaw[:-1] + np.pi) % (2 * np.pi) - np.pi
+    dyaw = wrap_angle(yaw[1:] - yaw[:-1])
     dp = rotate_z(-yaw[:-1], root_pos[1:] - root_pos[:-1])
     parts = [
         xp.sin(roll[:-1])[..., None], (xp.cos(roll[:-1]) - 1)[..., None],
@@ -53,6 +53,19 @@ def encode(root_pos, root_quat, dof_pos, contacts):
         dyaw[..., None], contacts[:-1], dp, root_pos[:-1, 2:3], dof_pos[:-1], dof_pos[1:] - dof_pos[:-1],
     ]  # fmt: skip
     return xp.concatenate(parts, axis=-1)
+
+
+def integrate_root(dyaw, dp_local, init_pos, init_yaw):
+    """Per-frame yaw increments (..., N) and heading-frame displacements (..., N, 3) -> yaw (..., N+1) and planar
+    root position (..., N+1, 2) from the start pose: the one root integration (numpy or torch)."""
+    xp = array_namespace(dyaw)
+    init_yaw = init_yaw if xp is not np else np.asarray(init_yaw, dtype=float)
+    zero = xp.zeros_like(dyaw[..., :1])
+    yaw = init_yaw[..., None] + xp.cumsum(xp.concatenate([zero, dyaw], axis=-1), axis=-1)
+    dp_world = rotate_z(yaw[..., :-1], dp_local)
+    zero3 = xp.zeros_like(dp_world[..., :1, :])
+    xy = init_pos[..., None, :2] + xp.cumsum(xp.concatenate([zero3, dp_world], axis=-2), axis=-2)[..., :2]
+    return yaw, xy
 
 
 def decode(features, init_pos, init_yaw):
@@ -64,12 +77,7 @@ def decode(features, init_pos, init_yaw):
     f = features
     roll = xp.atan2(f[..., 0], f[..., 1] + 1)
     pitch = xp.atan2(f[..., 2], f[..., 3] + 1)
-    dyaw = f[..., 4]
-    zero = xp.zeros_like(dyaw[..., :1])
-    yaw = init_yaw[..., None] + xp.cumsum(xp.concatenate([zero, dyaw[..., :-1]], axis=-1), axis=-1)
-    dp_world = rotate_z(yaw, f[..., DPOS])
-    zero3 = xp.zeros_like(dp_world[..., :1, :])
-    xy = init_pos[..., None, :2] + xp.cumsum(xp.concatenate([zero3, dp_world[..., :-1, :]], axis=-2), axis=-2)[..., :2]
+    yaw, xy = integrate_root(f[..., :-1, 4], f[..., :-1, DPOS], init_pos, init_yaw)
     root_pos = xp.concatenate([xy, f[..., HEIGHT]], axis=-1)
     root_quat = quat_from_euler(roll, pitch, yaw)
     return root_pos, root_quat, f[..., DOF], f[..., CONTACTS]

@@ -40,8 +40,10 @@ from textop.geometry import (
     quat_to_euler,
     quat_to_matrix,
     rotate_z,
+    wrap_angle,
 )
 from textop.motion import representations as _reps
+from textop.motion.features import integrate_root
 
 BANDAI_JOINTS: tuple[str, ...] = (
     "Hips", "Spine", "Chest", "Neck", "Head",
@@ -107,7 +109,7 @@ class HumanBandai(_reps.Representation):
         r_root = rot[:, 0] @ ROOT_FRAME
         roll, pitch, yaw = quat_to_euler(matrix_to_quat(r_root))
         root = pos[:, 0]
-        dyaw = (yaw[1:] - yaw[:-1] + np.pi) % (2 * np.pi) - np.pi
+        dyaw = wrap_angle(yaw[1:] - yaw[:-1])
         dp = rotate_z(-yaw[:-1], root[1:] - root[:-1])
         body = pos[:, 1:]
         rel = rotate_z(-yaw[:, None], body - root[:, None])
@@ -136,9 +138,7 @@ class HumanBandai(_reps.Representation):
         roll = np.arctan2(rp[..., 0], rp[..., 1] + 1)
         pitch = np.arctan2(rp[..., 2], rp[..., 3] + 1)
         dyaw = feats[..., s["dyaw"]][..., 0]
-        yaw = init_yaw + np.concatenate([[0.0], np.cumsum(dyaw[:-1])])
-        step = rotate_z(yaw, feats[..., s["dpos"]])
-        xy = init_pos[:2] + np.concatenate([np.zeros((1, 3)), np.cumsum(step[:-1], axis=0)])[:, :2]
+        yaw, xy = integrate_root(dyaw[:-1], feats[:-1, s["dpos"]], np.asarray(init_pos), np.asarray(init_yaw))
         return roll, pitch, yaw, np.concatenate([xy, feats[..., s["height"]]], axis=-1)
 
     def decode_arrays(self, feats, init_pos, init_yaw, dof_guess=None) -> HumanDecoded:

@@ -45,9 +45,11 @@ from textop.geometry import (
     quat_from_axis_angle,
     quat_mul,
     quat_normalize,
+    quat_positive_w,
     quat_to_axis_angle,
     quat_to_euler,
     rotate_z,
+    wrap_angle,
     yaw_quat,
 )
 from textop.motion import features as F69
@@ -164,18 +166,8 @@ def _layout(parts) -> tuple[dict[str, slice], int]:
     return out, i
 
 
-def _canonical(q):
-    """Quaternion sign with w >= 0 (one hemisphere, so the feature is continuous)."""
-    xp = array_namespace(q)
-    return q * xp.where(q[..., :1] < 0, -1.0, 1.0)
-
-
 def _yaw(q):
     return quat_to_euler(q)[2]
-
-
-def _wrap(a):
-    return (a + np.pi) % (2 * np.pi) - np.pi
 
 
 def _body_kinematics(motion):
@@ -201,11 +193,7 @@ def _cat(xp, items, axis=-1):
 def _integrate(xp, dyaw, dp_local, height, init_pos, init_yaw):
     """Per-frame yaw increments (..., T) and local displacements (..., T, 3) from frame t to t+1 ->
     yaw (..., T+1), root position (..., T+1, 3) (the last: the frame after the features)."""
-    zero = xp.zeros_like(dyaw[..., :1])
-    yaw = init_yaw[..., None] + xp.cumsum(_cat(xp, [zero, dyaw], -1), -1)
-    dp_world = rotate_z(yaw[..., :-1], dp_local)
-    zero3 = xp.zeros_like(dp_world[..., :1, :])
-    xy = init_pos[..., None, :2] + xp.cumsum(_cat(xp, [zero3, dp_world], -2), -2)[..., :2]
+    yaw, xy = F69.integrate_root(dyaw, dp_local, init_pos, init_yaw)
     h = _cat(xp, [height, height[..., -1:]], -1)[..., None]
     return yaw, _cat(xp, [xy, h], -1)
 
@@ -218,9 +206,9 @@ class _HeadingRelative(Representation):
         fps = motion.fps
         p, q = motion.root_pos, motion.root_quat
         yaw = _yaw(q)
-        dyaw = _wrap(yaw[1:] - yaw[:-1]) * fps
+        dyaw = wrap_angle(yaw[1:] - yaw[:-1]) * fps
         v = rotate_z(-yaw[:-1], p[1:] - p[:-1])[:, :2] * fps
-        q_local = _canonical(quat_mul(yaw_quat(-yaw), q))
+        q_local = quat_positive_w(quat_mul(yaw_quat(-yaw), q))
         return yaw, {"dyaw": dyaw[:, None], "vxy": v, "height": p[:-1, 2:3], "root_quat": q_local[:-1]}
 
     def _root_decode(self, feats, init_pos, init_yaw, fps=FPS):
@@ -284,7 +272,7 @@ class BeyondMimic(Representation):
         yaw = _yaw(q)
         origin = np.array([p[0, 0], p[0, 1], 0.0])
         pos = rotate_z(-yaw[0], p - origin)
-        quat = _canonical(quat_mul(yaw_quat(np.full(len(q), -yaw[0])), q))
+        quat = quat_positive_w(quat_mul(yaw_quat(np.full(len(q), -yaw[0])), q))
         vel = rotate_z(-yaw[0], p[1:] - p[:-1]) * fps
         angvel = rotate_z(-yaw[0], quat_to_axis_angle(quat_mul(q[1:], quat_conj(q[:-1])))) * fps
         rel, bvel = _local_bodies(p, yaw, _body_kinematics(motion), fps)
@@ -302,7 +290,7 @@ class BeyondMimic(Representation):
         origin = _cat(xp, [p[..., :1, :2], xp.zeros_like(p[..., :1, 2:])], -1)
         parts = [
             rotate_z(-yaw0, p - origin),
-            _canonical(quat_mul(yaw_quat(-yaw0), feats[..., s["root_quat"]])),
+            quat_positive_w(quat_mul(yaw_quat(-yaw0), feats[..., s["root_quat"]])),
             rotate_z(-yaw0, feats[..., s["root_vel"]]),
             rotate_z(-yaw0, feats[..., s["root_angvel"]]),
             feats[..., s["body_pos"].start :],

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from textop.geometry import quat_normalize
+from textop.geometry import quat_normalize, quat_positive_w
 from textop.robot.g1 import BODY_NAMES, NUM_DOF, load_model
 
 
@@ -149,4 +149,4 @@ def matrix_to_quat_torch(m):
     q = torch.stack([w, x, y, z], dim=-2)  # (..., 4 components, 4 candidates)
     q = torch.gather(q, -1, best[..., None, :].expand(*best.shape[:-1], 4, 1))[..., 0] * 0.5
     q = q / torch.linalg.norm(q, dim=-1, keepdim=True)
-    return q * torch.where(q[..., :1] < 0, -1.0, 1.0)
+    return quat_positive_w(q)
