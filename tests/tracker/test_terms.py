@@ -67,8 +67,8 @@ def test_projected_gravity_and_base_velocity_frames():
     tilted = quat_from_euler(np.array([np.pi / 2]), np.array([0.0]), np.array([0.0]))  # rolled 90 deg
     np.testing.assert_allclose(T.obs_projected_gravity(tilted), [[0, -1, 0]], atol=1e-12)
     q = yaw_quat(np.array([np.pi / 2]))
-    v = T.obs_base_velocity(q, np.array([[0.0, 1.0, 0.0]]), np.array([[0.0, 0.0, 2.0]]))
-    np.testing.assert_allclose(v, [[1.0, 0, 0, 0, 0, 2.0]], atol=1e-12)
+    lin, ang = T.obs_base_lin_vel(q, np.array([[0.0, 1.0, 0.0]])), T.obs_base_ang_vel(q, np.array([[0.0, 0.0, 2.0]]))
+    np.testing.assert_allclose(np.concatenate([lin, ang], -1), [[1.0, 0, 0, 0, 0, 2.0]], atol=1e-12)
 
 
 def test_relative_targets_follow_robot_heading():

@@ -29,6 +29,7 @@ from textop.robot import (
     body_index,
     joint_limits,
 )  # fmt: skip
+from textop.tracker import observations as O
 from textop.tracker import terms as T
 from textop.tracker.config import REWARD_TERMS, EnvConfig
 from textop.tracker.motion_lib import AdaptiveSampler, MotionLibrary
@@ -55,15 +56,10 @@ class ObsLayout:
 
 def obs_layout(future_steps: int = 5, num_key_bodies: int = len(KEY_BODIES),
                privileged_actor: bool = False) -> ObsLayout:  # fmt: skip
-    k = future_steps
-    actor = (
-        ("ref_joint_pos", NUM_DOF * k), ("ref_joint_vel", NUM_DOF * k),
-        ("ref_anchor_pos_b", 3 * k), ("ref_anchor_ori_b", 6 * k),
-        ("projected_gravity", 3), ("base_lin_vel", 3), ("base_ang_vel", 3),
-        ("joint_pos_rel", NUM_DOF), ("joint_vel", NUM_DOF), ("last_action", NUM_DOF),
-    )  # fmt: skip
-    critic = actor + (("key_body_pos_b", 3 * num_key_bodies), ("key_body_ori_b", 6 * num_key_bodies))
-    return ObsLayout(critic if privileged_actor else actor, critic)
+    """Names and sizes from the observation table (textop.tracker.observations)."""
+    critic = O.layout(O.CRITIC_TERMS, future_steps, num_key_bodies)
+    actor = critic if privileged_actor else O.layout(O.ACTOR_TERMS, future_steps, num_key_bodies)
+    return ObsLayout(actor, critic)
 
 
 def feedforward_gain(arm: float, body: float = 0.0) -> np.ndarray:
@@ -319,21 +315,15 @@ class TrackingEnv:
         rows = self.lib.rows(self.clip[:, None], self.frame[:, None] + k[None, :])
         ref = self.lib.frame(rows)
         a = self.anchor_idx
-        base_pos, base_quat = s.body_pos[:, a], s.body_quat[:, a]
-        parts = {
-            "ref_joint": T.obs_ref_joints(ref["dof_pos"], ref["dof_vel"]),
-            "ref_anchor_pos_b": T.obs_ref_anchor_pos_b(base_pos, base_quat, ref["body_pos"][:, :, a]),
-            "ref_anchor_ori_b": T.obs_ref_anchor_ori_b(base_quat, ref["body_quat"][:, :, a]),
-            "projected_gravity": T.obs_projected_gravity(s.root_quat),
-            "base_velocity": T.obs_base_velocity(s.root_quat, s.root_lin_vel, s.root_ang_vel),
-            "joint_state": T.obs_joint_state(s.dof_pos, s.dof_vel, self.default_pos),
-            "last_action": self.last_action,
-        }
-        actor = np.concatenate(list(parts.values()), axis=-1)
-        critic = np.concatenate(
-            [actor, T.obs_key_body_pos_b(base_pos, base_quat, s.body_pos[:, self.key_idx]),
-             T.obs_key_body_ori_b(base_quat, s.body_quat[:, self.key_idx])], axis=-1,
+        inputs = O.ObsInputs(
+            ref_dof_pos=ref["dof_pos"], ref_dof_vel=ref["dof_vel"], ref_anchor_pos=ref["body_pos"][:, :, a],
+            ref_anchor_quat=ref["body_quat"][:, :, a], anchor_pos=s.body_pos[:, a], anchor_quat=s.body_quat[:, a],
+            root_quat=s.root_quat, root_lin_vel_w=s.root_lin_vel, root_ang_vel_w=s.root_ang_vel, dof_pos=s.dof_pos,
+            dof_vel=s.dof_vel, default_pos=self.default_pos, last_action=self.last_action,
+            key_body_pos=s.body_pos[:, self.key_idx], key_body_quat=s.body_quat[:, self.key_idx],
         )  # fmt: skip
+        actor = O.observe(O.ACTOR_TERMS, inputs)
+        critic = np.concatenate([actor, O.observe(O.PRIVILEGED_TERMS, inputs)], axis=-1)
         if oc.noise:
             actor = actor + self._noise_scale * self.rng.uniform(-1, 1, actor.shape)
         if oc.privileged_actor:
@@ -345,12 +335,7 @@ class TrackingEnv:
     @property
     def _noise_scale(self) -> np.ndarray:
         if not hasattr(self, "_noise_vec"):
-            oc, k = self.cfg.obs, self.cfg.obs.future_steps
-            self._noise_vec = np.concatenate([
-                np.zeros(2 * NUM_DOF * k), np.full(3 * k, oc.noise_anchor_pos), np.full(6 * k, oc.noise_anchor_ori),
-                np.full(3, oc.noise_gravity), np.full(3, oc.noise_lin_vel), np.full(3, oc.noise_ang_vel),
-                np.full(NUM_DOF, oc.noise_joint_pos), np.full(NUM_DOF, oc.noise_joint_vel), np.zeros(NUM_DOF),
-            ])  # fmt: skip
+            self._noise_vec = O.noise_scale(O.ACTOR_TERMS, self.cfg.obs, self.cfg.obs.future_steps)
         return self._noise_vec
 
     def reward_terms(self, s, ref, target) -> dict[str, np.ndarray]:

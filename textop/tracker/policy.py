@@ -15,7 +15,7 @@ import numpy as np
 
 from textop.robot import JOINT_NAMES
 from textop.robot.state import ReferenceWindow, RobotState, window_from_motion
-from textop.tracker import terms as T
+from textop.tracker import observations as O
 
 __all__ = ["OnnxPolicy", "ReferenceWindow", "RobotState", "TrackerPolicy", "actor_observation", "window_from_motion"]
 
@@ -48,20 +48,18 @@ class OnnxPolicy:
 
 def actor_observation(ref: ReferenceWindow, robot: RobotState, last_action: np.ndarray,
                       default_dof_pos: np.ndarray) -> np.ndarray:  # fmt: skip
-    """The 431-d observation of one robot, in obs_layout order (no noise)."""
+    """The actor observation of one robot (pelvis anchor), from the env's own table (no noise)."""
     from textop.geometry import quat_rotate
 
     q = robot.base_quat[None]
-    parts = [
-        T.obs_ref_joints(ref.dof_pos[None], ref.dof_vel[None]),
-        T.obs_ref_anchor_pos_b(robot.root_pos[None], q, ref.root_pos[None]),
-        T.obs_ref_anchor_ori_b(q, ref.root_quat[None]),
-        T.obs_projected_gravity(q),
-        T.obs_base_velocity(q, robot.root_lin_vel[None], quat_rotate(q, robot.base_ang_vel[None])),
-        T.obs_joint_state(robot.dof_pos[None], robot.dof_vel[None], default_dof_pos[None]),
-        last_action[None],
-    ]
-    return np.concatenate(parts, axis=-1)[0]
+    inputs = O.ObsInputs(
+        ref_dof_pos=ref.dof_pos[None], ref_dof_vel=ref.dof_vel[None], ref_anchor_pos=ref.root_pos[None],
+        ref_anchor_quat=ref.root_quat[None], anchor_pos=robot.root_pos[None], anchor_quat=q, root_quat=q,
+        root_lin_vel_w=robot.root_lin_vel[None], root_ang_vel_w=quat_rotate(q, robot.base_ang_vel[None]),
+        dof_pos=robot.dof_pos[None], dof_vel=robot.dof_vel[None], default_pos=default_dof_pos[None],
+        last_action=last_action[None],
+    )  # fmt: skip
+    return O.observe(O.ACTOR_TERMS, inputs)[0]
 
 
 class TrackerPolicy:

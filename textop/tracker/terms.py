@@ -40,12 +40,6 @@ def _expand(q: np.ndarray, like: np.ndarray) -> np.ndarray:
 # ---------------------------------------------------------------------------------------------------
 # Observations (actor: 431; critic adds 126)
 # ---------------------------------------------------------------------------------------------------
-def obs_ref_joints(ref_dof_pos: np.ndarray, ref_dof_vel: np.ndarray) -> np.ndarray:
-    """Reference joint positions then velocities over the horizon: (N,K,29)x2 -> (N, 2*29*K)."""
-    n = ref_dof_pos.shape[0]
-    return np.concatenate([ref_dof_pos.reshape(n, -1), ref_dof_vel.reshape(n, -1)], axis=-1)
-
-
 def obs_ref_anchor_pos_b(base_pos, base_quat, ref_anchor_pos) -> np.ndarray:
     """Reference pelvis positions (N,K,3) in the robot base frame -> (N, 3K)."""
     rel = quat_rotate_inverse(base_quat[:, None, :], ref_anchor_pos - base_pos[:, None, :])
@@ -62,16 +56,14 @@ def obs_projected_gravity(root_quat) -> np.ndarray:
     return quat_rotate_inverse(root_quat, np.broadcast_to(GRAVITY_DIR, root_quat[:, 1:].shape))
 
 
-def obs_base_velocity(root_quat, root_lin_vel_w, root_ang_vel_w) -> np.ndarray:
-    """Pelvis linear and angular velocity in the pelvis frame (6)."""
-    return np.concatenate(
-        [quat_rotate_inverse(root_quat, root_lin_vel_w), quat_rotate_inverse(root_quat, root_ang_vel_w)], axis=-1
-    )
+def obs_base_lin_vel(root_quat, root_lin_vel_w) -> np.ndarray:
+    """Pelvis linear velocity in the pelvis frame (3)."""
+    return quat_rotate_inverse(root_quat, root_lin_vel_w)
 
 
-def obs_joint_state(dof_pos, dof_vel, default_dof_pos) -> np.ndarray:
-    """Joint positions relative to the (per-env) default pose, and joint velocities (58)."""
-    return np.concatenate([dof_pos - default_dof_pos, dof_vel], axis=-1)
+def obs_base_ang_vel(root_quat, root_ang_vel_w) -> np.ndarray:
+    """Pelvis angular velocity in the pelvis frame (3)."""
+    return quat_rotate_inverse(root_quat, root_ang_vel_w)
 
 
 def obs_key_body_pos_b(base_pos, base_quat, body_pos) -> np.ndarray:
