@@ -18,7 +18,7 @@ def test_paper_preset_is_the_table():
     assert (w.rec, w.kl, w.simple, w.body_trans, w.body_rot, w.dof, w.dof_vel, w.contact) == (
         1.0, 1e-4, 1.0, 0.05, 0.01, 0.03, 1e-5, 0.01)  # fmt: skip
     assert GeneratorConfig.from_dict(c.to_dict()) == c
-    with pytest.raises(ValueError, match="unknown preset"):
+    with pytest.raises(ValueError, match="unknown generator preset"):
         get_preset("huge")
     with pytest.raises(ValueError, match="unknown"):
         GeneratorConfig.from_dict({"bogus": 1})

@@ -25,9 +25,9 @@ def register(sub) -> None:
         default=None,
         help="labelled .npz motions (default: data/corpus/clips, built from ../shared on first use)",
     )
-    rp.add_argument("--generator", default="default", help="generator model.pt ('default': the bundled one)")
-    rp.add_argument("--evaluator", default="default", help="evaluator.pt or folder ('default': the bundled one)")
-    rp.add_argument("--policy", default="default", help="tracker policy.onnx ('default': the bundled one)")
+    rp.add_argument("--generator", default=None, help="generator model.pt (default: the bundled one)")
+    rp.add_argument("--evaluator", default=None, help="evaluator.pt or folder (default: the bundled one)")
+    rp.add_argument("--policy", default=None, help="tracker policy.onnx (default: the bundled one)")
     rp.add_argument(
         "--controller",
         default="tracker,hybrid",

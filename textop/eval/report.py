@@ -59,9 +59,9 @@ DEFAULT_DATA_CACHE = Path("data") / "corpus"  # the README's `textop data build`
 class ReportConfig:
     out: str
     data: str | None = None  # labelled motions (textop .npz); None: the corpus clips, built from ../shared
-    generator: str = "default"
-    evaluator: str = "default"
-    policy: str = "default"
+    generator: str | None = None  # None everywhere: the bundled model
+    evaluator: str | None = None
+    policy: str | None = None
     controllers: tuple[str, ...] = ("tracker", "hybrid")  # a tracking row per controller (those installed)
     ablation: list[str] | None = None  # NAME=MODEL.pt; None: the bundled ablation models (bundled_ablations)
     replications: int = 3
@@ -308,7 +308,7 @@ def _load_models(cfg: ReportConfig) -> dict:
     from textop.generator.dart_retarget import DartRetargetGenerator, is_human_model
     from textop.generator.model import MotionGenerator, bundled_model_path
 
-    models = {"Ours": MotionGenerator.load(bundled_model_path() if cfg.generator == "default" else cfg.generator)}
+    models = {"Ours": MotionGenerator.load(cfg.generator or bundled_model_path())}
     for spec in bundled_ablations() if cfg.ablation is None else cfg.ablation:
         name, sep, path = spec.partition("=")
         if not sep or not name or not path:
@@ -335,14 +335,14 @@ def run_report(cfg: ReportConfig, argv: list[str] | None = None) -> Path:
     ours = models["Ours"]
     train, val = load_split(data, ours.config.data.val_fraction)
     log.info("data %s: %d train / %d validation motions", data, len(train), len(val))
-    evaluator = Evaluator.load(None if cfg.evaluator == "default" else cfg.evaluator)
+    evaluator = Evaluator.load(cfg.evaluator)
     results: dict = {"config": asdict(cfg), "command": _command(argv), "data": str(data),
                      "train_motions": len(train), "val_motions": len(val)}  # fmt: skip
     results["generation"] = generation_section(models, evaluator, val, cfg)
     drivers = {}
     for name in cfg.controllers:
         try:
-            drivers[name] = make_driver(name, None if cfg.policy == "default" else cfg.policy)
+            drivers[name] = make_driver(name, cfg.policy)
         except (FileNotFoundError, ValueError, AssetNotFoundError) as e:
             log.warning("no tracking rows for the %s controller: %s", name, e)
             results.setdefault("tracking_note", []).append(f"{name}: {e}")

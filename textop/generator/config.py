@@ -7,9 +7,9 @@ session on 2 CPU cores and samples a primitive in a few ms (see ``PRESETS`` for 
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import asdict, dataclass, field
 
+from textop.config import Presets, from_dict
 from textop.data.primitives import PrimitiveConfig
 
 
@@ -120,27 +120,7 @@ class GeneratorConfig:
 
     @classmethod
     def from_dict(cls, d: dict) -> GeneratorConfig:
-        return _from_dict(cls, d)
-
-
-def _from_dict(cls, d):
-    """Nested dataclass from a dict (unknown keys raise, so stale configs fail loudly)."""
-    kwargs = {}
-    names = {f.name: f for f in dataclasses.fields(cls)}
-    for k, v in d.items():
-        if k not in names:
-            raise ValueError(f"unknown {cls.__name__} field {k!r}")
-        ftype = names[k].type
-        sub = _DATACLASSES.get(ftype if isinstance(ftype, str) else getattr(ftype, "__name__", ""))
-        kwargs[k] = _from_dict(sub, v) if sub is not None and isinstance(v, dict) else v
-    return cls(**kwargs)
-
-
-_DATACLASSES = {
-    c.__name__: c
-    for c in (TransformerConfig, VAEConfig, DenoiserConfig, DiffusionConfig, LossWeights, StageConfig,
-              TrainConfig, PrimitiveConfig)
-}  # fmt: skip
+        return from_dict(cls, d)
 
 
 def paper_config() -> GeneratorConfig:
@@ -174,10 +154,8 @@ def cpu_config() -> GeneratorConfig:
     )  # fmt: skip
 
 
-PRESETS = {"paper": paper_config, "cpu": cpu_config}
+PRESETS = Presets("generator", paper=paper_config, cpu=cpu_config)
 
 
 def get_preset(name: str) -> GeneratorConfig:
-    if name not in PRESETS:
-        raise ValueError(f"unknown preset {name!r}; choose from {', '.join(PRESETS)}")
-    return PRESETS[name]()
+    return PRESETS.get(name)

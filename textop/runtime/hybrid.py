@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -58,11 +58,9 @@ class HybridConfig:
 
     @classmethod
     def from_dict(cls, d: dict) -> HybridConfig:
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(d) - known)
-        if unknown:
-            raise ValueError(f"unknown hybrid controller setting(s) {unknown}; known: {sorted(known)}")
-        return cls(**d)
+        from textop.config import from_dict
+
+        return from_dict(cls, d)
 
     def __post_init__(self):
         if self.arm_observation not in ("prior_target", "reference", "measured"):

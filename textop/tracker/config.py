@@ -11,6 +11,8 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
+from textop.config import Presets, from_dict
+
 
 @dataclass
 class SimConfig:
@@ -198,7 +200,9 @@ class PPOConfig:
 
 
 @dataclass
-class TrainConfig:
+class TrackerConfig:
+    """A tracker run: env, PPO and the loop around them (``config.json`` of a run folder)."""
+
     preset: str = "paper"
     env: EnvConfig = field(default_factory=EnvConfig)
     ppo: PPOConfig = field(default_factory=PPOConfig)
@@ -213,57 +217,52 @@ class TrainConfig:
         return dataclasses.asdict(self)
 
 
-def preset(name: str) -> TrainConfig:
-    """``paper``: 8192 envs, [2048,1024,512]; ``cpu``: 192 envs, [512,256,128] (BeyondMimic's size)."""
-    if name == "paper":
-        cfg = TrainConfig(preset="paper")
-        cfg.env.num_envs = 8192
-        cfg.torch_threads = 8
-        return cfg
-    if name == "cpu":
-        cfg = TrainConfig(preset="cpu", max_iterations=100_000, save_interval=25)
-        cfg.env.num_envs = 192
-        cfg.ppo.actor_hidden = (512, 256, 128)
-        cfg.ppo.critic_hidden = (512, 256, 128)
-        cfg.ppo.init_std = 0.5  # action-rate penalty grows with std^2; 1.0 swamps the tracking terms
-        cfg.env.rewards.only_positive = True
-        cfg.env.assist.enabled = True
-        # Small batches (192 envs x 24 steps) and std 0.5: the adaptive KL schedule pins the rate at
-        # its 1e-5 floor from the first update, so the cpu preset uses a fixed rate.
-        cfg.ppo.schedule = "fixed"
-        cfg.ppo.learning_rate = 3.0e-4
-        cfg.torch_threads = 2  # the update runs while the physics threads wait
-        return cfg
-    if name == "filter":
-        # The paper's data-filtering tracker: privileged observations, no DR, relaxed terminations
-        # (no end-effector or pelvis height deviation).
-        cfg = preset("cpu")
-        cfg.preset = "filter"
-        cfg.env.obs.privileged_actor = True
-        cfg.env.obs.noise = False
-        cfg.env.dr.enabled = False
-        cfg.env.terminations.pelvis_height = False
-        cfg.env.terminations.ee_height = False
-        cfg.env.assist.enabled = False
-        return cfg
-    raise ValueError(f"unknown tracker preset {name!r}; choose 'paper', 'cpu' or 'filter'")
+def _paper() -> TrackerConfig:
+    """8192 envs, [2048,1024,512]: the paper's appendix."""
+    cfg = TrackerConfig(preset="paper")
+    cfg.env.num_envs = 8192
+    cfg.torch_threads = 8
+    return cfg
 
 
-def _from_dict(cls, data: dict):
-    kwargs = {}
-    for f in dataclasses.fields(cls):
-        if f.name not in data:
-            continue
-        v = data[f.name]
-        sub = f.default_factory() if f.default_factory is not dataclasses.MISSING else None
-        if dataclasses.is_dataclass(sub) and isinstance(v, dict):
-            v = _from_dict(type(sub), v)
-        elif isinstance(v, list):
-            v = tuple(v)
-        kwargs[f.name] = v
-    return cls(**kwargs)
+def _cpu() -> TrackerConfig:
+    """192 envs, [512,256,128] (BeyondMimic's size): trains on 2 cores."""
+    cfg = TrackerConfig(preset="cpu", max_iterations=100_000, save_interval=25)
+    cfg.env.num_envs = 192
+    cfg.ppo.actor_hidden = (512, 256, 128)
+    cfg.ppo.critic_hidden = (512, 256, 128)
+    cfg.ppo.init_std = 0.5  # action-rate penalty grows with std^2; 1.0 swamps the tracking terms
+    cfg.env.rewards.only_positive = True
+    cfg.env.assist.enabled = True
+    # Small batches (192 envs x 24 steps) and std 0.5: the adaptive KL schedule pins the rate at
+    # its 1e-5 floor from the first update, so the cpu preset uses a fixed rate.
+    cfg.ppo.schedule = "fixed"
+    cfg.ppo.learning_rate = 3.0e-4
+    cfg.torch_threads = 2  # the update runs while the physics threads wait
+    return cfg
 
 
-def config_from_dict(data: dict) -> TrainConfig:
-    """Inverse of ``TrainConfig.to_dict`` (a run folder's config.json)."""
-    return _from_dict(TrainConfig, data)
+def _filter() -> TrackerConfig:
+    """The paper's data-filtering tracker: privileged observations, no DR, relaxed terminations (no
+    end-effector or pelvis height deviation)."""
+    cfg = _cpu()
+    cfg.preset = "filter"
+    cfg.env.obs.privileged_actor = True
+    cfg.env.obs.noise = False
+    cfg.env.dr.enabled = False
+    cfg.env.terminations.pelvis_height = False
+    cfg.env.terminations.ee_height = False
+    cfg.env.assist.enabled = False
+    return cfg
+
+
+PRESETS = Presets("tracker", paper=_paper, cpu=_cpu, filter=_filter)
+
+
+def preset(name: str) -> TrackerConfig:
+    return PRESETS.get(name)
+
+
+def config_from_dict(data: dict) -> TrackerConfig:
+    """Inverse of ``TrackerConfig.to_dict`` (a run folder's config.json); unknown keys raise."""
+    return from_dict(TrackerConfig, data)

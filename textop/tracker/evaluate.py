@@ -90,7 +90,7 @@ def make_driver(controller: str = "tracker", policy: str | os.PathLike | None = 
         return HybridDriver(hybrid)
     if controller != "tracker":
         raise ValueError(f"unknown controller {controller!r}; choose tracker or hybrid")
-    path = bundled_policy() if policy in (None, "default") else Path(policy)
+    path = bundled_policy() if policy is None else Path(policy)
     if not path.is_file():
         raise FileNotFoundError(f"no policy file at {path}")
     return PolicyDriver(OnnxPolicy(path))

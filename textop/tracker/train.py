@@ -21,14 +21,14 @@ import numpy as np
 import torch
 
 from textop.motion.motion import atomic_write
-from textop.tracker.config import TrainConfig, config_from_dict
+from textop.tracker.config import TrackerConfig, config_from_dict
 from textop.tracker.env import TrackingEnv
 from textop.tracker.motion_lib import MotionLibrary
 
 log = logging.getLogger(__name__)
 
 
-def rsl_cfg(cfg: TrainConfig) -> dict:
+def rsl_cfg(cfg: TrackerConfig) -> dict:
     p = cfg.ppo
     return {
         "num_steps_per_env": p.steps_per_env,
@@ -52,7 +52,7 @@ def rsl_cfg(cfg: TrainConfig) -> dict:
     }  # fmt: skip
 
 
-def build_ppo(env: TrackingEnv, cfg: TrainConfig, device: str = "cpu", multi_gpu: dict | None = None):
+def build_ppo(env: TrackingEnv, cfg: TrackerConfig, device: str = "cpu", multi_gpu: dict | None = None):
     from rsl_rl.algorithms import PPO
 
     rcfg = rsl_cfg(cfg)
@@ -166,7 +166,7 @@ class RunDir:
         c = self.checkpoints()
         return c[-1] if c else None
 
-    def config(self) -> TrainConfig:
+    def config(self) -> TrackerConfig:
         return config_from_dict(json.loads((self.path / "config.json").read_text()))
 
 
@@ -223,7 +223,7 @@ class _StopFlag:
             signal.signal(sig, old)
 
 
-def train(motions, out: str | os.PathLike, cfg: TrainConfig | None = None, resume: bool = False,
+def train(motions, out: str | os.PathLike, cfg: TrackerConfig | None = None, resume: bool = False,
           iterations: int | None = None, progress: bool = True,
           init: str | os.PathLike | None = None) -> Path:  # fmt: skip
     """Train (or resume) a tracker run; returns the last checkpoint path.
@@ -246,7 +246,7 @@ def train(motions, out: str | os.PathLike, cfg: TrainConfig | None = None, resum
     else:
         if run.latest() is not None:
             raise FileExistsError(f"{run.path} already holds checkpoints; pass --resume or choose another --out")
-        cfg = cfg or TrainConfig()
+        cfg = cfg or TrackerConfig()
         if main_rank:
             run.path.mkdir(parents=True, exist_ok=True)
             text = json.dumps(cfg.to_dict(), indent=1)
@@ -370,7 +370,7 @@ def train(motions, out: str | os.PathLike, cfg: TrainConfig | None = None, resum
 
 
 def load_policy(run_or_ckpt: str | os.PathLike):
-    """(actor MLPModel in eval mode, TrainConfig, checkpoint dict) from a run folder or a .pt file."""
+    """(actor MLPModel in eval mode, TrackerConfig, checkpoint dict) from a run folder or a .pt file."""
     p = Path(run_or_ckpt)
     run = RunDir(p if p.is_dir() else p.parent.parent)
     ckpt = run.latest() if p.is_dir() else p
