@@ -75,8 +75,9 @@ def main() -> None:
         demo.terminate()
         demo.wait(30)
     for r in command_table(out / "run"):
-        print(f"{r['start_s']:7.1f} s {r['text'][:20]:20s} {r['seconds']:5.0f} s  travel ref {r['ref_travel_m']:.2f} -> "
-              f"robot {r['robot_travel_m']:.2f} m  wrists L/R ref {r['ref_wrist_z']} -> robot {r['robot_wrist_z']}")  # fmt: skip
+        print(f"{r['start_s']:7.1f} s {r['text'][:20]:20s} {r['seconds']:5.0f} s  "
+              f"travel ref {r['ref_travel_m']:.2f} -> robot {r['robot_travel_m']:.2f} m  "
+              f"wrists L/R ref {r['ref_wrist_z']} -> robot {r['robot_wrist_z']}")  # fmt: skip
     trips = [line for line in (out / "demo.log").read_text().splitlines() if "SAFETY TRIP" in line]
     print(f"safety trips: {len(trips)}" + "".join(f"\n  {t}" for t in trips))
 
