@@ -1,12 +1,9 @@
-"""Loss-curve PNGs (drawn with Pillow: no plotting dependency) and the model card of a trained run."""
+"""Loss-curve PNGs (matplotlib, textop.plots) and the model card of a trained run."""
 
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
-
-COLORS = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189)]
 
 
 def read_metrics(run: Path) -> list[dict]:
@@ -15,46 +12,22 @@ def read_metrics(run: Path) -> list[dict]:
 
 
 def plot_curves(rows: list[dict], keys: list[str], path: Path, title: str, size=(640, 360)) -> Path:
-    """Log-scale line plot of ``keys`` against global_step (y range printed at the top/bottom left)."""
-    from PIL import Image, ImageDraw
+    """Log-scale line plot of ``keys`` against global_step."""
+    from textop.plots import pyplot, save_figure
 
-    w, h = size
-    left, right, top, bottom = 60, 150, 30, 40
-    img = Image.new("RGB", size, "white")
-    d = ImageDraw.Draw(img)
     series = {k: [(r["global_step"], r[k]) for r in rows if k in r and r[k] > 0] for k in keys}
-    pts = [p for s in series.values() for p in s]
-    if not pts:
+    if not any(series.values()):
         raise ValueError(f"no values for {keys}")
-    x0, x1 = min(p[0] for p in pts), max(p[0] for p in pts) or 1
-    lo, hi = math.log10(min(p[1] for p in pts)), math.log10(max(p[1] for p in pts))
-    if hi - lo < 1e-6:
-        lo, hi = lo - 0.5, hi + 0.5
-
-    def xy(step, v):
-        fx = (step - x0) / max(1, x1 - x0)
-        fy = (math.log10(v) - lo) / (hi - lo)
-        return left + fx * (w - left - right), h - bottom - fy * (h - top - bottom)
-
-    d.rectangle([left, top, w - right, h - bottom], outline="black")
-    for e in range(math.floor(lo), math.ceil(hi) + 1):
-        if lo <= e <= hi:
-            y = xy(x0, 10**e)[1]
-            d.line([left - 4, y, left, y], fill="black")
-            d.text((5, y - 6), f"1e{e}", fill="black")
-    d.text((5, top - 6), f"{10**hi:.3g}", fill="black")
-    d.text((5, h - bottom - 6), f"{10**lo:.3g}", fill="black")
-    d.text((left, h - bottom + 8), f"step {x0}", fill="black")
-    d.text((w - right - 60, h - bottom + 8), f"step {x1}", fill="black")
-    d.text((left, 8), title, fill="black")
-    for i, (k, s) in enumerate(series.items()):
-        c = COLORS[i % len(COLORS)]
-        if len(s) > 1:
-            d.line([xy(*p) for p in s], fill=c, width=2)
-        d.text((w - right + 10, top + 16 * i), k, fill=c)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    img.save(path)
-    return path
+    fig, ax = pyplot().subplots(figsize=(size[0] / 100, size[1] / 100))
+    for k, s in series.items():
+        if s:
+            ax.plot([p[0] for p in s], [p[1] for p in s], label=k, lw=1.5)
+    ax.set_yscale("log")
+    ax.set_xlabel("step")
+    ax.set_title(title, fontsize=10)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    return save_figure(fig, path)
 
 
 def _rep_note(model) -> str:

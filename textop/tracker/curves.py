@@ -1,4 +1,4 @@
-"""Training curves of a run (metrics.jsonl) drawn as one PNG with Pillow (no plotting stack needed)."""
+"""Training curves of a run (metrics.jsonl) as one PNG (matplotlib, textop.plots)."""
 
 from __future__ import annotations
 
@@ -33,38 +33,23 @@ def _smooth(y: np.ndarray, n: int) -> np.ndarray:
 
 
 def plot_curves(run: str | os.PathLike, out: str | os.PathLike, width: int = 1200, panel_h: int = 260) -> Path:
-    from PIL import Image, ImageDraw
-
-    from textop.motion.motion import atomic_write
+    """One panel per logged quantity against samples: raw (light) and a 20-iteration running mean."""
+    from textop.plots import pyplot, save_figure
 
     rows = read_metrics(run)
     x = np.array([r["steps"] for r in rows], dtype=float)
     panels = [(k, t) for k, t in PANELS if any(k in r for r in rows)]  # runs without an assist: 3 panels
-    img = Image.new("RGB", (width, panel_h * len(panels)), "white")
-    draw = ImageDraw.Draw(img)
-    left, right, top, bottom = 80, 20, 30, 35
-    for p, (key, title) in enumerate(panels):
+    plt = pyplot()
+    dpi = 100
+    fig, axes = plt.subplots(len(panels), 1, figsize=(width / dpi, panel_h * len(panels) / dpi), squeeze=False,
+                             sharex=True)  # fmt: skip
+    for ax, (key, title) in zip(axes[:, 0], panels, strict=True):
         y = np.array([r.get(key, np.nan) for r in rows], dtype=float)
-        y0 = p * panel_h
-        x_lo, x_hi = float(x.min()), float(max(x.max(), x.min() + 1))
         known = y[np.isfinite(y)]
-        lo, hi = float(known.min()), float(known.max())
-        if hi - lo < 1e-12:
-            lo, hi = lo - 0.5, hi + 0.5
-        w, h = width - left - right, panel_h - top - bottom
-
-        def pt(xv, yv, x_lo=x_lo, x_hi=x_hi, lo=lo, hi=hi, w=w, h=h, y0=y0):
-            return (left + (xv - x_lo) / (x_hi - x_lo) * w, y0 + top + (1 - (yv - lo) / (hi - lo)) * h)
-
-        draw.rectangle([left, y0 + top, left + w, y0 + top + h], outline="black")
-        draw.text((left, y0 + 8), f"{title}   (last {known[-1]:.4g})", fill="black")
-        for frac in (0.0, 0.5, 1.0):
-            v = lo + frac * (hi - lo)
-            draw.text((5, pt(x_lo, v)[1] - 6), f"{v:.3g}", fill="gray")
-        draw.text((left, y0 + top + h + 5), f"{x_lo:.3g}", fill="gray")
-        draw.text((left + w - 120, y0 + top + h + 5), f"{x_hi:.3g} samples", fill="gray")
-        for series, color in ((y, (180, 200, 230)), (_smooth(y, 20), (20, 60, 160))):
-            pts = [pt(a, b) for a, b in zip(x, series, strict=True) if np.isfinite(b)]
-            if len(pts) > 1:
-                draw.line(pts, fill=color, width=2)
-    return atomic_write(out, lambda tmp: img.save(tmp, format="PNG"))
+        ax.plot(x, y, color="#b4c8e6", lw=1)
+        ax.plot(x, _smooth(y, 20), color="#143ca0", lw=2)
+        ax.set_title(f"{title}   (last {known[-1]:.4g})" if len(known) else title, loc="left", fontsize=10)
+        ax.grid(alpha=0.3)
+    axes[-1, 0].set_xlabel("samples")
+    fig.tight_layout()
+    return save_figure(fig, out, dpi=dpi, tight=False)
