@@ -7,6 +7,7 @@ also state the output error vs fp32 on the same inputs (normalised features and 
 Weights: the bundled/--model file for `cpu` when present, else random (speed does not depend on them).
 Usage: .venv/bin/python bench/generator.py [--reps 50] [--presets cpu paper] [--model PATH]
        .venv/bin/python bench/generator.py --behaviour [--model PATH] [--seeds 20]   # behaviour pass counts
+       .venv/bin/python bench/generator.py --vocabulary bench/vocabulary.tsv [--seeds 3]  # phrasings people type
 """
 
 from __future__ import annotations
@@ -89,6 +90,38 @@ def behaviour(model_path, data=None, seeds: int = 3) -> None:
         print(" (no --data folder to compare with)")
 
 
+def vocabulary(model_path, path, seeds: int = 3, show_failures: int = 3) -> dict:
+    """Share of phrasings whose generated motion passes its behaviour's kinematic rule (textop.eval.behaviour),
+    per behaviour and overall, each phrase after 1 s of "stand" for 4 s, on seeds 0..N-1."""
+    from textop.eval.behaviour import RULES, judge, read_vocabulary
+    from textop.generator.model import MotionGenerator, bundled_model_path
+    from textop.generator.stream import StreamingGenerator, generate_schedule
+
+    torch.set_num_threads(1)
+    model = MotionGenerator.load(model_path or bundled_model_path())
+    rows = read_vocabulary(path)
+    results: dict[str, list[tuple[str, int, bool]]] = {}
+    t0 = time.perf_counter()
+    for i, (behaviour, phrase) in enumerate(rows):
+        for seed in range(seeds):
+            gen = StreamingGenerator(model, seed=seed)
+            m, _ = generate_schedule(gen, [("stand", 1.0), (phrase, 4.0)])
+            start = m.labels[1][0]
+            results.setdefault(behaviour, []).append((phrase, seed, judge(behaviour, m, start)))
+        if (i + 1) % 20 == 0:
+            print(f"  {i + 1}/{len(rows)} phrases ({time.perf_counter() - t0:.0f} s)", flush=True)
+    total = [ok for r in results.values() for *_, ok in r]
+    print(f"{model_path or 'bundled model'}: {len(rows)} phrasings x {seeds} seeds from {path}")
+    for behaviour, r in results.items():
+        share = np.mean([ok for *_, ok in r])
+        failed = sorted({p for p, _, ok in r if not ok})
+        print(f"  {behaviour:14s} {share:6.1%}  ({RULES[behaviour]})"
+              + (f"\n      failing: {'; '.join(failed[:show_failures])}{' ...' if len(failed) > show_failures else ''}"
+                 if failed else ""))  # fmt: skip
+    print(f"  {'all':14s} {np.mean(total):6.1%}")
+    return {b: float(np.mean([ok for *_, ok in r])) for b, r in results.items()}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reps", type=int, default=50)
@@ -97,8 +130,13 @@ def main() -> None:
     ap.add_argument("--threads", nargs="+", type=int, default=[1, 2])
     ap.add_argument("--behaviour", action="store_true", help="acceptance checks of a trained model instead")
     ap.add_argument("--data", default=None, help="the model's training motions (default: data/corpus/clips)")
-    ap.add_argument("--seeds", type=int, default=3, help="--behaviour: seeds 0..N-1 per check (pass counts)")
+    ap.add_argument("--seeds", type=int, default=3, help="--behaviour/--vocabulary: seeds 0..N-1 per check")
+    ap.add_argument("--vocabulary", default=None, metavar="FILE",
+                    help="behaviour<TAB>phrase file (bench/vocabulary.tsv): pass share per behaviour")  # fmt: skip
     args = ap.parse_args()
+    if args.vocabulary:
+        vocabulary(args.model, args.vocabulary, seeds=args.seeds)
+        return
     if args.behaviour:
         behaviour(args.model, args.data, seeds=args.seeds)
         return

@@ -1,0 +1,106 @@
+"""Kinematic judges: does a motion do what a command asked? One rule per behaviour, read off the G1's root path,
+heading, pelvis height, wrist heights (forward kinematics) and waist, over the span the command ran.
+
+Used by the vocabulary benchmark (``bench/generator.py --vocabulary``): "walk forward" must travel forward,
+"raise your left hand" must raise the left wrist above the right, "stand still" must stay put. Thresholds are
+for the 4-s spans of that benchmark (a command after 1 s of "stand").
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from textop.geometry import quat_to_euler
+from textop.motion.motion import Motion
+
+
+@dataclass(frozen=True)
+class Span:
+    """What the judges read of frames [start, end) of a motion."""
+
+    seconds: float
+    forward: float  # m along the heading at the start of the span
+    left: float  # m to the left of it
+    yaw: float  # rad of heading change (unwrapped, + = left)
+    speed: float  # mean planar speed, m/s
+    pelvis_rise: float  # m: highest pelvis over the span's median pelvis height
+    lean: float  # rad: largest forward lean of the torso (root pitch + waist pitch)
+    wrists: np.ndarray  # (T, 2) left/right wrist height above the pelvis, m
+
+    @classmethod
+    def of(cls, motion: Motion, start: int = 0, end: int | None = None) -> Span:
+        from textop.robot import JOINT_NAMES, wrist_heights
+
+        m = motion.slice(start, end or motion.num_frames)
+        roll, pitch, yaw = quat_to_euler(m.root_quat)
+        yaw = np.unwrap(yaw)
+        d = m.root_pos[-1, :2] - m.root_pos[0, :2]
+        c, s = np.cos(yaw[0]), np.sin(yaw[0])
+        steps = np.linalg.norm(np.diff(m.root_pos[:, :2], axis=0), axis=1)
+        seconds = (m.num_frames - 1) / m.fps
+        waist = m.dof_pos[:, JOINT_NAMES.index("waist_pitch_joint")]
+        z = m.root_pos[:, 2]
+        return cls(seconds=seconds, forward=float(c * d[0] + s * d[1]), left=float(-s * d[0] + c * d[1]),
+                   yaw=float(yaw[-1] - yaw[0]), speed=float(steps.sum() / max(seconds, 1e-9)),
+                   pelvis_rise=float(z.max() - np.median(z)), lean=float((pitch + waist).max()),
+                   wrists=wrist_heights(m.root_pos, m.root_quat, m.dof_pos))  # fmt: skip
+
+
+def _hand(span: Span, side: int) -> bool:
+    w = span.wrists
+    other = 1 - side
+    return float((w[:, side] - w[:, other]).mean()) >= 0.05 and float(w[:, side].max()) >= 0.15
+
+
+JUDGES: dict[str, Callable[[Span], bool]] = {
+    "forward": lambda s: s.forward >= 0.8 and abs(s.left) < s.forward and s.speed < 1.3,
+    "backward": lambda s: s.forward <= -0.4 and abs(s.left) < -s.forward,
+    "still": lambda s: np.hypot(s.forward, s.left) < 0.3 and abs(s.yaw) < np.radians(30),
+    "left_hand_up": lambda s: _hand(s, 0),
+    "right_hand_up": lambda s: _hand(s, 1),
+    "both_hands_up": lambda s: float(s.wrists.mean(0).min()) >= 0.05 and float(s.wrists.max(0).min()) >= 0.2,
+    "turn_left": lambda s: s.yaw >= np.radians(45),
+    "turn_right": lambda s: s.yaw <= -np.radians(45),
+    "fast": lambda s: s.speed >= 1.3,
+    "sideways_left": lambda s: s.left >= 0.4 and s.left > abs(s.forward),
+    "jump": lambda s: s.pelvis_rise >= 0.08,
+    "bow": lambda s: s.lean >= np.radians(30) and np.hypot(s.forward, s.left) < 0.6,
+}
+RULES = {
+    "forward": "travels >= 0.8 m forward in 4 s, more forward than sideways, slower than a run",
+    "backward": "travels >= 0.4 m backward, more backward than sideways",
+    "still": "moves < 0.3 m and turns < 30 deg",
+    "left_hand_up": "left wrist above the right by >= 5 cm on average and >= 15 cm above the pelvis at its highest",
+    "right_hand_up": "the same for the right wrist",
+    "both_hands_up": "both wrists above the pelvis on average and >= 20 cm above it at their highest",
+    "turn_left": "heading turns >= 45 deg to the left",
+    "turn_right": "heading turns >= 45 deg to the right",
+    "fast": "mean speed >= 1.3 m/s",
+    "sideways_left": "travels >= 0.4 m to the left, more than forward or back",
+    "jump": "pelvis rises >= 8 cm above its median height",
+    "bow": "torso leans forward >= 30 deg (root + waist pitch) without walking off",
+}
+
+
+def judge(behaviour: str, motion: Motion, start: int = 0, end: int | None = None) -> bool:
+    if behaviour not in JUDGES:
+        raise ValueError(f"unknown behaviour {behaviour!r}; known: {', '.join(JUDGES)}")
+    return bool(JUDGES[behaviour](Span.of(motion, start, end)))
+
+
+def read_vocabulary(path) -> list[tuple[str, str]]:
+    """(behaviour, phrase) rows of a tab-separated file; '#' lines are comments."""
+    from pathlib import Path
+
+    rows = []
+    for n, line in enumerate(Path(path).read_text().splitlines(), 1):
+        if not line.strip() or line.startswith("#"):
+            continue
+        parts = line.split("\t")
+        if len(parts) != 2 or parts[0] not in JUDGES or not parts[1].strip():
+            raise ValueError(f"{path}:{n}: expected 'behaviour<TAB>phrase' with a behaviour of {', '.join(JUDGES)}")
+        rows.append((parts[0], parts[1].strip()))
+    return rows
