@@ -95,11 +95,13 @@ def vocabulary(model_path, path, seeds: int = 3, show_failures: int = 3) -> dict
     per behaviour and overall, each phrase after 1 s of "stand" for 4 s, on seeds 0..N-1."""
     from textop.eval.behaviour import RULES, judge, read_vocabulary
     from textop.generator.model import MotionGenerator, bundled_model_path
-    from textop.generator.stream import StreamingGenerator, generate_schedule
+    from textop.generator.stream import StreamingGenerator, generate_schedule, model_vocabulary
 
     torch.set_num_threads(1)
     model = MotionGenerator.load(model_path or bundled_model_path())
     rows = read_vocabulary(path)
+    vocab = model_vocabulary(model)
+    similarity = {p: vocab.understand(p).similarity for _, p in rows}
     results: dict[str, list[tuple[str, int, bool]]] = {}
     t0 = time.perf_counter()
     for i, (behaviour, phrase) in enumerate(rows):
@@ -119,6 +121,14 @@ def vocabulary(model_path, path, seeds: int = 3, show_failures: int = 3) -> dict
               + (f"\n      failing: {'; '.join(failed[:show_failures])}{' ...' if len(failed) > show_failures else ''}"
                  if failed else ""))  # fmt: skip
     print(f"  {'all':14s} {np.mean(total):6.1%}")
+    # The "understood as" threshold: refusing phrases below it trades commands refused for wrong motions avoided.
+    print("threshold trade-off (similarity to the nearest training text; refused phrases change nothing):")
+    print(f"  {'threshold':>9} {'refused':>8} {'pass of accepted':>17} {'wrong motions':>14}")
+    runs = [(similarity[p], ok) for r in results.values() for p, _, ok in r]
+    for tau in (0.0, 0.4, 0.5, 0.55, 0.6, 0.65, 0.7, 0.75, 0.8, 0.9):
+        acc = [ok for sim, ok in runs if sim >= tau]
+        print(f"  {tau:9.2f} {1 - len(acc) / len(runs):8.1%} {np.mean(acc) if acc else float('nan'):17.1%} "
+              f"{sum(not ok for ok in acc) / len(runs):14.1%}")  # fmt: skip
     return {b: float(np.mean([ok for *_, ok in r])) for b, r in results.items()}
 
 

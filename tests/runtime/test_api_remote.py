@@ -37,7 +37,7 @@ def test_http_api_commands_tokens_and_errors():
     base = f"http://127.0.0.1:{api.address[1]}"
     try:
         assert _post(base + "/command", {"text": "walk forward"}, "s3cret") == (
-            200, {"ok": True, "seq": 1, "text": "walk forward"})  # fmt: skip
+            200, {"ok": True, "seq": 1, "text": "walk forward", "understood_as": None, "similarity": None})  # fmt: skip
         assert _post(base + "/command", {"text": "jump"}, "wrong")[0] == 401
         assert _post(base + "/command", {"text": "jump"})[0] == 401
         code, body = _post(base + "/command", {"text": "  "}, "s3cret")
@@ -49,6 +49,29 @@ def test_http_api_commands_tokens_and_errors():
         req = urllib.request.Request(base + "/status", headers={"Authorization": "Bearer s3cret"})
         with urllib.request.urlopen(req, timeout=5) as r:
             assert json.loads(r.read()) == {"ticks": 7}
+    finally:
+        api.close()
+
+
+def test_the_api_says_what_a_command_was_understood_as_and_refuses_what_it_did_not_understand():
+    """Real MiniLM embeddings against a small known vocabulary: a close phrasing is mapped and answered with the
+    text it maps to; a far one is refused with the closest known text, and nothing changes."""
+    from textop.text import get_encoder
+    from textop.text.understand import Vocabulary
+
+    board = CommandBoard()
+    board.interpreter = Vocabulary(get_encoder("minilm"), ["stand", "walk", "raise up left hand"], 0.6).understand
+    api = ApiServer(board, port=_free_port()).start()
+    base = f"http://127.0.0.1:{api.address[1]}"
+    try:
+        code, body = _post(base + "/command", {"text": "raise the left hand"})
+        assert code == 200 and body["understood_as"] == "raise up left hand" and body["similarity"] > 0.8
+        before = board.current()
+        code, body = _post(base + "/command", {"text": "recite a poem about the sea"})
+        assert code == 400 and "not understood" in body["error"] and "closest known" in body["error"]
+        assert board.current() is before and board.seq == 1  # the robot keeps doing what it did
+        code, body = _post(base + "/command", {"text": "walk"})
+        assert body["understood_as"] == "walk" and body["similarity"] == 1.0
     finally:
         api.close()
 

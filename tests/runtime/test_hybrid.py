@@ -230,3 +230,19 @@ def test_the_default_run_walks_and_waves_with_the_hybrid(tmp_path):
     assert walk["robot_travel_m"] > 0.6 * walk["ref_travel_m"] and walk["robot_travel_m"] > 0.4
     left, right = wave["robot_wrist_z"]
     assert right > left + 0.15
+
+
+def test_a_run_records_what_each_command_was_understood_as(tmp_path):
+    import json
+
+    from textop.runtime.app import RunOptions, Session
+
+    opts = RunOptions(script="stand:0.5, raise the left hand:0.5, recite a poem about the sea:0.5", realtime=False,
+                      headless=True, physics="off", record=str(tmp_path / "run"))  # fmt: skip
+    session = Session(opts)
+    session.run()
+    events = [json.loads(line) for line in (tmp_path / "run" / "events.jsonl").read_text().splitlines()]
+    raised = next(e for e in events if e.get("text") == "raise the left hand")
+    assert raised["kind"] == "command" and raised["understood_as"] == "raise up left hand"
+    refused = next(e for e in events if e["kind"] == "command_refused")
+    assert "not understood" in refused["error"] and session.board.current().text == "raise the left hand"

@@ -240,6 +240,16 @@ def cmd_generate(args) -> int:
     if model is None:
         return 1
     gen = StreamingGenerator(model, seed=args.seed, cfg_scale=args.cfg, backend=args.backend)
+    from textop.generator.stream import model_vocabulary
+
+    vocab = model_vocabulary(model, gen.text_encoder)
+    for text in dict.fromkeys(t for t, _ in schedule):
+        u = vocab.understand(text)
+        if not u.understood:
+            log.warning("%s: not understood (below %.2f); the model will make something of it anyway", u.describe(),
+                        vocab.threshold)  # fmt: skip
+        elif u.known != text:
+            log.info("%s", u.describe())
     motion, timing = generate_schedule(gen, schedule)
     save_motion(motion, args.out)
     log.info("wrote %s: %d frames (%.1f s), %s; %.2f ms per primitive", args.out, motion.num_frames,

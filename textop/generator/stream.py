@@ -91,6 +91,16 @@ class PrimitiveSampler:
         return m.denormalize(fut)[0].numpy()
 
 
+def model_vocabulary(model, text_encoder=None, threshold: float | None = None):
+    """The model's training texts as a textop.text.understand.Vocabulary (what a command is understood as)."""
+    from textop.text import get_encoder
+    from textop.text.understand import DEFAULT_THRESHOLD, Vocabulary
+
+    texts = model.meta.get("texts") or []
+    encoder = text_encoder or get_encoder(model.config.text_encoder)
+    return Vocabulary(encoder, texts, DEFAULT_THRESHOLD if threshold is None else threshold)
+
+
 class StreamingGenerator(PrimitiveSampler):
     """``reset(motion or None)`` then ``step(text) -> Primitive``; ``backend`` 'torch' or 'onnx'."""
 

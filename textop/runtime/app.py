@@ -49,6 +49,9 @@ class RunOptions:
     # the start and command "stand". 0 keeps it damped on the floor (scripted runs count falls honestly).
     respawn_s: float = 0.0
     quick_commands: tuple[str, ...] = field(default_factory=tuple)
+    # Refuse commands whose nearest training text is less similar than this (textop.text.understand).
+    understand: bool = True
+    understand_threshold: float | None = None  # None: the calibrated default
 
 
 def load_generator(opts: RunOptions):
@@ -144,6 +147,11 @@ class Session:
             opts, self.physics, pose=lambda: self.buffer.frame(self.buffer.current)
         )
         self.generator = load_generator(opts)
+        if opts.understand and hasattr(self.generator, "model"):  # a local generator knows its training texts
+            from textop.generator.stream import model_vocabulary
+
+            vocab = model_vocabulary(self.generator.model, self.generator.text_encoder, opts.understand_threshold)
+            self.board.interpreter = vocab.understand
         self.worker = GeneratorWorker(self.generator, self.buffer, self.board, seed=opts.seed)
         self.loop = ControlLoop(self.worker, self.controller, self.robot,
                                 LoopConfig(realtime=opts.realtime, seed=opts.seed), advance=advance)  # fmt: skip
@@ -183,8 +191,9 @@ class Session:
             self.event("command_refused", text=str(text)[:80], error=str(e), source=source)
 
     def _accepted(self, cmd) -> None:
-        log.info("command #%d: %s (%s)", cmd.seq, cmd.text, cmd.source)
-        self.event("command", seq=cmd.seq, text=cmd.text, source=cmd.source)
+        log.info("command #%d: %s (%s)", cmd.seq, cmd.describe(), cmd.source)
+        self.event("command", seq=cmd.seq, text=cmd.text, source=cmd.source, understood_as=cmd.understood_as,
+                   similarity=cmd.similarity)  # fmt: skip
 
     def _watch(self, info: dict) -> None:
         state = info["state"]

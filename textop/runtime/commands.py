@@ -36,6 +36,13 @@ class Command:
     submitted: float  # time.monotonic() when accepted
     seq: int
     source: str = "api"
+    understood_as: str | None = None  # the nearest text the generator knows (None: no vocabulary)
+    similarity: float | None = None
+
+    def describe(self) -> str:
+        if self.understood_as is None or self.understood_as == self.text:
+            return self.text
+        return f"{self.text} (understood as {self.understood_as!r}, similarity {self.similarity:.2f})"
 
 
 @dataclass
@@ -47,15 +54,24 @@ class CommandBoard:
 
     def __post_init__(self):
         self.listeners: list = []  # called with each accepted Command (logging, recording)
+        # text -> textop.text.understand.Understanding; a text it does not understand is refused
+        self.interpreter = None
         self._lock = threading.Lock()
         self.seq = 0
         self.history.append(Command(self.text, time.monotonic(), 0, "initial"))
 
     def submit(self, text, source: str = "api") -> Command:
         clean = validate_text(text)
+        known = sim = None
+        if self.interpreter is not None:
+            u = self.interpreter(clean)
+            if not u.understood:
+                raise CommandError(f"not understood: {clean!r}; closest known: {u.known!r} (similarity "
+                                   f"{u.similarity:.2f}); the robot keeps doing what it did")  # fmt: skip
+            known, sim = u.known, round(u.similarity, 3)
         with self._lock:
             self.seq += 1
-            cmd = Command(clean, time.monotonic(), self.seq, source)
+            cmd = Command(clean, time.monotonic(), self.seq, source, known, sim)
             self.text = clean
             self.history.append(cmd)
         for fn in self.listeners:

@@ -91,7 +91,9 @@ class WebUI:
             self.message.content = f"**Refused:** {e}"
             log.error("web command refused: %s", e)
             return
-        self.message.content = f"Sent **{cmd.text}** (#{cmd.seq})"
+        said = f" — understood as **{cmd.understood_as}** ({cmd.similarity:.2f})" if (
+            cmd.understood_as and cmd.understood_as != cmd.text) else ""  # fmt: skip
+        self.message.content = f"Sent **{cmd.text}** (#{cmd.seq}){said}"
 
     # ------------------------------------------------------------------ updates
     def hook(self, info: dict) -> None:
