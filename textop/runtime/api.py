@@ -97,8 +97,16 @@ class ApiServer:
                         cmd = api.board.submit(body.get("text"), source="api")
                     except CommandError as e:
                         return self._reply(400, {"error": str(e)})
-                    return self._reply(200, {"ok": True, "seq": cmd.seq, "text": cmd.text,
-                                             "understood_as": cmd.understood_as, "similarity": cmd.similarity})
+                    return self._reply(
+                        200,
+                        {
+                            "ok": True,
+                            "seq": cmd.seq,
+                            "text": cmd.text,
+                            "understood_as": cmd.understood_as,
+                            "similarity": cmd.similarity,
+                        },
+                    )
                 if path == "/estop":
                     api.estop("api")
                     return self._reply(200, {"ok": True})
