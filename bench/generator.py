@@ -121,6 +121,14 @@ def vocabulary(model_path, path, seeds: int = 3, show_failures: int = 3) -> dict
               + (f"\n      failing: {'; '.join(failed[:show_failures])}{' ...' if len(failed) > show_failures else ''}"
                  if failed else ""))  # fmt: skip
     print(f"  {'all':14s} {np.mean(total):6.1%}")
+    from textop.text.paraphrase import GRAMMAR, paraphrases
+
+    taught = set(GRAMMAR) | {p for k in GRAMMAR for p in paraphrases(k)} | set(model.meta.get("texts") or [])
+    inside = [ok for r in results.values() for p, _, ok in r if p in taught]
+    outside = [ok for r in results.values() for p, _, ok in r if p not in taught]
+    print(f"  phrasings the training paraphrases contain verbatim: {len(inside) // seeds}, pass "
+          f"{np.mean(inside) if inside else float('nan'):.1%}; the others ({len(outside) // seeds}): "
+          f"{np.mean(outside) if outside else float('nan'):.1%}")  # fmt: skip
     # The "understood as" threshold: refusing phrases below it trades commands refused for wrong motions avoided.
     print("threshold trade-off (similarity to the nearest training text; refused phrases change nothing):")
     print(f"  {'threshold':>9} {'refused':>8} {'pass of accepted':>17} {'wrong motions':>14}")

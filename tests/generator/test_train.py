@@ -193,7 +193,7 @@ def test_paraphrases_are_embedded_and_swapped_in(tiny_config, labelled_clips, tm
     table = t.table
     assert set(paraphrases("walk")) <= set(table.texts)
     walk, gap = table.index["walk"], table.index[""]
-    tidx = torch.tensor([[walk, gap]] * 500)
+    tidx = torch.tensor([[walk, gap]] * 5000)  # every one of the ~150 paraphrases is drawn
     g = torch.Generator().manual_seed(0)
     assert torch.equal(table.paraphrase(tidx, 0.0, g), tidx)
     out = table.paraphrase(tidx, 1.0, g)
@@ -211,3 +211,15 @@ def test_paraphrases_are_embedded_and_swapped_in(tiny_config, labelled_clips, tm
         grown.emb[grown.index["walk forward"]], table.emb[table.index["walk forward"]], atol=1e-6
     )
     assert "walk forward" not in TextTable.wanted([t.train_ds], False)  # untrained texts are not listed
+
+
+def test_init_continues_a_trained_model_in_its_ldm_stage(tiny_config, labelled_clips, tmp_path):
+    """`textop gen train --init MODEL.pt`: a new run starting from the model's weights, at the LDM stage."""
+    a = Trainer(tiny_config, None, tmp_path / "a", motions=labelled_clips)
+    a.run(progress=False)
+    b = Trainer(tiny_config, None, tmp_path / "b", motions=labelled_clips, init=tmp_path / "a" / "model.pt")
+    assert b.stage == "ldm" and b.step == 0
+    start = torch.load(tmp_path / "a" / "model.pt", weights_only=False)["state_dict"]
+    assert all(torch.equal(v, b.model.state_dict()[k]) for k, v in start.items())
+    r = b.run(stop_after=2, progress=False)
+    assert r.stage == "ldm" and r.step == 2

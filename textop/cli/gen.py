@@ -17,6 +17,9 @@ def register(sub) -> None:
     tr.add_argument("--data", help="folder of labelled textop .npz motions (not needed with --resume)")
     tr.add_argument("--out", required=True, help="run folder, e.g. runs/NAME")
     tr.add_argument("--resume", action="store_true", help="continue from OUT/checkpoints/last.pt")
+    tr.add_argument("--init", default=None, metavar="MODEL.pt",
+                    help="a new run that continues a trained model (e.g. the bundled one) in its LDM stage: its "
+                         "config and weights, then --set overrides")  # fmt: skip
     tr.add_argument("--threads", type=int, default=None, help="torch threads per process")
     tr.add_argument("--seed", type=int, default=None)
     tr.add_argument("--representation", default=None, choices=REPRESENTATION_NAMES,
@@ -78,7 +81,12 @@ def cmd_train(args) -> int:
     from textop.generator.train import train
     from textop.overrides import apply_overrides
 
-    cfg = get_preset(args.preset)
+    if args.init and not args.resume:  # the init model's own config, then the overrides
+        from textop.generator.model import MotionGenerator
+
+        cfg = MotionGenerator.load(args.init).config
+    else:
+        cfg = get_preset(args.preset)
     if args.seed is not None:
         cfg.train.seed = args.seed
     if args.representation is not None:  # an override, so --resume refuses a different one
@@ -92,7 +100,7 @@ def cmd_train(args) -> int:
         log.error("--data DIR is required (unless --resume)")
         return 2
     res = train(cfg, args.data, args.out, resume=args.resume, threads=args.threads, stop_after=args.steps,
-                overrides=args.set)  # fmt: skip
+                overrides=args.set, init=None if args.resume else args.init)  # fmt: skip
     log.info("stopped at stage %s step %d: %s", res.stage, res.step,
              {k: round(v, 5) for k, v in res.last_losses.items()})  # fmt: skip
     return 0

@@ -253,7 +253,9 @@ class Trainer:
     STAGES = ("vae", "ldm")
 
     def __init__(self, config: GeneratorConfig, data, out, resume: bool = False, threads: int | None = None,
-                 motions=None, overrides=()):  # fmt: skip
+                 motions=None, overrides=(), init=None):  # fmt: skip
+        """``init``: a model.pt to continue from (a new run in ``out``): its VAE, denoiser and feature statistics,
+        straight into the LDM stage (the latent space stays the one the init model learnt)."""
         self.rank, self.world = _dist_info()
         if self.world > 1 and not torch.distributed.is_initialized():
             torch.distributed.init_process_group("gloo")
@@ -309,6 +311,11 @@ class Trainer:
 
         torch.manual_seed(cfg.train.seed)
         self.model = MotionGenerator(cfg, stats)
+        if init is not None and not resume:
+            start = MotionGenerator.load(init)
+            if (start.config.vae, start.config.denoiser) != (cfg.vae, cfg.denoiser):
+                raise TrainError(f"--init {init}: its network sizes differ from this run's config")
+            self.model.load_state_dict(start.state_dict())
         if self.table.emb.shape[1] != cfg.denoiser.text_dim:
             raise TrainError(
                 f"text encoder {cfg.text_encoder!r} gives {self.table.emb.shape[1]}-d embeddings, "
@@ -323,7 +330,7 @@ class Trainer:
         if resume:
             self._restore(ck)
         else:
-            self._new_stage("vae")
+            self._new_stage("ldm" if init is not None else "vae")
         self.writer = None
         self._stop = False
         self.last_losses: dict = {}
@@ -617,8 +624,10 @@ class Trainer:
 
 
 def train(config: GeneratorConfig, data, out, resume: bool = False, threads: int | None = None,
-          stop_after: int | None = None, progress: bool = True, motions=None, overrides=()) -> TrainResult:  # fmt: skip
-    trainer = Trainer(config, data, out, resume=resume, threads=threads, motions=motions, overrides=overrides)
+          stop_after: int | None = None, progress: bool = True, motions=None, overrides=(),
+          init=None) -> TrainResult:  # fmt: skip
+    trainer = Trainer(config, data, out, resume=resume, threads=threads, motions=motions, overrides=overrides,
+                      init=init)  # fmt: skip
     return trainer.run(stop_after, progress)
 
 
