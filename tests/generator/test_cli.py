@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 import torch
 
 from textop.cli.main import main
@@ -35,3 +36,19 @@ def test_label_takes(tmp_path, lafan_walk):
     assert "walk" in texts and texts <= {"walk", "stand"}
     assert sum(e - s for s, e, _ in m.labels) == m.num_frames
     assert not (tmp_path / "out" / "unknown_clip.npz").exists()
+
+
+def test_a_schedule_of_28_hours_is_refused_with_the_cap_named(tmp_path, capsys):
+    from textop.generator.stream import TextScheduleError, parse_schedule
+
+    assert main(["generate", "--text", "walk:100000", "--out", str(tmp_path / "m.npz")]) == 2
+    assert not (tmp_path / "m.npz").exists()
+    with pytest.raises(TextScheduleError, match="--max-seconds"):
+        parse_schedule("walk:100000")
+    assert parse_schedule("walk:100000", max_seconds=None) == [("walk", 100000.0)]
+
+
+def test_version(capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["--version"])
+    assert e.value.code == 0 and capsys.readouterr().out.startswith("textop ")

@@ -44,6 +44,8 @@ def test_http_api_commands_tokens_and_errors():
         assert code == 400 and "empty command" in body["error"]
         code, body = _post(base + "/command", {"text": "x" * 500}, "s3cret")
         assert code == 400 and "too long" in body["error"]
+        code, body = _post(base + "/command", {"txt": "walk"}, "s3cret")
+        assert code == 400 and 'missing field "text"' in body["error"] and "'txt'" in body["error"]
         assert _post(base + "/estop", {}, "s3cret")[0] == 200 and stops == ["api"]
         assert board.current().text == "walk forward"
         req = urllib.request.Request(base + "/status", headers={"Authorization": "Bearer s3cret"})

@@ -226,6 +226,10 @@ def test_the_default_run_walks_and_waves_with_the_hybrid(tmp_path):
                       physics="on", controller="hybrid", record=str(tmp_path / "run"))  # fmt: skip
     summary = Session(opts).run()
     assert summary["controller"] == "hybrid" and summary["safety_trips"] == []
+    from textop.runtime.app import summary_text
+
+    text = summary_text(summary)  # what `textop run` prints at the end
+    assert "hybrid controller" in text and "0 fall(s)" in text and f"{summary['robot_travel_m']:.2f} m" in text
     _, walk, wave = command_table(tmp_path / "run")
     assert walk["robot_travel_m"] > 0.6 * walk["ref_travel_m"] and walk["robot_travel_m"] > 0.4
     left, right = wave["robot_wrist_z"]

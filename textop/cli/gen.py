@@ -73,6 +73,7 @@ def register(sub) -> None:
     g.add_argument("--model", default=None, help="model.pt (default: the bundled model)")
     g.add_argument("--backend", default="torch", choices=["torch", "onnx"])
     g.add_argument("--threads", type=int, default=1)
+    g.add_argument("--max-seconds", type=float, default=3600.0, help="longest schedule accepted (default 1 h)")
     g.set_defaults(func=cmd_generate)
 
 
@@ -240,7 +241,7 @@ def cmd_generate(args) -> int:
 
     torch.set_num_threads(max(1, args.threads))
     try:
-        schedule = parse_schedule(args.text)
+        schedule = parse_schedule(args.text, max_seconds=args.max_seconds)
     except TextScheduleError as e:
         log.error("%s", e)
         return 2
@@ -251,7 +252,7 @@ def cmd_generate(args) -> int:
     from textop.generator.stream import model_vocabulary
 
     vocab = model_vocabulary(model, gen.text_encoder)
-    for text in dict.fromkeys(t for t, _ in schedule):
+    for text in dict.fromkeys(t for t, _ in schedule) if vocab else ():
         u = vocab.understand(text)
         if not u.understood:
             log.warning("%s: not understood (below %.2f); the model will make something of it anyway", u.describe(),

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import logging
 import webbrowser
 
@@ -93,7 +92,11 @@ def _run(opts) -> int:
 
     session = Session(opts)
     summary = session.run()
-    log.info("run summary: %s", json.dumps({k: v for k, v in summary.items() if k != "commands"}, default=str))
+    from textop.runtime.app import summary_text
+
+    print(summary_text(summary), flush=True)
+    if opts.record:
+        log.info("full summary: %s/summary.json", opts.record)
     return 0 if not summary["safety_trips"] else 2
 
 

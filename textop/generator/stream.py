@@ -92,11 +92,14 @@ class PrimitiveSampler:
 
 
 def model_vocabulary(model, text_encoder=None, threshold: float | None = None):
-    """The model's training texts as a textop.text.understand.Vocabulary (what a command is understood as)."""
+    """The model's training texts as a textop.text.understand.Vocabulary (what a command is understood as);
+    None for a model that lists none (untrained, or saved before models kept their texts)."""
     from textop.text import get_encoder
     from textop.text.understand import DEFAULT_THRESHOLD, Vocabulary
 
     texts = model.meta.get("texts") or []
+    if not texts:
+        return None
     encoder = text_encoder or get_encoder(model.config.text_encoder)
     return Vocabulary(encoder, texts, DEFAULT_THRESHOLD if threshold is None else threshold)
 
@@ -276,8 +279,12 @@ class TextScheduleError(UsageError, ValueError):
     pass
 
 
-def parse_schedule(spec: str) -> list[tuple[str, float]]:
-    """'stand:2, walk forward:4' -> [('stand', 2.0), ('walk forward', 4.0)] (seconds > 0)."""
+MAX_SCHEDULE_S = 3600.0  # a longer script is almost surely a typo ("walk:100000" is 28 h of generation)
+
+
+def parse_schedule(spec: str, max_seconds: float | None = MAX_SCHEDULE_S) -> list[tuple[str, float]]:
+    """'stand:2, walk forward:4' -> [('stand', 2.0), ('walk forward', 4.0)] (seconds > 0, in total at most
+    ``max_seconds``; None: no cap)."""
     out = []
     for part in spec.split(","):
         part = part.strip()
@@ -295,6 +302,10 @@ def parse_schedule(spec: str) -> list[tuple[str, float]]:
         out.append((text.strip(), s))
     if not out:
         raise TextScheduleError("empty text schedule")
+    total = sum(d for _, d in out)
+    if max_seconds is not None and total > max_seconds:
+        raise TextScheduleError(f"the schedule lasts {total:g} s, more than the {max_seconds:g} s allowed "
+                                f"(--max-seconds raises it)")  # fmt: skip
     return out
 
 

@@ -94,6 +94,9 @@ class ApiServer:
                 path = self.path.rstrip("/")
                 if path == "/command":
                     try:
+                        if "text" not in body:
+                            got = ", ".join(repr(k)[:40] for k in body if k != "token") or "no fields"
+                            raise CommandError(f'missing field "text" (got {got}); send {{"text": "walk forward"}}')
                         cmd = api.board.submit(body.get("text"), source="api")
                     except CommandError as e:
                         return self._reply(400, {"error": str(e)})

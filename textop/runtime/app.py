@@ -120,6 +120,27 @@ def make_robot(opts: RunOptions, physics: bool = True, pose=None):
     return safety, sim, (None if opts.realtime else sim.advance)
 
 
+def summary_text(summary: dict) -> str:
+    """The end-of-run summary a person reads (the JSON is summary.json in the run folder)."""
+    falls = [t for t in summary["safety_trips"] if t["reason"] == "fall"]
+    trips = ", ".join(f"{t['reason']} at {t['time']:.1f} s" for t in summary["safety_trips"]) or "none"
+    onsets = summary.get("onset_s") or []
+    buf = summary["buffer"]
+    lines = [
+        f"run summary ({summary.get('controller')} controller): {summary['ticks'] / 50.0:.1f} s of robot time, "
+        f"{len(falls)} fall(s); safety trips: {trips}",
+        f"  robot travelled {summary.get('robot_travel_m', 0.0):.2f} m; "
+        f"lowest pelvis {summary['min_pelvis_height_m']} m",
+        "  command -> motion onset: " + (f"mean {np.mean(onsets):.2f} s, max {np.max(onsets):.2f} s over "
+                                           f"{len(onsets)} command(s)" if onsets else "none measured"),
+        f"  buffer: {buf['underruns']} underrun(s), {buf['synthetic_frames']} synthetic frame(s); late ticks "
+        f"{summary['overruns']}",
+        f"  generator {summary['generator_ms_mean']:.1f} ms/primitive (p99 {summary['generator_ms_p99']:.1f}); "
+        f"controller {summary['tracker_ms_mean']:.2f} ms/tick (p99 {summary['tracker_ms_p99']:.2f})",
+    ]  # fmt: skip
+    return "\n".join(lines)
+
+
 class Session:
     """One run, built from RunOptions; ``run()`` blocks until the script/duration ends or stop()."""
 
@@ -151,7 +172,7 @@ class Session:
             from textop.generator.stream import model_vocabulary
 
             vocab = model_vocabulary(self.generator.model, self.generator.text_encoder, opts.understand_threshold)
-            self.board.interpreter = vocab.understand
+            self.board.interpreter = vocab.understand if vocab else None
         self.worker = GeneratorWorker(self.generator, self.buffer, self.board, seed=opts.seed)
         self.loop = ControlLoop(self.worker, self.controller, self.robot,
                                 LoopConfig(realtime=opts.realtime, seed=opts.seed), advance=advance)  # fmt: skip
@@ -160,6 +181,7 @@ class Session:
         self.ui = self.api = None
         self.events: list[dict] = []
         self.min_pelvis = np.inf
+        self.travel_m, self._last_xy = 0.0, None
         self.robot.on_trip(lambda trip: self.event("safety_trip", reason=trip.reason, detail=trip.detail))
         if opts.record:
             from textop.runtime.recorder import Recorder
@@ -199,6 +221,10 @@ class Session:
         state = info["state"]
         if state.root_pos is not None:
             self.min_pelvis = min(self.min_pelvis, float(state.root_pos[2]))
+            xy = np.asarray(state.root_pos[:2], dtype=float)
+            if self._last_xy is not None:
+                self.travel_m += float(np.linalg.norm(xy - self._last_xy))
+            self._last_xy = xy
         if self.ui is not None and info["tick"] % 5 == 0:
             ms = self.worker.step_ms[-20:]
             onsets = self.loop.stats.onsets_s
@@ -299,6 +325,7 @@ class Session:
             "generator_ms_p99": float(np.percentile(ms, 99)) if ms else float("nan"),
             "buffer": self.buffer.stats(),
             "min_pelvis_height_m": None if not np.isfinite(self.min_pelvis) else round(self.min_pelvis, 3),
+            "robot_travel_m": round(self.travel_m, 3),
             "safety_trips": [vars(t) for t in self.robot.stats.trips],
             "commands": [e for e in self.events if e["kind"] == "command"],
         }

@@ -18,8 +18,10 @@ from textop.runtime.commands import CommandBoard, CommandError
 
 log = logging.getLogger(__name__)
 
-QUICK_COMMANDS = ("stand", "walk forward", "walk backward", "turn left", "turn right", "run",
-                  "wave left hand", "wave right hand", "raise both hands", "dance", "kick", "jump")  # fmt: skip
+# What the bundled generator and the default (hybrid) controller do: no run (the prior tops out near 0.55 m/s),
+# no dance, kick or jump (the hybrid's legs are the walking policy's).
+QUICK_COMMANDS = ("stand", "walk forward", "walk backward", "turn left", "turn right", "wave left hand",
+                  "wave right hand", "wave both hands", "raise both hands")  # fmt: skip
 
 
 class WebUI:
