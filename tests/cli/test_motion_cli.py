@@ -34,7 +34,12 @@ def test_export_cli(tmp_path):
     path = save_motion(synthetic_motion(30), tmp_path / "m.npz")
     assert main(["motion", "export", str(path), "--format", "beyondmimic", "--out", str(tmp_path / "bm.npz")]) == 0
     assert main(["motion", "export", str(path), "--format", "csv", "--out", str(tmp_path / "m.csv")]) == 0
+    assert np.loadtxt(tmp_path / "m.csv", delimiter=",").shape == (18, 36)  # 0.58 s at 30 fps
+    assert (
+        main(["motion", "export", str(path), "--format", "csv", "--fps", "50", "--out", str(tmp_path / "m.csv")]) == 0
+    )
     assert np.loadtxt(tmp_path / "m.csv", delimiter=",").shape == (30, 36)
+    assert np.load(tmp_path / "bm.npz")["fps"].dtype.kind == "f"  # a float, as mjlab's converter writes it
     assert main(["motion", "export", str(tmp_path / "missing.npz"), "--format", "csv", "--out", "x.csv"]) == 1
 
 

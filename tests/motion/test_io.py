@@ -76,11 +76,22 @@ def test_beyondmimic_export_import_round_trip(tmp_path):
     assert np.abs(back.dof_pos - m.dof_pos).max() < 1e-9
 
 
-def test_csv_export_import_round_trip(tmp_path):
-    m = synthetic_motion(50)
-    path = export_motion(m, "csv", tmp_path / "m.csv")
+def test_csv_export_import_round_trip(tmp_path, caplog):
+    m = synthetic_motion(201)  # 4.00 s at 50 Hz
+    path = export_motion(m, "csv", tmp_path / "m.csv", fps=50)
     [(_, back)] = read_motions(path, fps_in=50, quat="xyzw")
     assert np.abs(back.dof_pos - m.dof_pos).max() < 1e-6
+    # Default: 30 fps like Unitree's/LAFAN1's files, marked in the file and read back as 30 (it came back as
+    # 6.64 s when the file was written at 50 and read at an assumed 30).
+    path = export_motion(m, "csv", tmp_path / "m30.csv")
+    assert "fps 30" in path.read_text().splitlines()[0] and len(path.read_text().splitlines()) == 1 + 121
+    [(_, back)] = read_motions(path)
+    assert back.duration == pytest.approx(m.duration, abs=0.02)
+    unmarked = tmp_path / "plain.csv"
+    unmarked.write_text("\n".join(path.read_text().splitlines()[1:]))
+    with caplog.at_level("INFO"):
+        read_motions(unmarked)
+    assert "assuming 30 fps" in caplog.text
 
 
 def _write_bad_files(d):

@@ -26,6 +26,7 @@ def register(sub) -> None:
     exp.add_argument("file")
     exp.add_argument("--format", required=True, choices=["beyondmimic", "csv"])
     exp.add_argument("--out", required=True)
+    exp.add_argument("--fps", type=float, default=None, help="csv frame rate (default 30, the G1 CSV convention)")
     exp.set_defaults(func=cmd_export)
 
     info = msub.add_parser("info", help="frames, fps, duration, distance, contacts, labels")
@@ -63,7 +64,7 @@ def cmd_export(args) -> int:
     from textop.motion.io import export_motion
     from textop.motion.motion import load_motion
 
-    out = export_motion(load_motion(args.file), args.format, args.out)
+    out = export_motion(load_motion(args.file), args.format, args.out, fps=args.fps)
     log.info("wrote %s", out)
     return 0
 

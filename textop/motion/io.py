@@ -115,6 +115,14 @@ def _expand_dof(dof: np.ndarray, where: str) -> np.ndarray:
 def read_csv(path: Path, quat: str = "auto", fps_in: float | None = None) -> list[tuple[str, Motion]]:
     text = _read_bytes(path).decode("utf-8", errors="replace")
     rows = [r for r in text.splitlines() if r.strip() and not r.lstrip().startswith("#")]
+    mark = next((m for m in map(_CSV_FPS_MARK.match, text.splitlines()[:3]) if m), None)
+    if fps_in is None:
+        if mark:
+            fps_in = float(mark.group(1))
+        else:
+            fps_in = DEFAULT_FPS_IN["csv"]
+            log.info("%s: no frame rate in the file; assuming %g fps (the G1 CSV convention; --fps-in to change)",
+                     Path(path).name, fps_in)  # fmt: skip
     if not rows:
         raise MotionError("empty CSV file")
     values = []
@@ -131,7 +139,7 @@ def read_csv(path: Path, quat: str = "auto", fps_in: float | None = None) -> lis
             raise MotionError(f"row {i + 1} has a non-numeric value") from None
     a = np.array(values)
     root_quat = _to_wxyz(a[:, 3:7], quat, default="xyzw")
-    return [(stem(path), _raw_motion(fps_in or DEFAULT_FPS_IN["csv"], a[:, :3], root_quat, a[:, 7:], path))]
+    return [(stem(path), _raw_motion(fps_in, a[:, :3], root_quat, a[:, 7:], path))]
 
 
 def _raw_motion(fps, root_pos, root_quat, dof, path: Path) -> Motion:
@@ -329,7 +337,7 @@ def to_beyondmimic(motion: Motion) -> dict[str, np.ndarray]:
     dt = 1.0 / motion.fps
     body_pos, body_quat = fk_mujoco(motion.root_pos, motion.root_quat, motion.dof_pos)
     return {
-        "fps": np.array([int(round(motion.fps))]),
+        "fps": np.array([float(motion.fps)]),  # a float, as mjlab's csv_to_npz writes it
         "joint_pos": motion.dof_pos,
         "joint_vel": np.gradient(motion.dof_pos, dt, axis=0),
         "body_pos_w": body_pos,
@@ -341,8 +349,13 @@ def to_beyondmimic(motion: Motion) -> dict[str, np.ndarray]:
     }
 
 
-def export_motion(motion: Motion, fmt: str, out) -> Path:
-    """Write ``motion`` as BeyondMimic npz or G1 CSV (36 columns, xyzw, at the motion's rate)."""
+CSV_EXPORT_FPS = 30.0  # the rate of Unitree's / LAFAN1's G1 CSV files, which carry no rate themselves
+_CSV_FPS_MARK = re.compile(r"#.*?\bfps\s*[=:]?\s*([0-9.]+)", re.IGNORECASE)
+
+
+def export_motion(motion: Motion, fmt: str, out, fps: float | None = None) -> Path:
+    """Write ``motion`` as BeyondMimic npz (50 Hz) or G1 CSV (36 columns, xyzw) at ``fps`` (default 30, the
+    convention of G1 CSVs), with a '# ... fps' first line that ``read_csv`` reads back."""
     from textop.motion.motion import atomic_write
 
     out = Path(out)
@@ -354,10 +367,15 @@ def export_motion(motion: Motion, fmt: str, out) -> Path:
                 np.savez(f, **arrays)
 
     elif fmt == "csv":
-        table = np.concatenate([motion.root_pos, wxyz_to_xyzw(motion.root_quat), motion.dof_pos], axis=1)
+        rate = float(fps or CSV_EXPORT_FPS)
+        if rate <= 0:
+            raise MotionError(f"--fps must be > 0, got {rate:g}")
+        m = motion if abs(motion.fps - rate) < 1e-9 else resample(motion, rate, recompute_contacts=False)
+        table = np.concatenate([m.root_pos, wxyz_to_xyzw(m.root_quat), m.dof_pos], axis=1)
+        header = f"textop G1 motion: root x y z, root quaternion x y z w, 29 joints (G1 order); fps {rate:g}"
 
         def write(tmp):
-            np.savetxt(tmp, table, delimiter=",", fmt="%.9g")
+            np.savetxt(tmp, table, delimiter=",", fmt="%.9g", header=header)
 
     else:
         raise MotionError(f"unknown export format {fmt!r}; choose beyondmimic or csv")
