@@ -133,3 +133,16 @@ def test_remote_generator_round_trip_token_and_reconnect():
         server2.stop()
         client.close()
         bad.close()
+
+
+def test_a_taken_port_is_a_one_line_error_and_zero_means_any_free_port():
+    from textop.runtime.app import PortError, claim_port
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        taken = s.getsockname()[1]
+        with pytest.raises(PortError, match=rf"--api-port {taken}: cannot listen.*--api-port 0"):
+            claim_port("127.0.0.1", taken, "--api-port")
+    free = claim_port("127.0.0.1", 0, "--port")
+    assert free > 0 and claim_port("127.0.0.1", free, "--port") == free

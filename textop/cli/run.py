@@ -25,7 +25,7 @@ def _common(p) -> None:
     p.add_argument("--physics", default="auto", choices=["auto", "on", "off"], help=physics_help)
     p.add_argument("--net", default=None, help="network interface wired to the G1 (with --robot g1)")
     p.add_argument("--record", default=None, help="run folder for the recording")
-    p.add_argument("--api-port", type=int, default=None, help="serve the HTTP command API on this port")
+    p.add_argument("--api-port", type=int, default=None, help="serve the HTTP command API on this port (0: any free)")
     p.add_argument("--host", default="127.0.0.1", help="address for the web page and API (default loopback)")
     p.add_argument(
         "--respawn-after",
@@ -38,7 +38,7 @@ def _common(p) -> None:
 
 def register(sub) -> None:
     demo = sub.add_parser("demo", help="the simulated G1 with the bundled models and a web page to type commands")
-    demo.add_argument("--port", type=int, default=8080)
+    demo.add_argument("--port", type=int, default=8080, help="web page port (default 8080; 0: any free port)")
     demo.add_argument("--no-browser", action="store_true", help="don't open a browser")
     demo.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
     _common(demo)
@@ -51,7 +51,7 @@ def register(sub) -> None:
     run.add_argument("--realtime", dest="realtime", action="store_true", default=True, help="wall clock (default)")
     run.add_argument("--no-realtime", dest="realtime", action="store_false", help="lock-step, as fast as possible")
     run.add_argument("--web", action="store_true", help="also serve the web page")
-    run.add_argument("--port", type=int, default=8080)
+    run.add_argument("--port", type=int, default=8080, help="web page port with --web (default 8080; 0: any free)")
     _common(run)
     run.set_defaults(func=cmd_run)
 

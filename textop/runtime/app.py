@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from textop.errors import TextopError
 from textop.runtime.buffer import MotionBuffer
 from textop.runtime.commands import CommandBoard, CommandError
 from textop.runtime.loop import ControlLoop, GeneratorWorker, LoopConfig
@@ -118,6 +119,25 @@ def make_robot(opts: RunOptions, physics: bool = True, pose=None):
     cfg = SafetyConfig(ramp_s=0.0, watchdog_hz=200.0 if opts.realtime else 0.0, state_timeout_s=0.5)
     safety = SafetyLayer(sim, cfg, clock=clock)
     return safety, sim, (None if opts.realtime else sim.advance)
+
+
+class PortError(TextopError, OSError):
+    pass
+
+
+def claim_port(host: str, port: int, flag: str) -> int:
+    """``port`` if it can be bound on ``host`` (0: any free one, returned); PortError naming the flag if not."""
+    import socket
+
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    with socket.socket(family, socket.SOCK_STREAM) as s:
+        try:
+            s.bind((host, port))
+        except OSError as e:
+            raise PortError(f"{flag} {port}: cannot listen on {host}:{port} ({e.strerror or e}); another program "
+                            f"(an earlier demo?) holds it: stop it, or pass {flag} N, or {flag} 0 for any free "
+                            "port") from None  # fmt: skip
+        return s.getsockname()[1]
 
 
 def summary_text(summary: dict) -> str:
@@ -285,6 +305,13 @@ class Session:
     # ------------------------------------------------------------------ run
     def start_interfaces(self) -> None:
         opts = self.opts
+        # Both ports checked before either server starts: a taken port is a one-line error, nothing half up.
+        if opts.web:
+            opts.port = claim_port(opts.host, opts.port, "--port")
+        if opts.api_port is not None:
+            opts.api_port = claim_port(opts.host, opts.api_port, "--api-port")
+            if opts.web and opts.api_port == opts.port:
+                raise PortError(f"--api-port {opts.api_port} is the web page's --port; choose another")
         if opts.web:
             from textop.runtime.web import QUICK_COMMANDS, WebUI
 
