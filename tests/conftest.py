@@ -30,7 +30,7 @@ def lafan_walk(shared_data):
 # Tests that train something (trainer fixtures, resume checks) or drive a real browser: `-m "not slow"` is the
 # fast lane while coding; CI and the README's test command run everything.
 SLOW_FIXTURES = {"tiny_run", "trained", "tiny_config", "tiny_policy"}
-SLOW_FILES = {"test_browser.py", "test_train.py", "test_report.py", "test_train_export.py"}
+SLOW_FILES = {"test_browser.py", "test_train.py", "test_report.py", "test_train_export.py", "test_signals.py"}
 
 
 def pytest_collection_modifyitems(config, items):

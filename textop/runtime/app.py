@@ -337,11 +337,29 @@ class Session:
         self.start_interfaces()
         until, script_len = self._script_until()
         duration = self.opts.duration if self.opts.duration is not None else script_len
+        restore = self._stop_on_signals()
         try:
             stats = self.loop.run(duration_s=duration, until=until)
         finally:
+            restore()
             self.close()
         return self.summary(stats)
+
+    def _stop_on_signals(self):
+        """Ctrl-C and SIGTERM end the run between two ticks: damping, recording closed, summary written."""
+        import signal
+
+        if threading.current_thread() is not threading.main_thread():
+            return lambda: None
+
+        def stop(signum, frame):
+            name = signal.Signals(signum).name
+            log.warning("%s: stopping the run (robot to damping, recording closed)", name)
+            self.event("stopped", signal=name)
+            self.loop.stop()
+
+        old = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+        return lambda: [signal.signal(sig, handler) for sig, handler in old.items()]
 
     def summary(self, stats) -> dict:
         ms = self.worker.step_ms
