@@ -1,6 +1,7 @@
 import socket
 
 import numpy as np
+import pytest
 
 from textop.runtime.commands import CommandBoard
 
@@ -36,3 +37,16 @@ def test_web_ui_submits_commands_and_shows_them():
         assert ui._latest[0].shape == (36,)
     finally:
         ui.close()
+
+
+def test_the_ghost_is_blue_in_every_viewer_and_the_page_says_so():
+    """mjviser colours a geom by its material before its rgba: the ghost's geoms carry no material."""
+    from textop.motion.render import GHOST_RGBA, scene_spec
+
+    m = scene_spec(ghost=True).compile()
+    ghost = [i for i in range(m.ngeom) if m.body(m.geom_bodyid[i]).name.startswith("ghost_")]
+    assert ghost and all(m.geom_matid[i] == -1 for i in ghost)
+    assert all(list(m.geom_rgba[i]) == pytest.approx(GHOST_RGBA) for i in ghost)
+    from textop.runtime import web
+
+    assert "dance" not in web.QUICK_COMMANDS and "walk forward" in web.QUICK_COMMANDS

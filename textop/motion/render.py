@@ -23,6 +23,9 @@ class RenderError(TextopError, RuntimeError):
     pass
 
 
+GHOST_RGBA = [0.3, 0.7, 1.0, 0.35]  # the reference: translucent blue; the robot keeps its grey/white
+
+
 def scene_spec(ghost: bool = False):
     """MjSpec of the G1 with a checker floor and lights (optionally a second, translucent ghost G1)."""
     import mujoco
@@ -50,7 +53,8 @@ def scene_spec(ghost: bool = False):
     if ghost:
         ghost_spec = mujoco.MjSpec.from_file(str(g1_xml()))
         for geom in ghost_spec.geoms:
-            geom.rgba = [0.3, 0.7, 1.0, 0.35]
+            geom.rgba = GHOST_RGBA
+            geom.material = ""  # viewers that prefer a material's colour (mjviser) show the ghost's own
             geom.contype = geom.conaffinity = 0
         frame = spec.worldbody.add_frame()
         frame.attach_body(ghost_spec.body("pelvis"), "ghost_", "")

@@ -82,6 +82,8 @@ class WebUI:
         self.estop_button.on_click(lambda _: self.on_estop("web e-stop"))
         self.stop_button.on_click(lambda _: self.on_stop())
         with gui.add_folder("Status"):
+            gui.add_markdown("**Robot**: grey (simulated G1) · **Reference**: translucent blue ghost (what the "
+                             "generator asked for)")  # fmt: skip
             self.status_md = gui.add_markdown("starting...")
         with gui.add_folder("Timeline"):
             self.timeline_md = gui.add_markdown("")
