@@ -250,3 +250,30 @@ def test_a_run_records_what_each_command_was_understood_as(tmp_path):
     assert raised["kind"] == "command" and raised["understood_as"] == "raise up left hand"
     refused = next(e for e in events if e["kind"] == "command_refused")
     assert "not understood" in refused["error"] and session.board.current().text == "raise the left hand"
+
+
+def test_commands_are_refused_while_stopped_and_release_stands_the_robot_up(tmp_path):
+    from textop.runtime.app import RunOptions, Session
+
+    session = Session(RunOptions(script="stand:3", realtime=False, headless=True, physics="on", controller="hybrid",
+                                 record=str(tmp_path / "run")))  # fmt: skip
+    seen = {}
+
+    def hook(info):
+        t = info["tick"]
+        if t == 25:
+            session.robot.estop("test e-stop")
+        elif t == 30:
+            session.submit("walk", "test")  # refused: stopped
+            seen["blocked"] = session.board.blocked
+            session.release()
+        elif t == 35:
+            seen["after"] = (session.board.blocked, session.robot.tripped)
+            session.submit("walk", "test")
+
+    session.loop.hooks.append(hook)
+    session.run()
+    kinds = [(e["kind"], e.get("text")) for e in session.events]
+    assert "e-stop" in seen["blocked"] and "Release" in seen["blocked"]
+    assert ("command_refused", "walk") in kinds and ("release", None) in kinds
+    assert seen["after"] == (None, None) and session.board.current().text == "walk"

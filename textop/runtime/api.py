@@ -36,11 +36,13 @@ def check_token_policy(host: str, token: str | None) -> None:
 
 class ApiServer:
     def __init__(self, board: CommandBoard, host: str = "127.0.0.1", port: int = 8090, token: str | None = None,
-                 status: Callable[[], dict] | None = None, estop: Callable[[str], None] | None = None):  # fmt: skip
+                 status: Callable[[], dict] | None = None, estop: Callable[[str], None] | None = None,
+                 release: Callable[[], None] | None = None):  # fmt: skip
         check_token_policy(host, token)
         self.board, self.token = board, token
         self.status = status or (lambda: {})
         self.estop = estop or (lambda reason: None)
+        self.release = release
         api = self
 
         class Handler(BaseHTTPRequestHandler):
@@ -112,6 +114,15 @@ class ApiServer:
                     )
                 if path == "/estop":
                     api.estop("api")
+                    return self._reply(200, {"ok": True, "stopped": True,
+                                             "release": "POST /release (simulation) or restart the run"})  # fmt: skip
+                if path == "/release":
+                    try:
+                        if api.release is None:
+                            raise CommandError("this run cannot release a stop over the API")
+                        api.release()
+                    except CommandError as e:
+                        return self._reply(409, {"error": str(e)})
                     return self._reply(200, {"ok": True})
                 self._reply(404, {"error": f"no such endpoint {self.path}"})
 

@@ -203,6 +203,9 @@ class Session:
         self.min_pelvis = np.inf
         self.travel_m, self._last_xy = 0.0, None
         self.robot.on_trip(lambda trip: self.event("safety_trip", reason=trip.reason, detail=trip.detail))
+        self.robot.on_trip(self._block_commands)
+        self._release_requested = False
+        self.loop.hooks.append(self._maybe_release)
         if opts.record:
             from textop.runtime.recorder import Recorder
             from textop.runtime.replay import recording_row
@@ -252,7 +255,27 @@ class Session:
                                "generator_ms": float(np.mean(ms)) if ms else float("nan"),
                                "ahead": info["buffer"]["ahead"], "underruns": info["buffer"]["underruns"],
                                "onset_s": onsets[-1] if onsets else float("nan"),
-                               "safety": self.robot.tripped.reason if self.robot.tripped else "ok"})  # fmt: skip
+                               "safety": self.robot.tripped.reason if self.robot.tripped else "ok",
+                               "stopped": self.board.blocked})  # fmt: skip
+
+    def _block_commands(self, trip) -> None:
+        how = ("press Release on the page or POST /release to stand it up again" if self.sim is not None else
+               "restart the run to re-arm the robot (it stands up through the start ramp)")  # fmt: skip
+        self.board.blocked = f"the robot is stopped ({trip.reason}: {trip.detail}); {how}"
+
+    def release(self) -> None:
+        """Release an e-stop (or any trip): in simulation the robot is stood up at the start and commands are
+        accepted again (between two ticks); a real robot is re-armed only by restarting the run."""
+        if self.robot.tripped is None:
+            raise CommandError("the robot is not stopped; nothing to release")
+        if self.sim is None:
+            raise CommandError("a real robot is re-armed by restarting the run (it stands up through the start ramp)")
+        self._release_requested = True
+
+    def _maybe_release(self, info: dict) -> None:
+        if self._release_requested:
+            self._release_requested = False
+            self._stand_up_again(info, "release")
 
     def _fell(self, trip) -> None:
         if trip.reason == "fall":
@@ -260,19 +283,24 @@ class Session:
 
     def _maybe_respawn(self, info: dict) -> None:
         """Between two ticks of the loop thread: robot, reference and tracker back to the standing start."""
-        from textop.generator.stream import default_pose_motion
-
         if self._respawn_at is None or info["time"] < self._respawn_at:
             return
         self._respawn_at = None
+        self._stand_up_again(info, "respawn")
+        log.warning("respawned the simulated robot standing at the start (%.1f s after the fall)", self.opts.respawn_s)
+
+    def _stand_up_again(self, info: dict, why: str) -> None:
+        """Sim only, between two ticks: robot, reference and controller back to the standing start, "stand"."""
+        from textop.generator.stream import default_pose_motion
+
         self.sim.reset()
         self.buffer.reset(default_pose_motion(3), text="stand")
         self.robot.rearm()
+        self.board.blocked = None
         state = self.robot.read_state()
         self.controller.reset(state, self.buffer.window(self.controller.window))
-        self.submit("stand", "respawn")
-        log.warning("respawned the simulated robot standing at the start (%.1f s after the fall)", self.opts.respawn_s)
-        self.event("respawn", time=info["time"])
+        self.submit("stand", why)
+        self.event(why, time=info["time"])
 
     def _script_until(self):
         starts = np.cumsum([0.0] + [d for _, d in self.schedule])
@@ -317,14 +345,15 @@ class Session:
 
             self.ui = WebUI(self.board, host=opts.host, port=opts.port,
                             quick_commands=opts.quick_commands or QUICK_COMMANDS,
-                            on_estop=self.robot.estop, on_stop=self.loop.stop, fps=opts.ui_fps)  # fmt: skip
+                            on_estop=self.robot.estop, on_stop=self.loop.stop, fps=opts.ui_fps,
+                            on_release=self.release)  # fmt: skip
             self.loop.hooks.append(self.ui.hook)
             log.info("web page: %s", self.ui.url)
         if opts.api_port is not None:
             from textop.runtime.api import ApiServer
 
             self.api = ApiServer(self.board, host=opts.host, port=opts.api_port, token=opts.token,
-                                 status=self.status, estop=self.robot.estop).start()  # fmt: skip
+                                 status=self.status, estop=self.robot.estop, release=self.release).start()  # fmt: skip
         if not opts.headless and sys.stdin is not None and sys.stdin.isatty():
             threading.Thread(target=self._prompt, name="stdin", daemon=True).start()
 

@@ -56,12 +56,15 @@ class CommandBoard:
         self.listeners: list = []  # called with each accepted Command (logging, recording)
         # text -> textop.text.understand.Understanding; a text it does not understand is refused
         self.interpreter = None
+        self.blocked: str | None = None  # why commands are refused now (the robot is stopped), or None
         self._lock = threading.Lock()
         self.seq = 0
         self.history.append(Command(self.text, time.monotonic(), 0, "initial"))
 
     def submit(self, text, source: str = "api") -> Command:
         clean = validate_text(text)
+        if self.blocked:
+            raise CommandError(f"refused {clean!r}: {self.blocked}")
         known = sim = None
         if self.interpreter is not None:
             u = self.interpreter(clean)

@@ -27,7 +27,8 @@ QUICK_COMMANDS = ("stand", "walk forward", "walk backward", "turn left", "turn r
 class WebUI:
     def __init__(self, board: CommandBoard, host: str = "127.0.0.1", port: int = 8080,
                  quick_commands: Sequence[str] = QUICK_COMMANDS, on_estop: Callable[[str], None] | None = None,
-                 on_stop: Callable[[], None] | None = None, fps: float = 20.0):  # fmt: skip
+                 on_stop: Callable[[], None] | None = None, fps: float = 20.0,
+                 on_release: Callable[[], None] | None = None):  # fmt: skip
         import mujoco
         import viser
         from mjviser import ViserMujocoScene
@@ -39,6 +40,7 @@ class WebUI:
         self.board = board
         self.on_estop = on_estop or (lambda reason: None)
         self.on_stop = on_stop or (lambda: None)
+        self.on_release = on_release
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.port = self.server.get_port()
         self.model = scene_spec(ghost=True).compile()
@@ -77,9 +79,12 @@ class WebUI:
                 button = gui.add_button(text)
                 button.on_click(lambda _, t=text: self.submit(t, "web-quick"))
         with gui.add_folder("Safety"):
+            self.safety_md = gui.add_markdown("Robot **running**.")
             self.estop_button = gui.add_button("E-STOP (damping)", color="red")
+            self.release_button = gui.add_button("Release (stand up again)", color="green")
             self.stop_button = gui.add_button("Stop run")
         self.estop_button.on_click(lambda _: self.on_estop("web e-stop"))
+        self.release_button.on_click(lambda _: self.release())
         self.stop_button.on_click(lambda _: self.on_stop())
         with gui.add_folder("Status"):
             gui.add_markdown("**Robot**: grey (simulated G1) · **Reference**: translucent blue ghost (what the "
@@ -87,6 +92,15 @@ class WebUI:
             self.status_md = gui.add_markdown("starting...")
         with gui.add_folder("Timeline"):
             self.timeline_md = gui.add_markdown("")
+
+    def release(self) -> None:
+        try:
+            if self.on_release is None:
+                raise CommandError("this run cannot release a stop from the page")
+            self.on_release()
+            self.message.content = "Releasing: the robot stands up at the start."
+        except CommandError as e:
+            self.message.content = f"**Not released:** {e}"
 
     def submit(self, text: str, source: str) -> None:
         try:
@@ -125,6 +139,9 @@ class WebUI:
                 mujoco.mj_kinematics(self.model, self.data)
                 self.scene.update_from_mjdata(self.data)
             self.status_md.content = _status_markdown(stats)
+            stopped = stats.get("stopped")
+            self.safety_md.content = (f"## STOPPED\n{stopped}" if stopped else "Robot **running**. E-STOP puts it in "
+                                      "damping mode; Release stands it up again (simulation).")  # fmt: skip
             self.timeline_md.content = _timeline_markdown(self.board)
             time.sleep(max(0.0, self._period - (time.perf_counter() - t0)))
 
