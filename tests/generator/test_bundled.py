@@ -32,6 +32,21 @@ def test_stand_stays(bundled):
     assert max(stand) < 0.3, stand
 
 
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_stand_holds_for_two_minutes(bundled, seed):
+    """The autoregressive stand drifted 0.5-1.1 m within 10 s and sank to 0.51 m; a stationary command now holds
+    the default pose after 2 s."""
+    m = _run(bundled, "stand:120", seed)
+    travel = np.linalg.norm(m.root_pos[:, :2] - m.root_pos[0, :2], axis=1)
+    assert travel.max() < 0.3 and m.root_pos[:, 2].min() >= 0.7
+
+
+def test_a_walk_after_a_held_stand_walks_off(bundled):
+    m = _run(bundled, "stand:5, stay still:3, walk:3")
+    s, e, _ = m.labels[2]
+    assert float(np.linalg.norm(m.root_pos[e - 1, :2] - m.root_pos[s, :2])) > 1.0
+
+
 def test_walk_moves(bundled):
     walk = [_travel(_run(bundled, "walk:3", seed)) for seed in range(3)]
     assert min(walk) >= 1.0, walk

@@ -25,7 +25,18 @@ from textop.errors import UsageError
 from textop.generator.diffusion import sample
 from textop.generator.model import MotionGenerator
 from textop.geometry import quat_to_euler, rotate_z
-from textop.motion.features import DDOF, DOF, DPOS, DYAW, decode, mirror_features, motion_to_features
+from textop.motion.features import (
+    CONTACTS,
+    DDOF,
+    DOF,
+    DPOS,
+    DYAW,
+    HEIGHT,
+    ROLL_PITCH,
+    decode,
+    mirror_features,
+    motion_to_features,
+)
 from textop.motion.mirror import canonical_side
 from textop.motion.motion import Motion, MotionError
 from textop.robot import DEFAULT_DOF_POS, DEFAULT_ROOT_HEIGHT, joint_limits
@@ -104,13 +115,23 @@ def model_vocabulary(model, text_encoder=None, threshold: float | None = None):
     return Vocabulary(encoder, texts, DEFAULT_THRESHOLD if threshold is None else threshold)
 
 
+HOLD_AFTER_S = 2.0  # a stationary command samples the model this long, then holds (see StreamingGenerator)
+STATIONARY_TEXTS = frozenset({"stand", "stand still", "stand there", "stay still", "stop", "idle", "stay put",
+                              "hold still", "don't move", "do not move", "freeze", "wait", "halt"})  # fmt: skip
+
+
 class StreamingGenerator(PrimitiveSampler):
     """``reset(motion or None)`` then ``step(text) -> Primitive``; ``backend`` 'torch' or 'onnx'."""
 
     def __init__(self, model: MotionGenerator, seed: int = 0, cfg_scale: float | None = None,
                  backend: str = "torch", text_encoder=None, onnx_path=None, threads: int | None = None,
-                 seam_frames: int = 4, start: str = "default"):  # fmt: skip
+                 seam_frames: int = 4, start: str = "default", hold_after_s: float | None = HOLD_AFTER_S):  # fmt: skip
+        """``hold_after_s``: once a stationary command ("stand", "stop", "stay still"...) has run this long, the
+        stream eases into the model's still standing pose and holds it instead of sampling (None: never)."""
         super().__init__(model, seed, cfg_scale, text_encoder)
+        self.hold_after_s = hold_after_s
+        self._still_frames = self._hold_k = 0
+        self._stationary: dict[str, bool] = {}
         if start not in ("default", "rest"):
             raise ValueError(f"start must be 'default' or 'rest', got {start!r}")
         self.backend = backend
@@ -133,6 +154,7 @@ class StreamingGenerator(PrimitiveSampler):
         candidate: its rest pose, a still moment of a LAFAN1 take, sets a slow style (3 s of "walk" 0.7 m
         against 1.5 m from the default pose)."""
         self.frame = 0
+        self._still_frames = self._hold_k = 0
         self.gen = torch.Generator().manual_seed(self.seed if seed is None else seed)
         rest = self.model.meta.get("rest_history") if initial is None and self.start == "rest" else None
         self.dof_guess = DEFAULT_DOF_POS.copy()  # IK warm start (representations without joint angles)
@@ -164,18 +186,39 @@ class StreamingGenerator(PrimitiveSampler):
             self.next_pos = m.root_pos[-h - 1].copy()
             self.next_yaw = float(quat_to_euler(m.root_quat[-h - 1])[2])
 
+    def is_stationary(self, text: str) -> bool:
+        """Whether ``text`` asks the robot to stay where it is (its nearest training text is a stand)."""
+        if text not in self._stationary:
+            still = text.strip().lower() in STATIONARY_TEXTS
+            if not still and self.model.meta.get("texts"):
+                u = model_vocabulary(self.model, self.text_encoder).understand(text)
+                still = u.understood and u.known in STATIONARY_TEXTS
+            self._stationary[text] = still
+        return self._stationary[text]
+
     def step(self, text: str) -> Primitive:
         t0 = time.perf_counter()
-        model_text, flip = text, False
-        if self.model.config.data.canonical_side and self.rep.name == _OURS:
-            model_text, flip = canonical_side(text)  # a left-side text: sample its mirror image, mirror back
-        emb = self.text_encoder.encode([model_text])[0]
-        hist = mirror_features(self.history) if flip else self.history
-        fut = self.sample_features(hist, emb, self.noises()).astype(np.float64)
-        if flip:
-            fut = mirror_features(fut)
+        holding = False
+        if self.hold_after_s and self.rep.name == _OURS and self.is_stationary(text):
+            holding = self._still_frames >= self.hold_after_s * 50.0
+            self._still_frames += self.future_len
+        else:
+            self._still_frames = 0
+        if holding:
+            fut = self._hold_features()
+        else:
+            self._hold_k = 0
+            model_text, flip = text, False
+            if self.model.config.data.canonical_side and self.rep.name == _OURS:
+                model_text, flip = canonical_side(text)  # a left-side text: sample its mirror image, mirror back
+            emb = self.text_encoder.encode([model_text])[0]
+            hist = mirror_features(self.history) if flip else self.history
+            fut = self.sample_features(hist, emb, self.noises()).astype(np.float64)
+            if flip:
+                fut = mirror_features(fut)
         if self.rep.name == _OURS:
-            fut = blend_seam(self.history, fut, self.seam_frames)
+            if not holding:
+                fut = blend_seam(self.history, fut, self.seam_frames)
             pos, quat, dof, contacts = decode(fut, self.next_pos, np.asarray(self.next_yaw))
             dof = np.clip(dof, self._limits[:, 0], self._limits[:, 1])
             last_yaw = self.next_yaw + float(fut[:-1, DYAW].sum())
@@ -190,6 +233,33 @@ class StreamingGenerator(PrimitiveSampler):
         motion = Motion(50.0, pos, quat, dof, contacts, labels=labels, source="textop.generator")
         self.frame += len(pos)
         return Primitive(fut, motion, (time.perf_counter() - t0) * 1e3)
+
+    def _hold_features(self) -> np.ndarray:
+        """The next frames of a hold: from the last frame, ease (smoothstep over 1 s) into the standing pose of
+        ``_hold_target``, with no root motion at all."""
+        last = self.history[-1].astype(np.float64)
+        target = self._hold_target(last)
+        n = self.future_len
+        if self._hold_k == 0:
+            self._hold_from = last.copy()
+        start = self._hold_from
+        s = np.clip((self._hold_k + np.arange(1, n + 2)) / 50.0, 0.0, 1.0)  # 1 s of easing
+        w = s * s * (3 - 2 * s)
+        self._hold_k += n
+        out = np.repeat(start[None], n + 1, axis=0)
+        for sl in (ROLL_PITCH, HEIGHT, DOF):
+            out[:, sl] = (1 - w[:, None]) * start[sl] + w[:, None] * target[sl]
+        out[:, DYAW], out[:, DPOS], out[:, CONTACTS] = 0.0, 0.0, 1.0
+        out[:-1, DDOF] = np.diff(out[:, DOF], axis=0)
+        return out[:-1]
+
+    @staticmethod
+    def _hold_target(last: np.ndarray) -> np.ndarray:
+        """The feature frame a hold eases into: the G1 default pose, where the runtime starts the robot. Measured
+        (bundled model, seed 0, "stand:5, walk:3"): a walk after a hold in the default pose covers 1.66 m, after a
+        hold in the model's rest pose (a still moment of its data) 0.32 m."""
+        feats, _ = motion_to_features(default_pose_motion(2))
+        return feats[-1].astype(np.float64)
 
     def _decode_other(self, fut):
         """Decode a primitive of a baseline representation and advance the state (see the module doc)."""
