@@ -1,7 +1,7 @@
 """Runtime figures: text-encode, generator-step and tracker-step latency (mean / p99), and the
 command -> motion onset with buffer underruns over a real-time headless run.
 
-Run: .venv/bin/python bench/runtime.py [--seconds 60] [--policy P.onnx|none] [--gen-backend torch|onnx]
+Run: .venv/bin/python bench/runtime.py [--seconds 60] [--policy P.onnx|none] [--gen-backend onnx|torch]
 Controller step latency is printed for every installed controller (tracker, hybrid) on the same machine first.
 The tracker is the bundled policy unless --policy names another; with none (--policy none, or nothing
 bundled) the run uses the kinematic preview and the tracker row is skipped.
@@ -67,7 +67,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seconds", type=float, default=60.0)
     ap.add_argument("--policy", default=None, help="tracker ONNX (default: the bundled one; 'none': kinematic)")
-    ap.add_argument("--gen-backend", default="torch", choices=["torch", "onnx"])
+    ap.add_argument("--gen-backend", default="onnx", choices=["torch", "onnx"])
     args = ap.parse_args()
     torch.set_num_threads(1)
 

@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import os
+import tempfile
 from pathlib import Path
 
 import pytest
 
 os.environ.setdefault("MUJOCO_GL", "egl")
+# Exported samplers of the tests' throw-away models go to a temporary cache, not the user's.
+os.environ.setdefault("TEXTOP_CACHE", tempfile.mkdtemp(prefix="textop_test_cache_"))
 
 SHARED_DATA = Path(os.environ.get("TEXTOP_SHARED_DATA", Path(__file__).resolve().parents[1].parent / "shared" / "data"))
 

@@ -181,3 +181,14 @@ def test_blend_seam_joins_the_history_and_keeps_dq_consistent():
     np.testing.assert_allclose(out[1:5, DOF] - out[:4, DOF] - (fut[1:5, DOF] - fut[:4, DOF]),
                                out[:4, DDOF] - fut[:4, DDOF], atol=1e-12)  # fmt: skip
     np.testing.assert_array_equal(blend_seam(hist, fut, 0), fut)
+
+
+def test_the_onnx_sampler_is_exported_once_and_cached(model, tmp_path, monkeypatch):
+    from textop.generator import export
+
+    monkeypatch.setenv("TEXTOP_CACHE", str(tmp_path / "cache"))
+    first = export.cached_sampler(model)
+    mtime = first.stat().st_mtime_ns
+    assert export.cached_sampler(model) == first and first.stat().st_mtime_ns == mtime  # reused, not re-exported
+    other = MotionGenerator(model.config)  # other weights: another file
+    assert export.cached_sampler(other) != first

@@ -7,6 +7,7 @@ as an input (``noises``) so the torch and ONNX paths give the same output for th
 from __future__ import annotations
 
 import io
+import json
 import logging
 import os
 import tempfile
@@ -115,15 +116,41 @@ def quantize_sampler(model: MotionGenerator, fp32_path: str | os.PathLike, path:
     return Path(path)
 
 
+def cache_dir() -> Path:
+    """Where exported samplers are kept between runs ($TEXTOP_CACHE, else ~/.cache/textop)."""
+    return Path(os.environ.get("TEXTOP_CACHE") or Path.home() / ".cache" / "textop")
+
+
+def cached_sampler(model: MotionGenerator) -> Path:
+    """The model's fp32 sampler graph, exported on first use and reused after (keyed by the weights, the config
+    and the torch/exporter versions); a temporary export where the cache cannot be written."""
+    import hashlib
+
+    h = hashlib.sha256()
+    h.update(json.dumps(model.config.to_dict(), sort_keys=True).encode())
+    h.update(torch.__version__.encode())
+    for k, v in model.state_dict().items():
+        h.update(k.encode())
+        h.update(v.detach().cpu().numpy().tobytes())
+    path = cache_dir() / f"sampler-{h.hexdigest()[:16]}.onnx"
+    if path.is_file():
+        return path
+    try:
+        return export_sampler(model, path)
+    except OSError as e:  # read-only home: a per-process export
+        log.info("sampler cache %s not writable (%s); exporting to a temporary file", path.parent, e)
+        tmp = Path(tempfile.mkdtemp(prefix="textop_onnx_"))
+        return export_sampler(model, tmp / "sampler.onnx")
+
+
 class OnnxSampler:
-    """ONNX Runtime session of the sampler; exported on first use to a temp file when no path is given."""
+    """ONNX Runtime session of the sampler (with no path: the model's cached export, made on first use)."""
 
     def __init__(self, model: MotionGenerator, path=None, threads: int | None = None):
         import onnxruntime as ort
 
         if path is None:
-            self._tmp = tempfile.TemporaryDirectory(prefix="textop_onnx_")
-            path = export_sampler(model, Path(self._tmp.name) / "sampler.onnx")
+            path = cached_sampler(model)
         opts = ort.SessionOptions()
         opts.intra_op_num_threads = threads or 1
         opts.inter_op_num_threads = 1
