@@ -244,10 +244,11 @@ class Session:
         state = info["state"]
         if state.root_pos is not None:
             self.min_pelvis = min(self.min_pelvis, float(state.root_pos[2]))
-            xy = np.asarray(state.root_pos[:2], dtype=float)
-            if self._last_xy is not None:
-                self.travel_m += float(np.linalg.norm(xy - self._last_xy))
-            self._last_xy = xy
+            if info["tick"] % 25 == 0:  # path length at 2 Hz: the pelvis's sway in place is not travel
+                xy = np.asarray(state.root_pos[:2], dtype=float)
+                if self._last_xy is not None:
+                    self.travel_m += float(np.linalg.norm(xy - self._last_xy))
+                self._last_xy = xy
         if self.ui is not None and info["tick"] % 5 == 0:
             ms = self.worker.step_ms[-20:]
             onsets = self.loop.stats.onsets_s

@@ -46,6 +46,10 @@ class HybridConfig:
     yaw_gain: float = 1.0  # 1/s: rad/s per rad of heading error
     pos_tolerance: float = 0.05  # m of position error the correction ignores (the pelvis sways while walking)
     yaw_tolerance: float = 0.05  # rad of heading error it ignores
+    # ...and while the reference stands still: the standing prior turns ~0.025 rad/s by itself, and with the
+    # walking tolerances it stepped to correct that every ~5 s (0.36 m of shuffling in a 120-s stand).
+    stand_pos_tolerance: float = 0.15
+    stand_yaw_tolerance: float = 0.25
     max_correction: float = 0.5  # m/s and rad/s: cap of the P-correction
     arm_lead: int = 1  # the arms aim at this many frames ahead (the PD lags ~20 ms)
     # What the prior observes of the arms (position; their velocity always reads 0): "prior_target", where
@@ -119,8 +123,12 @@ def hybrid_step(cfg: HybridConfig, policy, dof_pos, dof_vel, base_quat, base_ang
     zeros = velocity[:, :1] * 0.0
     v_b = cfg.speed_gain * rotate_z(-yaw, xp.concat([velocity[:, :2], zeros], axis=-1))[:, :2]
     err_b = rotate_z(-yaw, xp.concat([ref_xy[:, 0] - root_pos[:, :2], zeros], axis=-1))[:, :2] * pos_known
-    err_b = _dead_zone(xp, err_b, cfg.pos_tolerance)
-    err_yaw = _dead_zone(xp, wrap_angle(ref_yaw[:, 0] - yaw)[:, None], cfg.yaw_tolerance)
+    still = _all_last(xp, xp.abs(velocity) < 0.05)
+    zero = velocity[:, :1] * 0.0
+    pos_tol = xp.where(still, zero + cfg.stand_pos_tolerance, zero + cfg.pos_tolerance)
+    yaw_tol = xp.where(still, zero + cfg.stand_yaw_tolerance, zero + cfg.yaw_tolerance)
+    err_b = _dead_zone(xp, err_b, pos_tol)
+    err_yaw = _dead_zone(xp, wrap_angle(ref_yaw[:, 0] - yaw)[:, None], yaw_tol)
     correction = xp.clip(xp.concat([cfg.pos_gain * err_b, cfg.yaw_gain * err_yaw], axis=-1),
                          -cfg.max_correction, cfg.max_correction)  # fmt: skip
     command = xp.concat([v_b, velocity[:, 2:3]], axis=-1) + correction
@@ -155,9 +163,14 @@ def hybrid_step(cfg: HybridConfig, policy, dof_pos, dof_vel, base_quat, base_ang
     return targets, command, new_memory
 
 
-def _dead_zone(xp, v, tolerance: float):
-    """Shrink vectors (N, d) toward zero by ``tolerance`` in norm (zero inside it)."""
-    norm = xp.sqrt((v * v).sum(**{"axis" if xp is np else "dim": -1, "keepdims" if xp is np else "keepdim": True}))
+def _all_last(xp, b):
+    """``b.all`` over the last axis, kept (N, 1), for numpy and torch alike."""
+    return b.all(axis=-1, keepdims=True) if xp is np else b.all(dim=-1, keepdim=True)
+
+
+def _dead_zone(xp, v, tolerance):
+    """Shrink vectors (N, d) toward zero by ``tolerance`` (a float or (N, 1)) in norm (zero inside it)."""
+    norm = xp.sqrt((v * v).sum(axis=-1, keepdims=True) if xp is np else (v * v).sum(dim=-1, keepdim=True))
     return v * xp.clip(1.0 - tolerance / (norm + 1e-9), 0.0, None)
 
 
