@@ -69,7 +69,9 @@ def register(sub) -> None:
     rep = sub.add_parser("replay", help="replay a recorded run: summary, video with the reference as a ghost")
     rep.add_argument("run_dir")
     rep.add_argument("--video", default=None, help="write out.mp4 / out.gif")
-    rep.add_argument("--fps", type=float, default=25.0)
+    rep.add_argument("--fps", type=float, default=25.0, help="video frame rate (default 25)")
+    rep.add_argument("--width", type=int, default=640)
+    rep.add_argument("--height", type=int, default=480)
     rep.add_argument("--sheet", default=None, help="write a contact sheet (PNG): frames with the ghost, time, command")
     rep.add_argument("--frames", type=int, default=12, help="frames on the contact sheet")
     rep.set_defaults(func=cmd_replay)
@@ -159,7 +161,7 @@ def cmd_replay(args) -> int:
                      r["start_s"], r["text"][:24], r["ref_wrist_z"], r["robot_wrist_z"], r["ref_travel_m"],
                      r["robot_travel_m"], r["arm_error_rad"], 100 * r["arm_motion_kept"])  # fmt: skip
     if args.video:
-        out = replay_video(args.run_dir, args.video, fps=args.fps)
+        out = replay_video(args.run_dir, args.video, width=args.width, height=args.height, fps=args.fps)
         log.info("wrote %s", out)
     if args.sheet:
         from textop.runtime.replay import replay_sheet

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import os
+import time
 from pathlib import Path
 
 import numpy as np
@@ -124,9 +125,14 @@ def render_motion(motion, out, width: int = 640, height: int = 480, fps: float =
         if suffix == ".gif":
             kwargs = {"duration": 1.0 / out_fps, "format": "GIF", "loop": 0}
         with imageio.get_writer(tmp, **kwargs) as writer:
-            for i in tqdm(frames_idx, desc=f"render {out.name}", unit="frame", disable=not progress):
+            t0 = time.perf_counter()
+            for k, i in enumerate(tqdm(frames_idx, desc=f"render {out.name}", unit="frame", disable=not progress)):
                 g = None if ghost_qpos is None else ghost_qpos[min(i, len(ghost_qpos) - 1)]
                 writer.append_data(renderer.frame(qpos[i], g))
+                if k == 4 and len(frames_idx) > 50:  # say up front what the whole video will take
+                    rate = 5 / max(time.perf_counter() - t0, 1e-9)
+                    log.info("rendering %d frames at %dx%d, %.1f frames/s here: ~%.0f s; --fps, --width and "
+                             "--height make it faster", len(frames_idx), width, height, rate, len(frames_idx) / rate)  # fmt: skip
 
     try:
         return atomic_write(out, write)
