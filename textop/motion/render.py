@@ -131,8 +131,9 @@ def render_motion(motion, out, width: int = 640, height: int = 480, fps: float =
                 writer.append_data(renderer.frame(qpos[i], g))
                 if k == 4 and len(frames_idx) > 50:  # say up front what the whole video will take
                     rate = 5 / max(time.perf_counter() - t0, 1e-9)
+                    n = len(frames_idx)
                     log.info("rendering %d frames at %dx%d, %.1f frames/s here: ~%.0f s; --fps, --width and "
-                             "--height make it faster", len(frames_idx), width, height, rate, len(frames_idx) / rate)  # fmt: skip
+                             "--height make it faster", n, width, height, rate, n / rate)  # fmt: skip
 
     try:
         return atomic_write(out, write)
