@@ -71,8 +71,12 @@ def register(sub) -> None:
     g.add_argument("--seed", type=int, default=0)
     g.add_argument("--cfg", type=float, default=None, help="guidance scale (default: the model's, 5)")
     g.add_argument("--model", default=None, help="model.pt (default: the bundled model)")
-    g.add_argument("--backend", default="onnx", choices=["torch", "onnx"],
-                   help="onnx (default: ~5x faster per primitive, exported once and cached) or torch")
+    g.add_argument(
+        "--backend",
+        default="onnx",
+        choices=["torch", "onnx"],
+        help="onnx (default: ~5x faster per primitive, exported once and cached) or torch",
+    )
     g.add_argument("--threads", type=int, default=1)
     g.add_argument("--max-seconds", type=float, default=3600.0, help="longest schedule accepted (default 1 h)")
     g.set_defaults(func=cmd_generate)
