@@ -72,7 +72,10 @@ def cmd_export(args) -> int:
 def motion_info(motion) -> dict:
     import numpy as np
 
+    from textop.motion.contacts import true_contacts
+
     step = np.linalg.norm(np.diff(motion.root_pos[:, :2], axis=0), axis=1)
+    feet = true_contacts(motion.root_pos, motion.root_quat, motion.dof_pos, motion.fps)
     return {
         "source": motion.source,
         "frames": motion.num_frames,
@@ -84,9 +87,9 @@ def motion_info(motion) -> dict:
             "min": round(float(motion.root_pos[:, 2].min()), 3),
             "max": round(float(motion.root_pos[:, 2].max()), 3),
         },  # fmt: skip
-        "contact_ratio": {
-            "left": round(float(motion.contacts[:, 0].mean()), 3),
-            "right": round(float(motion.contacts[:, 1].mean()), 3),
+        "contact_ratio": {  # true contact (slow and low), not the feature's looser channel
+            "left": round(float(feet[:, 0].mean()), 3),
+            "right": round(float(feet[:, 1].mean()), 3),
         },  # fmt: skip
         "labels": [{"start": s, "end": e, "text": t} for s, e, t in motion.labels],
     }

@@ -1,5 +1,10 @@
-"""Foot contacts by the paper's rule (after PBHC): a foot is in contact when its ankle moves less than
-sqrt(0.002) m to the next frame and is below 0.2 m. Computed at the motion's own frame rate (50 Hz)."""
+"""Foot contacts. Two rules, for two uses:
+
+- the paper's (after PBHC), the feature's contact channel: the ankle moves less than sqrt(0.002) m to the next
+  frame (slower than 2.2 m/s at 50 Hz) and is below 0.2 m. It marks nearly every frame of a walk, swing included;
+- true contact, what a person is shown (``motion info``): the ankle slower than 0.3 m/s horizontally and within
+  8 cm of the floor. On LAFAN1 walks the G1's stance ankles sit at 0.045-0.055 m and move < 0.1 m/s, its
+  swing ankles at ~0.1 m and 1-2 m/s (``true_contacts`` separates them; tested on a real clip)."""
 
 from __future__ import annotations
 
@@ -25,3 +30,17 @@ def compute_contacts(root_pos: np.ndarray, root_quat: np.ndarray, dof_pos: np.nd
 
     pos, _ = fk_mujoco(root_pos, root_quat, dof_pos)
     return contacts_from_ankles(pos[:, body_index(FEET_BODIES)])
+
+
+TRUE_SPEED = 0.3  # m/s, horizontal ankle speed
+TRUE_HEIGHT = 0.08  # m, ankle (roll link) height
+
+
+def true_contacts(root_pos: np.ndarray, root_quat: np.ndarray, dof_pos: np.ndarray, fps: float = 50.0) -> np.ndarray:
+    """(T, 2) bool left/right: the foot stands on the floor (slow and low), not merely 'slower than 2.2 m/s'."""
+    from textop.robot.kinematics import fk_mujoco
+
+    pos, _ = fk_mujoco(root_pos, root_quat, dof_pos)
+    ankle = pos[:, body_index(FEET_BODIES)]
+    speed = np.linalg.norm(np.gradient(ankle[..., :2], 1.0 / fps, axis=0), axis=-1)
+    return (speed < TRUE_SPEED) & (ankle[..., 2] < TRUE_HEIGHT)
