@@ -277,3 +277,24 @@ def test_commands_are_refused_while_stopped_and_release_stands_the_robot_up(tmp_
     assert "e-stop" in seen["blocked"] and "Release" in seen["blocked"]
     assert ("command_refused", "walk") in kinds and ("release", None) in kinds
     assert seen["after"] == (None, None) and session.board.current().text == "walk"
+
+
+def test_a_busy_machine_slows_a_real_time_run_but_never_destabilises_it():
+    """Each tick takes 2x its 20 ms budget (an artificial CPU hog inside the controller): physics still steps
+    4 x 5 ms per tick, so the robot stands as in a fast run and the run reports ~0.5x real time."""
+    import time as _time
+
+    from textop.runtime.app import RunOptions, Session, summary_text
+
+    session = Session(RunOptions(script="stand:3", realtime=True, headless=True, physics="on", controller="hybrid"))
+    act = session.controller.act
+
+    def slow_act(state, ref):
+        _time.sleep(0.04)
+        return act(state, ref)
+
+    session.controller.act = slow_act
+    summary = session.run()
+    assert summary["safety_trips"] == [] and summary["min_pelvis_height_m"] > 0.7
+    assert 0.2 < summary["realtime_factor"] < 0.7
+    assert "x real time" in summary_text(summary)

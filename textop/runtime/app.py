@@ -112,13 +112,14 @@ def make_robot(opts: RunOptions, physics: bool = True, pose=None):
     from textop.tracker.config import SimConfig
     from textop.tracker.sim import build_model
 
-    sim = MujocoBackend(MujocoConfig(realtime=opts.realtime), model=build_model(SimConfig()))
-    clock = time.monotonic if opts.realtime else (lambda: sim.sim_time)
-    # The simulator is a thread of this process: on a busy machine it can lag a few hundred ms (it then drops
-    # the backlog) without any hardware at risk, so its state watchdog waits 0.5 s (the G1 keeps 0.1 s).
-    cfg = SafetyConfig(ramp_s=0.0, watchdog_hz=200.0 if opts.realtime else 0.0, state_timeout_s=0.5)
-    safety = SafetyLayer(sim, cfg, clock=clock)
-    return safety, sim, (None if opts.realtime else sim.advance)
+    # Physics always steps in fixed sim-time increments from the control loop (4 x 5 ms per 50 Hz tick); in
+    # real-time mode the loop paces those ticks on the wall clock. A late tick on a busy machine then slows
+    # the run (the page shows the real-time factor) instead of leaving the controller behind a free-running
+    # simulator thread. Safety watches the simulator's own clock.
+    sim = MujocoBackend(MujocoConfig(realtime=False), model=build_model(SimConfig()))
+    cfg = SafetyConfig(ramp_s=0.0, watchdog_hz=0.0, state_timeout_s=0.5)
+    safety = SafetyLayer(sim, cfg, clock=lambda: sim.sim_time)
+    return safety, sim, sim.advance
 
 
 class PortError(TextopError, OSError):
@@ -147,8 +148,9 @@ def summary_text(summary: dict) -> str:
     onsets = summary.get("onset_s") or []
     buf = summary["buffer"]
     lines = [
-        f"run summary ({summary.get('controller')} controller): {summary['ticks'] / 50.0:.1f} s of robot time, "
-        f"{len(falls)} fall(s); safety trips: {trips}",
+        f"run summary ({summary.get('controller')} controller): {summary['ticks'] / 50.0:.1f} s of robot time"
+        + (f" in {summary['wall_s']:.1f} s of wall time ({summary['realtime_factor']:.2f}x real time)"
+           if summary.get("realtime_factor") else "") + f", {len(falls)} fall(s); safety trips: {trips}",
         f"  robot travelled {summary.get('robot_travel_m', 0.0):.2f} m; "
         f"lowest pelvis {summary['min_pelvis_height_m']} m",
         "  command -> motion onset: " + (f"mean {np.mean(onsets):.2f} s, max {np.max(onsets):.2f} s over "
@@ -202,6 +204,7 @@ class Session:
         self.events: list[dict] = []
         self.min_pelvis = np.inf
         self.travel_m, self._last_xy = 0.0, None
+        self._clock: list[tuple[float, float]] = []  # (wall, robot time) samples: the real-time factor
         self.robot.on_trip(lambda trip: self.event("safety_trip", reason=trip.reason, detail=trip.detail))
         self.robot.on_trip(self._block_commands)
         self._release_requested = False
@@ -249,6 +252,9 @@ class Session:
                 if self._last_xy is not None:
                     self.travel_m += float(np.linalg.norm(xy - self._last_xy))
                 self._last_xy = xy
+        if info["tick"] % 25 == 0:
+            self._clock.append((time.monotonic(), info["time"]))
+            del self._clock[:-5]
         if self.ui is not None and info["tick"] % 5 == 0:
             ms = self.worker.step_ms[-20:]
             onsets = self.loop.stats.onsets_s
@@ -257,7 +263,14 @@ class Session:
                                "ahead": info["buffer"]["ahead"], "underruns": info["buffer"]["underruns"],
                                "onset_s": onsets[-1] if onsets else float("nan"),
                                "safety": self.robot.tripped.reason if self.robot.tripped else "ok",
-                               "stopped": self.board.blocked})  # fmt: skip
+                               "stopped": self.board.blocked, "realtime_factor": self.realtime_factor()})  # fmt: skip
+
+    def realtime_factor(self) -> float:
+        """Robot seconds per wall second over the last ~2 s (1 = real time; < 1: the machine is too busy)."""
+        if len(self._clock) < 2:
+            return float("nan")
+        (w0, t0), (w1, t1) = self._clock[0], self._clock[-1]
+        return (t1 - t0) / max(w1 - w0, 1e-9)
 
     def _block_commands(self, trip) -> None:
         how = ("press Release on the page or POST /release to stand it up again" if self.sim is not None else
@@ -368,11 +381,13 @@ class Session:
         until, script_len = self._script_until()
         duration = self.opts.duration if self.opts.duration is not None else script_len
         restore = self._stop_on_signals()
+        t0 = time.monotonic()
         try:
             stats = self.loop.run(duration_s=duration, until=until)
         finally:
             restore()
             self.close()
+        self.wall_s = time.monotonic() - t0
         return self.summary(stats)
 
     def _stop_on_signals(self):
@@ -393,8 +408,12 @@ class Session:
 
     def summary(self, stats) -> dict:
         ms = self.worker.step_ms
+        wall = getattr(self, "wall_s", float("nan"))
         out = {
             "controller": self.controller_name,
+            "wall_s": round(wall, 2),  # wall clock; every other time here is robot (simulation) time
+            "realtime_factor": round(stats.ticks / self.loop.config.fps / max(wall, 1e-9), 3) if self.opts.realtime
+            else None,
             **stats.summary(),
             "generator_ms_mean": float(np.mean(ms)) if ms else float("nan"),
             "generator_ms_p99": float(np.percentile(ms, 99)) if ms else float("nan"),

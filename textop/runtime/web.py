@@ -163,6 +163,11 @@ def _status_markdown(s: dict) -> str:
         ("last onset", f"{s.get('onset_s', float('nan')):.2f} s"),
         ("safety", s.get("safety", "ok")),
     ]
+    rtf = s.get("realtime_factor", float("nan"))
+    if rtf == rtf:  # not NaN
+        slow = rtf < 0.95 and s.get("realtime", True)
+        rows.insert(1, ("speed", f"**running at {rtf:.2f}x real time** (busy machine: the run slows, the physics "
+                                 "stays exact)" if slow else f"{rtf:.2f}x real time"))  # fmt: skip
     return "\n".join(["| | |", "|---|---|"] + [f"| {k} | {v} |" for k, v in rows])
 
 
