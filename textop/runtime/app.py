@@ -412,7 +412,8 @@ class Session:
         out = {
             "controller": self.controller_name,
             "wall_s": round(wall, 2),  # wall clock; every other time here is robot (simulation) time
-            "realtime_factor": round(stats.ticks / self.loop.config.fps / max(wall, 1e-9), 3) if self.opts.realtime
+            "realtime_factor": round(stats.ticks / self.loop.config.fps / max(wall, 1e-9), 3)
+            if self.opts.realtime
             else None,
             **stats.summary(),
             "generator_ms_mean": float(np.mean(ms)) if ms else float("nan"),
