@@ -23,7 +23,7 @@ from textop.generator.model import MotionGenerator
 log = logging.getLogger(__name__)
 
 
-class PrimitiveSampler(nn.Module):
+class SamplerGraph(nn.Module):
     """(history_n (1,H,D), text (1,T), noises (K,1,L,Z), cfg (1,)) -> future_n (1,F,D); D = the representation's
     width (69 for ours)."""
 
@@ -74,7 +74,7 @@ def export_sampler(model: MotionGenerator, path: str | os.PathLike) -> Path:
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    sampler = PrimitiveSampler(model.eval()).eval()
+    sampler = SamplerGraph(model.eval()).eval()
 
     def write(tmp):
         buf = io.BytesIO()
