@@ -155,7 +155,7 @@ def cmd_replay(args) -> int:
     if not np.isnan(data["robot_root_pos"]).any():
         from textop.runtime.replay import command_table
 
-        log.info("per command (wrist z above the pelvis L/R, m; reference -> robot):")
+        log.info("per command (start in robot time, s; wrist z above the pelvis L/R, m; reference -> robot):")
         for r in command_table(args.run_dir):
             log.info("  %5.1f s %-24s wrists %s -> %s  travel %.2f -> %.2f m  arm error %.3f rad  arm motion %.0f %%",
                      r["start_s"], r["text"][:24], r["ref_wrist_z"], r["robot_wrist_z"], r["ref_travel_m"],

@@ -227,7 +227,8 @@ class Session:
     def event(self, kind: str, **data) -> None:
         self.events.append({"kind": kind, **data})
         if self.recorder is not None:
-            self.recorder.event(kind, **data)
+            robot_s = round(self.loop.stats.ticks / self.loop.config.fps, 3) if hasattr(self, "loop") else 0.0
+            self.recorder.event(kind, robot_s=robot_s, **data)
         if kind in ("safety_trip",):
             log.warning("%s: %s", kind, data)
 

@@ -43,8 +43,10 @@ class Recorder:
         self.closed = False
         write_json(self.dir / "config.json", config or {})
 
-    def event(self, kind: str, **data) -> None:
-        rec = {"t": round(time.monotonic() - self._t0, 4), "kind": kind, **data}
+    def event(self, kind: str, robot_s: float | None = None, **data) -> None:
+        """One line of events.jsonl; ``wall_s``: wall clock since the recording started, ``robot_s``: robot
+        (simulation) time, which runs slower than the wall clock on a busy machine."""
+        rec = {"wall_s": round(time.monotonic() - self._t0, 4), "robot_s": robot_s, "kind": kind, **data}
         self._events.write(json.dumps(rec, default=str) + "\n")
         self._events.flush()
         os.fsync(self._events.fileno())
