@@ -60,3 +60,20 @@ def test_render_gif(tmp_path):
     assert len(frames) == 4 and frames[0].shape[:2] == (120, 160)
     assert np.std(frames[0][..., :3]) > 5  # an actual picture, not a blank frame
     assert load_motion(path).num_frames == 20
+
+
+def test_bad_csv_messages_name_the_problem_once(tmp_path, caplog):
+    table = np.zeros((20, 36))
+    table[:, 6] = 1.0  # upright (xyzw)
+    table[5, 10] = np.nan
+    bad = tmp_path / "src" / "nan.csv"
+    bad.parent.mkdir()
+    np.savetxt(bad, table, delimiter=",")
+    with caplog.at_level("INFO"):
+        assert main(["motion", "info", str(bad)]) == 1
+    assert "NaN" in caplog.text and "pickled" not in caplog.text
+    caplog.clear()
+    with caplog.at_level("INFO"):
+        assert main(["motion", "import", str(bad.parent), "--out", str(tmp_path / "out")]) == 1
+    assert caplog.text.count("contains NaN") == 1 and "not created" in caplog.text
+    assert not (tmp_path / "out").exists()

@@ -51,10 +51,11 @@ def cmd_import(args) -> int:
     t0 = time.perf_counter()
     report = import_motions(args.sources, args.out, fmt=args.format, quat=args.quat, fps_in=args.fps_in)
     dt = time.perf_counter() - t0
-    log.info(
-        "imported %d motion(s), %d frames at 50 Hz into %s in %.1f s (%.0f frames/s)",
-        len(report.written), report.frames, args.out, dt, report.frames / max(dt, 1e-9),
-    )  # fmt: skip
+    if report.written:
+        log.info("imported %d motion(s), %d frames at 50 Hz into %s in %.1f s (%.0f frames/s)", len(report.written),
+                 report.frames, args.out, dt, report.frames / max(dt, 1e-9))  # fmt: skip
+    else:
+        log.info("imported nothing (%s not created)", args.out)
     for err in report.errors:
         log.error("failed: %s", err)
     return 1 if report.errors else 0
@@ -96,9 +97,15 @@ def motion_info(motion) -> dict:
 
 
 def cmd_info(args) -> int:
+    from textop.motion.io import detect_format, read_motions
     from textop.motion.motion import load_motion
 
-    info = motion_info(load_motion(args.file))
+    path = Path(args.file)
+    if detect_format(path) == "textop":
+        motion = load_motion(path)
+    else:  # any importable file, as `motion import` would read it (at 50 Hz)
+        motion = read_motions(path)[0][1]
+    info = motion_info(motion)
     if args.json:
         print(json.dumps(info, indent=2))
         return 0

@@ -303,9 +303,8 @@ def import_motions(sources, out_dir, fmt: str = "auto", quat: str = "auto", fps_
             continue
         try:
             motions = read_motions(path, fmt=fmt, quat=quat, fps_in=fps_in)
-        except MotionError as e:
+        except MotionError as e:  # reported once, in the summary
             report.errors.append(str(e))
-            log.error("%s", e)
             continue
         for name, motion in motions:
             report.written.append(save_motion(motion, out_dir / f"{name}.npz"))
