@@ -71,3 +71,15 @@ def test_canonical_side(text, canonical, flipped):
     from textop.motion.mirror import canonical_side
 
     assert canonical_side(text) == (canonical or text, flipped)
+
+
+def test_every_phrasing_of_a_side_is_mirrored_to_its_canonical_right():
+    from textop.motion.mirror import canonical_side
+    from textop.text.paraphrase import paraphrases
+
+    for text in ("lift your left arm", "please raise the LEFT hand", "wave with your left hand", "turn to the left",
+                 *[p for p in paraphrases("raise up left hand") if "left" in p.lower()][:40]):  # fmt: skip
+        canon, flipped = canonical_side(text)
+        assert flipped and "right" in canon.lower() and "left" not in canon.lower(), text
+    assert canonical_side("wave both hands") == ("wave both hands", False)
+    assert canonical_side("turn left and then right")[1] is False  # both sides named: no mirror

@@ -49,6 +49,9 @@ def register(sub) -> None:
     rp.add_argument("--stream-seconds", type=float, default=20.0, help="length of each generated text stream")
     rp.add_argument("--streams", type=int, default=8, help="generated text streams per seed")
     rp.add_argument("--threads", type=int, default=2)
+    rp.add_argument("--quick", action="store_true",
+                    help="the same tables from less: 1 replication, 16 segments, 8 windows, 2 streams, no ablation "
+                         "rows (a few minutes instead of 20-30)")  # fmt: skip
     rp.set_defaults(func=cmd_report)
 
 
@@ -62,6 +65,9 @@ def _controllers(text: str) -> tuple[str, ...]:
 def cmd_report(args) -> int:
     from textop.eval.report import ReportConfig, run_report
 
+    if args.quick:
+        args.replications, args.max_segments, args.max_windows, args.streams = 1, 16, 8, 2
+        args.ablation = args.ablation or ["none"]
     cfg = ReportConfig(out=args.out, data=args.data, generator=args.generator, evaluator=args.evaluator,
                        policy=args.policy, controllers=_controllers(args.controller),
                        ablation=[] if args.ablation == ["none"] else args.ablation,
