@@ -11,6 +11,7 @@ Only numpy and onnxruntime are imported here: this is the deploy path.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 from pathlib import Path
@@ -50,11 +51,9 @@ class TrackerController:
 
     def act(self, state: RobotState, ref: ReferenceWindow) -> JointCommand:
         if state.root_pos is None:
-            state = RobotState(time=state.time, dof_pos=state.dof_pos, dof_vel=state.dof_vel,
-                               base_quat=state.base_quat, base_ang_vel=state.base_ang_vel,
-                               root_pos=ref.root_pos[0], root_lin_vel=np.zeros(3))  # fmt: skip
+            state = dataclasses.replace(state, root_pos=ref.root_pos[0], root_lin_vel=np.zeros(3))
         elif state.root_lin_vel is None:
-            state = RobotState(**{**vars(state), "root_lin_vel": np.zeros(3)})
+            state = dataclasses.replace(state, root_lin_vel=np.zeros(3))
         q = self.policy.step(ref, state)
         return JointCommand(q=q, kp=self.policy.stiffness.copy(), kd=self.policy.damping.copy())
 

@@ -54,8 +54,8 @@ class HybridConfig:
     arm_lead: int = 1  # the arms aim at this many frames ahead (the PD lags ~20 ms)
     # What the prior observes of the arms (position; their velocity always reads 0): "prior_target", where
     # it aimed them itself as if it still drove them; "reference", the arms' actual target; "measured".
-    # Measured on the 6-command script, seeds 0-5: prior_target 0 falls in 6; reference and measured fell
-    # in all 6 while the hand waved.
+    # Measured on the 6-command script: prior_target 0 falls in 6 seeds; reference fell in 6 of 6, measured in
+    # 3 of 3, each while the hand waved.
     arm_observation: str = "prior_target"
     speed_gain: float = 1.3  # feed-forward scale of the reference velocity: the prior walks ~0.8x what it is told
     dt: float = 0.02
@@ -67,12 +67,14 @@ class HybridConfig:
         return from_dict(cls, d)
 
     def __post_init__(self):
+        from textop.config import ConfigError
+
         if self.arm_observation not in ("prior_target", "reference", "measured"):
-            raise ValueError(
+            raise ConfigError(
                 f"arm_observation must be prior_target, reference or measured, got {self.arm_observation!r}"
             )
         if self.prior not in loco.PRIORS:
-            raise ValueError(f"unknown locomotion prior {self.prior!r}; choose from {sorted(loco.PRIORS)}")
+            raise ConfigError(f"unknown locomotion prior {self.prior!r}; choose from {sorted(loco.PRIORS)}")
 
 
 MEMORY_FIELDS = (("last_action", 29), ("phase", 2), ("standing", 1), ("velocity", 3), ("frame", 3))
