@@ -162,3 +162,18 @@ def test_import_all_lafan_clips(shared_data, tmp_path):
     assert report.errors == [] and len(report.written) == 16
     m = load_motion(tmp_path / "run2_subject1.npz")
     assert m.fps == 50 and "run2_subject1" in m.source
+
+
+def test_mjlab_motion_loader_reads_our_beyondmimic_npz(tmp_path):
+    """mjlab's own tracking-task loader on our export (needs mjlab's full install, which scripts/setup avoids)."""
+    try:
+        from mjlab.tasks.tracking.mdp.commands import MotionLoader
+    except Exception as e:  # mjlab installed --no-deps: its imports (warp, ...) are missing
+        pytest.skip(f"mjlab's full install is absent ({type(e).__name__}: {e})")
+    import torch
+
+    m = synthetic_motion(80)
+    path = export_motion(m, "beyondmimic", tmp_path / "bm.npz")
+    loader = MotionLoader(str(path), torch.tensor([0, 15]))
+    assert loader.time_step_total == 80 and tuple(loader.body_pos_w.shape) == (80, 2, 3)
+    np.testing.assert_allclose(loader.joint_pos.numpy(), m.dof_pos, atol=1e-5)
