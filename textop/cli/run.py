@@ -99,7 +99,7 @@ def _run(opts) -> int:
     print(summary_text(summary), flush=True)
     if opts.record:
         log.info("full summary: %s/summary.json", opts.record)
-    return 0 if not summary["safety_trips"] else 2
+    return 0 if not summary["safety_trips"] else 1  # a fall or trip is a failure (2 is for usage errors)
 
 
 def cmd_demo(args) -> int:
