@@ -116,7 +116,7 @@ def test_finished_run_can_train_longer(tiny_config, labelled_clips, tmp_path):
 def test_text_balance_weights_even_out_label_frequencies():
     """alpha 0 keeps uniform sampling; alpha 1 gives every text the same total weight; in between,
     a rare text gains share without removing the common one."""
-    from textop.generator.train import text_balance_weights
+    from textop.generator.batches import text_balance_weights
 
     idx = np.array([[1, 1]] * 90 + [[2, 2]] * 10)  # 90 windows of text 1, 10 of text 2
     share = lambda w: float(w[90:].sum())  # noqa: E731
@@ -202,7 +202,7 @@ def test_paraphrases_are_embedded_and_swapped_in(tiny_config, labelled_clips, tm
     half = table.paraphrase(tidx, 0.5, g)[:, 0]
     assert 0.35 < (half != walk).float().mean() < 0.65
 
-    from textop.generator.train import TextTable
+    from textop.generator.batches import TextTable
 
     bare = TextTable(["", "walk", "stand"], table.emb[[0, walk, table.index["stand"]]].numpy())
     grown = bare.extended(TextTable.wanted([t.train_ds], True), tiny_config.text_encoder)

@@ -29,12 +29,12 @@ import torch
 from torch import nn
 
 from textop.errors import TextopError
+from textop.generator.batches import Batcher, TextTable
 from textop.generator.config import GeneratorConfig
 from textop.generator.diffusion import q_sample
-from textop.generator.losses import GeometricLoss, huber, kl_loss
+from textop.generator.losses import GeometricLoss, huber
 from textop.generator.model import MotionGenerator
-from textop.motion.mirror import needs_mirror
-from textop.text.paraphrase import paraphrases
+from textop.generator.objectives import LDMObjective, VAEObjective, split_primitive
 
 log = logging.getLogger(__name__)
 
@@ -43,195 +43,6 @@ CHECKPOINT_FORMAT = 1
 
 class TrainError(TextopError, RuntimeError):
     pass
-
-
-# ---------------------------------------------------------------------------------------------- data
-class TextTable:
-    """All distinct texts of the corpus (and their paraphrases) embedded once; row 0 is the null ('')
-    condition."""
-
-    def __init__(self, texts, embeddings: np.ndarray):
-        self.texts = list(texts)
-        self.index = {t: i for i, t in enumerate(self.texts)}
-        self.emb = torch.as_tensor(embeddings, dtype=torch.float32)
-        self.left_only = torch.tensor([needs_mirror(t) for t in self.texts], dtype=torch.bool)
-        alts = [[self.index[p] for p in paraphrases(t) if p in self.index] for t in self.texts]
-        self.n_alts = torch.tensor([len(a) for a in alts])
-        self.alts = torch.zeros(len(alts), max(1, int(self.n_alts.max())), dtype=torch.long)
-        for i, a in enumerate(alts):
-            self.alts[i, : len(a)] = torch.tensor(a, dtype=torch.long)
-
-    @staticmethod
-    def wanted(datasets, with_paraphrases: bool) -> list[str]:
-        texts = {t for ds in datasets for ts in ds.texts for t in ts if t}
-        if with_paraphrases:  # only then are they trained, and so listed in the model's texts
-            texts |= {p for t in texts for p in paraphrases(t)}
-        return [""] + sorted(texts)
-
-    @classmethod
-    def build(cls, datasets, encoder_name: str, with_paraphrases: bool = False) -> TextTable:
-        from textop.text import get_encoder
-
-        texts = cls.wanted(datasets, with_paraphrases)
-        return cls(texts, get_encoder(encoder_name).encode(texts))
-
-    def extended(self, texts, encoder_name: str) -> TextTable:
-        """This table plus the texts it lacks (a resumed run on new data or with paraphrases)."""
-        new = [t for t in texts if t not in self.index]
-        if not new:
-            return self
-        from textop.text import get_encoder
-
-        emb = np.concatenate([self.emb.numpy(), get_encoder(encoder_name).encode(new)])
-        return TextTable(self.texts + new, emb)
-
-    def lookup(self, texts) -> np.ndarray:
-        return np.array([[self.index[t] for t in ts] for ts in texts], dtype=np.int64)
-
-    def paraphrase(self, tidx: torch.Tensor, prob: float, gen: torch.Generator) -> torch.Tensor:
-        """Each text index swapped, with probability ``prob``, for a uniformly drawn paraphrase (if any)."""
-        swap = torch.rand(tidx.shape, generator=gen) < prob
-        n = self.n_alts[tidx]
-        pick = (torch.rand(tidx.shape, generator=gen) * n).long().clamp(max=self.alts.shape[1] - 1)
-        return torch.where(swap & (n > 0), self.alts[tidx, pick], tidx)
-
-
-class Batcher:
-    """Random windows (B, window, D) raw + text indices (B, N_prim) from a PrimitiveDataset."""
-
-    def __init__(self, dataset, table: TextTable, text_balance: float = 0.0):
-        self.ds = dataset
-        self.text_idx = table.lookup(dataset.texts) if len(dataset) else np.zeros((0, 0), np.int64)
-        self.weights = None
-        if text_balance and len(dataset):
-            self.weights = torch.from_numpy(text_balance_weights(self.text_idx, text_balance))
-
-    def get(self, idx: np.ndarray):
-        feats = np.stack([self.ds[int(i)]["features"] for i in idx])
-        return torch.from_numpy(feats), torch.from_numpy(self.text_idx[idx])
-
-    def sample(self, batch: int, gen: torch.Generator):
-        if self.weights is None:
-            idx = torch.randint(len(self.ds), (batch,), generator=gen).numpy()
-        else:
-            idx = torch.multinomial(self.weights, batch, replacement=True, generator=gen).numpy()
-        return self.get(idx)
-
-
-def text_balance_weights(text_idx: np.ndarray, alpha: float) -> np.ndarray:
-    """Sampling weight per window: the mean over its primitives of count(text)^-alpha, so rare labels
-    (a dozen 'wave left hand' clips) are not drowned by hours of 'walk' (alpha 0: uniform; 1: every
-    text equally often)."""
-    counts = np.bincount(text_idx.ravel(), minlength=int(text_idx.max()) + 1).astype(np.float64)
-    w = (counts[text_idx] ** -alpha).mean(axis=1)
-    return w / w.sum()
-
-
-# ---------------------------------------------------------------------------------------- objectives
-def _accumulate(terms: dict, parts: dict, geo, gen, hist, pred, fut, d) -> None:
-    """Add one primitive's losses (its own + the FK terms on denormalised frames) to the per-sample mean."""
-    parts.update(
-        geo(gen.denormalize(torch.cat([hist, pred], 1)), gen.denormalize(torch.cat([hist, fut], 1)), d.history)
-    )
-    for n, v in parts.items():
-        terms[n] = terms.get(n, 0.0) + v / d.num_primitives
-
-
-def _windows(x, k: int, history: int, future: int):
-    s = k * future
-    return x[:, s : s + history], x[:, s + history : s + history + future]
-
-
-def _primitive(gen: MotionGenerator, windows, x, k: int, d):
-    """Normalised (history, future) of primitive k; window-relative representations rebase it first."""
-    rep = gen.representation
-    if not rep.window_relative:
-        return _windows(x, k, d.history, d.future)
-    s = k * d.future
-    w = gen.normalize(rep.rebase(windows[:, s : s + d.history + d.future]))
-    return w[:, : d.history], w[:, d.history :]
-
-
-def _next_history(gen: MotionGenerator, pred, history: int):
-    """The last frames of a prediction as the next primitive's (normalised, detached) history."""
-    prev = pred[:, -history:].detach()
-    if gen.representation.window_relative:
-        prev = gen.normalize(gen.representation.rebase(gen.denormalize(prev)))
-    return prev
-
-
-class _Objective(nn.Module):
-    """What both stages hold: the generator (not a submodule: DDP must only see the trained
-    parameters), the geometric loss and the config."""
-
-    def __init__(self, gen: MotionGenerator, geo: GeometricLoss):
-        super().__init__()
-        self.__dict__["g"] = gen
-        self.geo = geo
-        self.cfg = gen.config
-
-
-class VAEObjective(_Objective):
-    """Loss over N_prim consecutive primitives; history of primitive k>0 is, where ``rollout[:, k]``,
-    the last frames the VAE reconstructed for primitive k-1 (detached)."""
-
-    def __init__(self, gen: MotionGenerator, geo: GeometricLoss):
-        super().__init__(gen, geo)
-        self.vae = gen.vae
-
-    def forward(self, windows, rollout, eps):
-        d, w = self.cfg.data, self.cfg.loss
-        x = self.g.normalize(windows)
-        terms: dict[str, torch.Tensor] = {}
-        prev = None
-        for k in range(d.num_primitives):
-            hist, fut = _primitive(self.g, windows, x, k, d)
-            if prev is not None:
-                m = rollout[:, k, None, None]
-                hist = torch.where(m, prev, hist)
-            mu, logvar = self.vae.encode(torch.cat([hist, fut], 1))
-            z = mu + torch.exp(0.5 * logvar) * eps[:, k]
-            pred = self.vae.decode(hist, z)
-            prev = _next_history(self.g, pred, d.history)
-            parts = {"rec": huber(pred, fut), "kl": kl_loss(mu, logvar)}
-            _accumulate(terms, parts, self.geo, self.g, hist, pred, fut, d)
-        total = w.rec * terms["rec"] + w.kl * terms["kl"] + self.geo.total(terms)
-        return total, terms
-
-
-class LDMObjective(_Objective):
-    """Denoiser loss on the frozen VAE: Huber on z0 ('simple'), decoded features ('rec') and FK terms.
-
-    ``learn`` (B, N_prim) bool, optional: primitives where it is False get their own prediction as target,
-    so no loss and no gradient (``data.canonical_side``: left-side texts are learnt from the mirror copies)."""
-
-    def __init__(self, gen: MotionGenerator, geo: GeometricLoss):
-        super().__init__(gen, geo)
-        self.denoiser = gen.denoiser
-
-    def forward(self, windows, text, k_steps, noise, rollout, learn=None):
-        d, w = self.cfg.data, self.cfg.loss
-        vae, sched = self.g.vae, self.g.schedule
-        x = self.g.normalize(windows)
-        terms: dict[str, torch.Tensor] = {}
-        prev = None
-        for k in range(d.num_primitives):
-            hist, fut = _primitive(self.g, windows, x, k, d)
-            if prev is not None:
-                hist = torch.where(rollout[:, k, None, None], prev, hist)
-            with torch.no_grad():
-                z0 = vae.encode(torch.cat([hist, fut], 1))[0] / vae.latent_std
-            zk = q_sample(sched, z0, k_steps[:, k], noise[:, k])
-            z0_hat = self.denoiser(zk, k_steps[:, k], hist, text[:, k])
-            pred = vae.decode(hist, z0_hat * vae.latent_std)
-            prev = _next_history(self.g, pred, d.history)
-            if learn is not None:
-                z0 = torch.where(learn[:, k, None, None], z0, z0_hat.detach())
-                fut = torch.where(learn[:, k, None, None], fut, pred.detach())
-            parts = {"simple": huber(z0_hat, z0), "rec": huber(pred, fut)}
-            _accumulate(terms, parts, self.geo, self.g, hist, pred, fut, d)
-        total = w.simple * terms["simple"] + w.rec * terms["rec"] + self.geo.total(terms)
-        return total, terms
 
 
 # --------------------------------------------------------------------------------------------- driver
@@ -501,7 +312,7 @@ class Trainer:
         d = self.config.data
         self.model.eval()
         x = self.model.normalize(windows)
-        hist, fut = _primitive(self.model, windows, x, 0, d)
+        hist, fut = split_primitive(self.model, windows, x, 0, d)
         vae = self.model.vae
         mu, _ = vae.encode(torch.cat([hist, fut], 1))
         out = {}
@@ -534,7 +345,7 @@ class Trainer:
         for _ in range(batches):
             windows, _ = self.train_b.sample(min(256, self.config.train.batch_size), g)
             x = self.model.normalize(windows)
-            hist, fut = _primitive(self.model, windows, x, 0, d)
+            hist, fut = split_primitive(self.model, windows, x, 0, d)
             mus.append(self.model.vae.encode(torch.cat([hist, fut], 1))[0])
         std = torch.cat(mus).std()
         if self.world > 1:
