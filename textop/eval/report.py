@@ -8,7 +8,8 @@ Sections (each a function returning plain dicts, so the JSON is the source of ev
   proportional to their spans, the paper's augmentation protocol), tracked with DR off and on, plus the
   motion quality (FID, R@k, MM-Dist) of what the robot executed.
 Then Markdown + HTML with the paper's numbers beside ours (a different dataset and evaluator: compare
-relations, not values) and plots (``textop.eval.report_render``). Every number is a mean and 95 % CI over replications with fixed seeds.
+relations, not values) and plots (``textop.eval.report_render``). Every number is a mean and 95 % CI over
+replications with fixed seeds.
 """
 
 from __future__ import annotations
