@@ -200,7 +200,9 @@ class Evaluator:
 
 
 def bundled_evaluator_path() -> Path:
-    return Path(__file__).resolve().parents[1] / "assets" / "evaluator" / "evaluator.pt"
+    from textop.bundled import ASSETS
+
+    return ASSETS / "evaluator" / "evaluator.pt"
 
 
 def contrastive_loss(m: torch.Tensor, t: torch.Tensor, text_emb: torch.Tensor, temperature: float,

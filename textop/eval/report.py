@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from textop.bundled import ASSETS
 from textop.eval import metrics as M
 from textop.eval.report_render import GEN_METRICS, TRACK_METRICS, write_report
 from textop.motion.motion import Motion, atomic_write
@@ -269,7 +270,7 @@ def _executed_quality(evaluator, clips, qpos, real_emb, seed) -> dict:
 
 
 # --- orchestration ----------------------------------------------------------------------------------------
-ABLATION_DIR = Path(__file__).resolve().parents[1] / "assets" / "ablations"
+ABLATION_DIR = ASSETS / "ablations"
 
 
 def bundled_ablations() -> list[str]:

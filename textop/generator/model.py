@@ -83,4 +83,6 @@ class MotionGenerator(nn.Module):
 
 
 def bundled_model_path() -> Path:
-    return Path(__file__).resolve().parents[1] / "assets" / "generator" / "model.pt"
+    from textop.bundled import ASSETS
+
+    return ASSETS / "generator" / "model.pt"
