@@ -53,7 +53,8 @@ def load(preset: str, model_path):
 def behaviour(model_path, data=None, seeds: int = 3) -> None:
     """The issue's acceptance checks on a trained model (default: the bundled one), printed."""
     from textop.generator.model import MotionGenerator, bundled_model_path
-    from textop.generator.stream import StreamingGenerator, generate_schedule, parse_schedule
+    from textop.generator.schedule import generate_schedule, parse_schedule
+    from textop.generator.stream import StreamingGenerator
     from textop.robot import wrist_heights
 
     torch.set_num_threads(1)
@@ -95,7 +96,8 @@ def vocabulary(model_path, path, seeds: int = 3, show_failures: int = 3) -> dict
     per behaviour and overall, each phrase after 1 s of "stand" for 4 s, on seeds 0..N-1."""
     from textop.eval.behaviour import RULES, judge, read_vocabulary
     from textop.generator.model import MotionGenerator, bundled_model_path
-    from textop.generator.stream import StreamingGenerator, generate_schedule, model_vocabulary
+    from textop.generator.schedule import generate_schedule
+    from textop.generator.stream import StreamingGenerator, model_vocabulary
 
     torch.set_num_threads(1)
     model = MotionGenerator.load(model_path or bundled_model_path())

@@ -18,7 +18,8 @@ def bundled():
 
 
 def _run(model, spec, seed=0):
-    from textop.generator.stream import StreamingGenerator, generate_schedule, parse_schedule
+    from textop.generator.schedule import generate_schedule, parse_schedule
+    from textop.generator.stream import StreamingGenerator
 
     return generate_schedule(StreamingGenerator(model, seed=seed), parse_schedule(spec))[0]
 

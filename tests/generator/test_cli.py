@@ -39,7 +39,7 @@ def test_label_takes(tmp_path, lafan_walk):
 
 
 def test_a_schedule_of_28_hours_is_refused_with_the_cap_named(tmp_path, capsys):
-    from textop.generator.stream import TextScheduleError, parse_schedule
+    from textop.generator.schedule import TextScheduleError, parse_schedule
 
     assert main(["generate", "--text", "walk:100000", "--out", str(tmp_path / "m.npz")]) == 2
     assert not (tmp_path / "m.npz").exists()

@@ -4,12 +4,8 @@ import torch
 
 from textop.generator.config import cpu_config
 from textop.generator.model import MotionGenerator
-from textop.generator.stream import (
-    StreamingGenerator,
-    TextScheduleError,
-    generate_schedule,
-    parse_schedule,
-)
+from textop.generator.schedule import TextScheduleError, generate_schedule, parse_schedule
+from textop.generator.stream import StreamingGenerator
 from textop.motion.mirror import mirror_text
 from textop.motion.motion import MotionError
 from textop.robot import joint_limits

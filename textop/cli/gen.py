@@ -179,7 +179,8 @@ def cmd_streams(args) -> int:
     from tqdm import tqdm
 
     from textop.errors import UsageError
-    from textop.generator.stream import TEXT_SETS, StreamingGenerator, generate_schedule, random_schedules
+    from textop.generator.schedule import TEXT_SETS, generate_schedule, random_schedules
+    from textop.generator.stream import StreamingGenerator
     from textop.motion.motion import save_motion
 
     model = _load_model(args.model)
@@ -241,7 +242,8 @@ def cmd_export(args) -> int:
 def cmd_generate(args) -> int:
     import torch
 
-    from textop.generator.stream import StreamingGenerator, TextScheduleError, generate_schedule, parse_schedule
+    from textop.generator.schedule import TextScheduleError, generate_schedule, parse_schedule
+    from textop.generator.stream import StreamingGenerator
     from textop.motion.motion import save_motion
 
     torch.set_num_threads(max(1, args.threads))

@@ -154,7 +154,7 @@ def cmd_eval(args) -> int:
     streams = []
     if args.streams:
         from textop.generator.model import MotionGenerator, bundled_model_path
-        from textop.generator.stream import random_text_streams
+        from textop.generator.schedule import random_text_streams
 
         log.info("generating %d text streams of %g s with the bundled generator", args.streams, args.stream_seconds)
         streams = random_text_streams(MotionGenerator.load(bundled_model_path()), args.streams, args.stream_seconds,

@@ -213,7 +213,8 @@ def tracking_generated_section(drivers: dict, model, evaluator, train: list[Moti
                                cfg: ReportConfig) -> dict:  # fmt: skip
     """Every controller tracks the same generated streams."""
     from textop.eval.protocols import segments
-    from textop.generator.stream import StreamingGenerator, generate_schedule
+    from textop.generator.schedule import generate_schedule
+    from textop.generator.stream import StreamingGenerator
     from textop.motion.features import motion_to_features
 
     real_segs = segments(val)

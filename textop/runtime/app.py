@@ -443,6 +443,6 @@ class Session:
 def _schedule(script: str | None):
     if not script:
         return []
-    from textop.generator.stream import parse_schedule
+    from textop.generator.schedule import parse_schedule
 
     return parse_schedule(script)
