@@ -7,9 +7,6 @@ from pathlib import Path
 ASSETS = Path(__file__).resolve().parent / "assets"
 
 
-def bundled_path(*parts: str, hint: str = "") -> Path:
-    """Path of a bundled file; FileNotFoundError naming it (and ``hint``) when it is missing."""
-    path = ASSETS.joinpath(*parts)
-    if not path.is_file():
-        raise FileNotFoundError(f"no bundled {'/'.join(parts)} at {path}" + (f"; {hint}" if hint else ""))
-    return path
+def bundled_policy_path() -> Path:
+    """The bundled tracker policy (it may be absent: callers say what to do then)."""
+    return ASSETS / "tracker" / "policy.onnx"

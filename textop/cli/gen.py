@@ -256,9 +256,7 @@ def cmd_generate(args) -> int:
     if model is None:
         return 1
     gen = StreamingGenerator(model, seed=args.seed, cfg_scale=args.cfg, backend=args.backend)
-    from textop.generator.stream import model_vocabulary
-
-    vocab = model_vocabulary(model, gen.text_encoder)
+    vocab = gen.vocabulary
     for text in dict.fromkeys(t for t, _ in schedule) if vocab else ():
         u = vocab.understand(text)
         if not u.understood:

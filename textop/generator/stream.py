@@ -14,6 +14,7 @@ previous primitive's last frame.
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass
 
@@ -84,6 +85,11 @@ class PrimitiveSampler:
         self._noise_shape = (1, cfg.vae.latent_tokens, cfg.vae.latent_dim)
         self._session = None
         self.gen = torch.Generator().manual_seed(seed)
+
+    @functools.cached_property
+    def vocabulary(self):
+        """The model's training texts, embedded once (textop.text.understand.Vocabulary); None if it lists none."""
+        return model_vocabulary(self.model, self.text_encoder)
 
     def noises(self) -> torch.Tensor:
         return torch.randn((self._sched.steps, *self._noise_shape), generator=self.gen)
@@ -188,8 +194,8 @@ class StreamingGenerator(PrimitiveSampler):
         """Whether ``text`` asks the robot to stay where it is (its nearest training text is a stand)."""
         if text not in self._stationary:
             still = text.strip().lower() in STATIONARY_TEXTS
-            if not still and self.model.meta.get("texts"):
-                u = model_vocabulary(self.model, self.text_encoder).understand(text)
+            if not still and self.vocabulary is not None:
+                u = self.vocabulary.understand(text)
                 still = u.understood and u.known in STATIONARY_TEXTS
             self._stationary[text] = still
         return self._stationary[text]

@@ -190,11 +190,9 @@ class Session:
             opts, self.physics, pose=lambda: self.buffer.frame(self.buffer.current)
         )
         self.generator = load_generator(opts)
-        if opts.understand and hasattr(self.generator, "model"):  # a local generator knows its training texts
-            from textop.generator.stream import model_vocabulary
-
-            vocab = model_vocabulary(self.generator.model, self.generator.text_encoder, opts.understand_threshold)
-            self.board.interpreter = vocab.understand if vocab else None
+        vocab = getattr(self.generator, "vocabulary", None)  # a local generator knows its training texts
+        if opts.understand and vocab is not None:
+            self.board.interpreter = lambda text: vocab.understand(text, opts.understand_threshold)
         self.worker = GeneratorWorker(self.generator, self.buffer, self.board, seed=opts.seed)
         self.loop = ControlLoop(self.worker, self.controller, self.robot,
                                 LoopConfig(realtime=opts.realtime, seed=opts.seed), advance=advance)  # fmt: skip

@@ -18,17 +18,13 @@ from pathlib import Path
 
 import numpy as np
 
-from textop.bundled import ASSETS
+from textop.bundled import ASSETS, bundled_policy_path
 from textop.robot.state import JointCommand, ReferenceWindow, RobotState
 
 log = logging.getLogger(__name__)
 
 CONTROLLERS = ("tracker", "hybrid")
 RANKING = ASSETS / "controllers" / "ranking.json"
-
-
-def bundled_policy_path() -> Path:
-    return ASSETS / "tracker" / "policy.onnx"
 
 
 class TrackerController:

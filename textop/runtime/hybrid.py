@@ -125,7 +125,7 @@ def hybrid_step(cfg: HybridConfig, policy, dof_pos, dof_vel, base_quat, base_ang
     zeros = velocity[:, :1] * 0.0
     v_b = cfg.speed_gain * rotate_z(-yaw, xp.concat([velocity[:, :2], zeros], axis=-1))[:, :2]
     err_b = rotate_z(-yaw, xp.concat([ref_xy[:, 0] - root_pos[:, :2], zeros], axis=-1))[:, :2] * pos_known
-    still = _all_last(xp, xp.abs(velocity) < 0.05)
+    still = loco.all_last(xp, xp.abs(velocity) < 0.05)
     zero = velocity[:, :1] * 0.0
     pos_tol = xp.where(still, zero + cfg.stand_pos_tolerance, zero + cfg.pos_tolerance)
     yaw_tol = xp.where(still, zero + cfg.stand_yaw_tolerance, zero + cfg.yaw_tolerance)
@@ -163,11 +163,6 @@ def hybrid_step(cfg: HybridConfig, policy, dof_pos, dof_vel, base_quat, base_ang
     targets = xp.where(arm, arm_target, default + loco.LOCO_ACTION_SCALE * action)
     new_memory = xp.concat([action, phase, standing, velocity, m["frame"]], axis=-1)
     return targets, command, new_memory
-
-
-def _all_last(xp, b):
-    """``b.all`` over the last axis, kept (N, 1), for numpy and torch alike."""
-    return b.all(axis=-1, keepdims=True) if xp is np else b.all(dim=-1, keepdim=True)
 
 
 def _dead_zone(xp, v, tolerance):

@@ -101,6 +101,11 @@ def projected_gravity(base_quat):
     return quat_rotate_inverse(base_quat, g)
 
 
+def all_last(xp, b):
+    """``b.all`` over the last axis, kept (N, 1), for numpy and torch alike."""
+    return b.all(axis=-1, keepdims=True) if xp is np else b.all(dim=-1, keepdim=True)
+
+
 def advance_gait_clock(phase, standing, command, dt: float = 0.02):
     """holosoma's gait clock, batched: returns (phase (N,2), standing (N,1) as 0/1).
 
@@ -109,8 +114,7 @@ def advance_gait_clock(phase, standing, command, dt: float = 0.02):
     from textop.geometry.rotations import array_namespace
 
     xp = array_namespace(phase)
-    moving = (xp.abs(command) >= STAND_EPS).any(axis=-1, keepdims=True) if xp is np else (
-        (command.abs() >= STAND_EPS).any(dim=-1, keepdim=True))  # fmt: skip
+    moving = ~all_last(xp, xp.abs(command) < STAND_EPS)
     stepped = xp.remainder(phase + 2 * math.pi * GAIT_HZ * dt + math.pi, 2 * math.pi) - math.pi
     start = phase * 0.0
     start[..., 1] = math.pi

@@ -47,8 +47,9 @@ class Vocabulary:
     def similarities(self, text: str) -> np.ndarray:
         return self._emb @ self._unit(self.encoder.encode([text]))[0]
 
-    def understand(self, text: str) -> Understanding:
+    def understand(self, text: str, threshold: float | None = None) -> Understanding:
+        """The nearest known text; ``threshold`` (default: the vocabulary's) decides ``understood``."""
         sims = self.similarities(text)
         i = int(np.argmax(sims))
         sim = 1.0 if self.texts[i] == text else float(sims[i])
-        return Understanding(text, self.texts[i], sim, sim >= self.threshold)
+        return Understanding(text, self.texts[i], sim, sim >= (self.threshold if threshold is None else threshold))

@@ -26,12 +26,6 @@ from textop.tracker.policy import OnnxPolicy
 log = logging.getLogger(__name__)
 
 
-def bundled_policy() -> Path:
-    from textop.bundled import bundled_path
-
-    return bundled_path("tracker", "policy.onnx", hint="pass --policy PATH.onnx")
-
-
 class PolicyDriver:
     """Drives the env with an exported tracker: observation -> ONNX -> action."""
 
@@ -90,9 +84,13 @@ def make_driver(controller: str = "tracker", policy: str | os.PathLike | None = 
         return HybridDriver(hybrid)
     if controller != "tracker":
         raise ValueError(f"unknown controller {controller!r}; choose tracker or hybrid")
-    path = bundled_policy() if policy is None else Path(policy)
+    from textop.bundled import bundled_policy_path
+
+    path = bundled_policy_path() if policy is None else Path(policy)
     if not path.is_file():
-        raise FileNotFoundError(f"no policy file at {path}")
+        raise FileNotFoundError(
+            f"no tracker policy at {path}" + ("; pass --policy PATH.onnx" if policy is None else "")
+        )
     return PolicyDriver(OnnxPolicy(path))
 
 
