@@ -127,6 +127,7 @@ def test_onnx_export_parity_and_metadata(tiny_run, tmp_path):
     q = export_onnx(tiny_run, tmp_path / "int8" / "policy.onnx", int8=True)
     assert sorted(p.name for p in q.parent.iterdir()) == ["policy.onnx"]
     assert read_metadata(q)["precision"] == "int8" and read_metadata(q)["joint_names"] == meta["joint_names"]
+    assert float(read_metadata(q)["int8_relative_error"]) < 0.5 and "reduce_range" in read_metadata(q)["int8_scheme"]
     got8 = ort.InferenceSession(str(q)).run(None, {"obs": x.numpy()})[0]
     assert np.abs(got8 - ref).max() < 0.05 * max(1.0, np.abs(ref).max())
 

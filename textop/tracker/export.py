@@ -113,13 +113,13 @@ def export_module(module: nn.Module, obs_dim: int, out: str | os.PathLike, metad
             Path(tmp).rename(fp32)
             try:  # error measured on observations of the unit normal's scale
                 sample = np.random.default_rng(0).standard_normal((64, obs_dim)).astype(np.float32)
-                error = quantize_int8(fp32, tmp, feeds={"obs": sample})
+                quantize_int8(fp32, tmp, feeds={"obs": sample})  # records its scheme and error in the metadata
             finally:
                 fp32.unlink(missing_ok=True)
-            metadata["int8_relative_error"] = f"{error:.4f}"
         model = onnx.load(str(tmp))  # weights are inline (< 2 GB): one self-contained file
+        kept = {p.key: p.value for p in model.metadata_props}
         del model.metadata_props[:]
-        for k, v in {**metadata, "precision": "int8" if int8 else "fp32"}.items():
+        for k, v in {**kept, **metadata, "precision": "int8" if int8 else "fp32"}.items():
             model.metadata_props.add(key=k, value=v)
         onnx.save(model, str(tmp))
 
