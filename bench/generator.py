@@ -78,6 +78,19 @@ def behaviour(model_path, data=None, seeds: int = 3) -> None:
     print(f"wave left L > R + 0.05: {np.sum(lr > 0.05)}/{n} (L - R min {lr.min():+.2f}, median {np.median(lr):+.2f} m)")
     print(f"wave right R > L + 0.05: {np.sum(rl < -0.05)}/{n} (R - L min {-rl.max():+.2f}, "
           f"median {-np.median(rl):+.2f} m)")  # fmt: skip
+    from textop.motion.contacts import foot_metrics
+
+    feet = []
+    for seed in range(n):
+        m = run("stand:1, walk:4", seed)
+        w = m.slice(m.labels[1][0], m.num_frames)
+        feet.append(foot_metrics(w.root_pos, w.root_quat, w.dof_pos, w.fps))
+    clear = np.array([f.swing_clearance_cm for f in feet])
+    print(f"walk 4 s feet: median swing clearance {np.nanmedian(clear):.2f} cm (per seed {np.nanmin(clear):.2f}-"
+          f"{np.nanmax(clear):.2f}; >= 1.5 cm on {np.sum(clear >= 1.5)}/{n}), p10 "
+          f"{np.nanmedian([f.swing_clearance_p10_cm for f in feet]):.2f} cm, skating "
+          f"{np.median([f.skating_cm_s for f in feet]):.1f} cm/s, floating "
+          f"{np.median([f.floating_pct for f in feet]):.1f} %")  # fmt: skip
     from textop.data.primitives import load_motion_folder
 
     m = run("walk:1.5, stand:1.5, run:1.5, walk:1.5, dance:1.5", 1)

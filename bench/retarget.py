@@ -1,6 +1,7 @@
 """Retarget every Bandai-Namco BVH and CMU AMC clip of the shared data; print quality and frames/s.
 
 Usage: .venv/bin/python bench/retarget.py [--data ../shared/data] [--limit N] [--json out.json]
+Rows "<source>-walk" are the walking/running clips (feet swinging >= 25 % of the frames).
 Frames/s counts output frames (50 Hz) per second of wall time for read + targets + IK + checks.
 """
 
@@ -44,6 +45,8 @@ def main() -> int:
         dt = time.perf_counter() - t0
         print(f"{group}: {len(files)} clips, {frames} frames in {dt:.1f} s = {frames / max(dt, 1e-9):.0f} frames/s")
     keys = [
+        "swing_clearance_cm",
+        "swing_clearance_p10_cm",
         "foot_skating_cm_s",
         "skating_paper_rule_cm_s",
         "penetration_cm",
@@ -52,14 +55,21 @@ def main() -> int:
         "ee_error_cm",
         "max_ee_error_cm",
     ]
-    print(f"{'group':8s} {'clips':>5s} " + " ".join(f"{k:>24s}" for k in keys))
+    print(f"{'group':12s} {'clips':>5s} " + " ".join(f"{k:>24s}" for k in keys))
+    from textop.data.corpus import MOVING_SHARE
+
+    groups = {}
     for group in sources:
-        g = [r for r in rows if r["group"] == group]
+        groups[group] = [r for r in rows if r["group"] == group]
+        groups[f"{group}-walk"] = [r for r in groups[group] if r["swing_share_pct"] >= MOVING_SHARE]
+    for group, g in groups.items():
         if not g:
             continue
-        med = [np.median([r[k] for r in g]) for k in keys]
-        mx = [np.max([r[k] for r in g]) for k in keys]
-        print(f"{group:8s} {len(g):5d} " + " ".join(f"{m:11.3f} (max {x:7.2f})" for m, x in zip(med, mx, strict=False)))
+        med = [np.nanmedian([r[k] for r in g]) for k in keys]
+        mx = [np.nanmax([r[k] for r in g]) for k in keys]
+        print(
+            f"{group:12s} {len(g):5d} " + " ".join(f"{m:11.3f} (max {x:7.2f})" for m, x in zip(med, mx, strict=False))
+        )
     total_frames = sum(r["frames"] for r in rows)
     total_s = sum(r["seconds"] for r in rows)
     print(f"overall: {total_frames} frames, {total_frames / max(total_s, 1e-9):.0f} frames/s (per-clip timing)")

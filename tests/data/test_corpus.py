@@ -77,5 +77,13 @@ def test_report_html(shared_data, tmp_path):
     build_corpus(src, out, BuildConfig(mirror=False), progress=False)
     page = write_report(out, tmp_path / "r" / "report.html", gifs=0).read_text()
     assert "wave left hand" in page and "Retargeting quality (2 clips" in page and "<svg" in page
+    walk = next(e for e in json.loads((out / "manifest.json").read_text()) if "walk" in e["name"])
+    assert walk["feet"]["swing_clearance_cm"] > 1.5  # every clip carries its foot figures
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["feet"]["bandai"]["clips"] == 1  # the walk; the wave's feet hardly move
+    page = write_report(out, tmp_path / "r" / "report.html", gifs=0, compare=out).read_text()
+    assert "Foot plausibility per source" in page and "bandai (compared build)" in page
     with pytest.raises(FileNotFoundError):
         write_report(tmp_path / "nothing", tmp_path / "x.html")
+    with pytest.raises(FileNotFoundError, match="--compare"):
+        write_report(out, tmp_path / "x.html", compare=tmp_path / "nothing")

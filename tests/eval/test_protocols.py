@@ -36,9 +36,12 @@ def test_generation_protocol_runs_and_reports_every_metric():
     ev = Evaluator.load()
     res = evaluate_generation(gen, ev, [_labelled(s) for s in range(4)], replications=2, progress=False)
     assert res.counts == {"segments": 8, "transitions": 4}
-    assert set(res.segment) == {"FID", "Diversity", "MM-Dist"}  # < 32 pairs: no R-precision
+    from textop.eval.protocols import FOOT_KEYS
+
+    assert set(res.segment) == {"FID", "Diversity", "MM-Dist", *FOOT_KEYS}  # < 32 pairs: no R-precision
     assert set(res.transition) == {"FID", "Diversity", "PJ", "AUJ"}
     for table in (res.segment, res.transition, res.dataset_segment, res.dataset_transition):
-        for mean, ci in table.values():
-            assert np.isfinite(mean) and np.isfinite(ci)
+        for key, (mean, ci) in table.items():
+            if not key.startswith("swing"):  # no clearance figure where no foot swings
+                assert np.isfinite(mean) and np.isfinite(ci), key
     assert res.jerk_curves["generated"].shape == (27,)

@@ -63,6 +63,7 @@ def test_report_writes_every_table_plot_and_file(tmp_path, labelled_dir, tiny_po
         "report.md",
         "results.json",
         "generation_bars.png",
+        "generation_feet.png",
         "transition_jerk.png",
         "tracking_error.png",
     ):
@@ -70,7 +71,8 @@ def test_report_writes_every_table_plot_and_file(tmp_path, labelled_dir, tiny_po
     res = json.loads((out / "results.json").read_text())
     assert res["command"] == f"textop eval report --out {cfg.out}"
     seg = res["generation"]["methods"]["Ours"]["segment"]
-    assert {"FID", "Diversity", "MM-Dist"} <= set(seg) and all(np.isfinite(v[0]) for v in seg.values())
+    assert {"FID", "Diversity", "MM-Dist", "swing clr.", "skate", "float %"} <= set(seg)
+    assert all(np.isfinite(v[0]) for k, v in seg.items() if not k.startswith("swing"))
     for sec in ("tracking_dataset", "tracking_generated"):
         assert set(res[sec]["controllers"]) == {"tracker", "hybrid"}  # a row per controller, same clips
         for res_c in res[sec]["controllers"].values():
@@ -87,6 +89,7 @@ def test_report_writes_every_table_plot_and_file(tmp_path, labelled_dir, tiny_po
         "paper: TextOp",
         "paper: TextOp-M+G",
         "hybrid: all (DR on)",
+        "feet swing clr.",
     ):
         assert title in md
     html = page.read_text()

@@ -223,3 +223,7 @@ def test_init_continues_a_trained_model_in_its_ldm_stage(tiny_config, labelled_c
     assert all(torch.equal(v, b.model.state_dict()[k]) for k, v in start.items())
     r = b.run(stop_after=2, progress=False)
     assert r.stage == "ldm" and r.step == 2
+    c = Trainer(tiny_config, None, tmp_path / "c", motions=labelled_clips, init=tmp_path / "a" / "model.pt",
+                init_stage="vae")  # fmt: skip
+    assert c.stage == "vae" and c.step == 0  # the VAE is fine-tuned first, from the init weights
+    assert all(torch.equal(v, c.model.state_dict()[k]) for k, v in start.items())

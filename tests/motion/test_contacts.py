@@ -46,3 +46,46 @@ def test_a_lifted_or_sliding_foot_is_not_in_contact():
     assert not true_contacts(lifted, still.root_quat, still.dof_pos).any()
     sliding = still.root_pos + np.outer(np.arange(n) / 50.0, [1.0, 0.0, 0.0])  # 1 m/s at floor height
     assert not true_contacts(sliding, still.root_quat, still.dof_pos).any()
+
+
+def _standing(n: int):
+    from textop.motion.contacts import sole_heights
+    from textop.robot import DEFAULT_DOF_POS, DEFAULT_ROOT_HEIGHT
+    from textop.robot.g1 import FEET_BODIES, body_index
+    from textop.robot.kinematics import fk_mujoco
+
+    root = np.tile([0.0, 0.0, DEFAULT_ROOT_HEIGHT], (n, 1))
+    quat, dof = np.tile([1.0, 0, 0, 0], (n, 1)), np.tile(DEFAULT_DOF_POS, (n, 1))
+    pos, q = fk_mujoco(root[:1], quat[:1], dof[:1])
+    feet = body_index(FEET_BODIES)
+    root[:, 2] -= sole_heights(pos[:, feet], q[:, feet]).min()  # soles exactly on the floor
+    return root, quat, dof
+
+
+def test_foot_metrics_flag_a_sliding_foot_and_pass_a_lifted_swing():
+    from textop.motion.contacts import foot_metrics
+
+    n = 100
+    root, quat, dof = _standing(n)
+    glide = np.outer(np.arange(n) / 50.0, [1.0, 0.0, 0.0])  # 1 m/s forward
+    sliding = foot_metrics(root + glide, quat, dof)
+    assert abs(sliding.swing_clearance_cm) < 0.05 and sliding.swing_share_pct == 100.0
+    assert sliding.skating_cm_s > 90  # a foot on the floor moving at 1 m/s
+    lifted = foot_metrics(root + glide + [0.0, 0.0, 0.03], quat, dof)
+    assert abs(lifted.swing_clearance_cm - 3.0) < 0.05 and abs(lifted.swing_clearance_p10_cm - 3.0) < 0.05
+    assert lifted.floating_pct == 100.0 and lifted.skating_cm_s == 0.0
+    still = foot_metrics(root, quat, dof)
+    assert np.isnan(still.swing_clearance_cm) and still.swing_share_pct == 0.0  # no swing, no clearance figure
+    assert still.skating_cm_s < 1e-6 and still.floating_pct == 0.0 and still.penetration_cm < 1e-6
+    sunk = foot_metrics(root - [0.0, 0.0, 0.02], quat, dof)
+    assert abs(sunk.penetration_cm - 2.0) < 1e-3
+
+
+def test_foot_metrics_need_two_frames():
+    import pytest
+
+    from textop.motion.contacts import foot_metrics
+
+    root, quat, dof = _standing(1)
+    with pytest.raises(ValueError, match="at least 2 frames"):
+        foot_metrics(root, quat, dof)

@@ -31,6 +31,7 @@ def test_walk_quality_and_format(shared_data):
     assert m.fps == 50.0 and m.contacts.shape == (m.num_frames, 2)
     assert q.foot_skating_cm_s < 2.0 and q.penetration_cm < 1.0 and q.limit_violations == 0
     assert q.ee_error_cm < 5.0
+    assert q.swing_clearance_cm > 1.5  # the swing foot lifts (it used to slide along the floor at ~0 cm)
     # starts facing +x at the origin, and walks forward
     assert np.linalg.norm(m.root_pos[0, :2]) < 0.1
     assert m.root_pos[-1, 0] > 1.0
@@ -60,3 +61,21 @@ def test_fast_run_keeps_the_body_on_its_targets(shared_data):
     assert r.quality.ee_error_cm < 2.0 and r.quality.max_ee_error_cm < 10.0
     pelvis = r.targets.points["pelvis"][:, 2] + r.targets.height_shift
     assert np.abs(r.motion.root_pos[:, 2] - pelvis).max() < 0.08
+
+
+def test_swing_foot_keeps_the_clearance_flattening_before_lifting():
+    from textop.retarget.targets import g1_sole_height, swing_feet
+
+    t = 40
+    ankle = np.tile([0.0, 0.0, 0.12], (t, 1))
+    pitch = np.full(t, 0.6)  # a human toe-off: toe 34 deg down buries a rigid G1 toe
+    yaw = np.zeros(t)
+    assert (g1_sole_height(ankle, swing_feet(ankle, pitch, yaw, np.zeros(t))[0]) < 0.03).all()
+    need = np.full(t, 0.05)
+    rot, lifted = swing_feet(ankle, pitch, yaw, need)
+    assert (g1_sole_height(lifted, rot) >= 0.05 - 1e-3).all()
+    assert np.allclose(lifted, ankle)  # flattening the pitch was enough: the ankle stays where the human's is
+    assert 0.0 < -rot[0, 2, 0] < np.sin(0.6)  # still some toe-down, less than the human's
+    high = np.full(t, 0.15)  # more than a flat foot at this ankle height gives: the ankle rises
+    rot, lifted = swing_feet(ankle, pitch, yaw, high)
+    assert np.allclose(rot[:, 2, 0], 0.0, atol=1e-6) and (g1_sole_height(lifted, rot) >= 0.15 - 1e-3).all()

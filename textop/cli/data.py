@@ -25,6 +25,12 @@ def register(sub) -> None:
     r.add_argument("corpus")
     r.add_argument("--out", required=True, help="report.html")
     r.add_argument("--gifs", type=int, default=4, help="number of side-by-side human/G1 animations")
+    r.add_argument(
+        "--compare",
+        default=None,
+        metavar="CORPUS",
+        help="another build (e.g. before a retargeting change): its foot figures per source side by side",
+    )
     r.set_defaults(func=cmd_report)
 
     st = dsub.add_parser("settle", help="'stand' clips easing from the G1 default pose into real standing")
@@ -57,7 +63,7 @@ def cmd_build(args) -> int:
 def cmd_report(args) -> int:
     from textop.data.report import write_report
 
-    path = write_report(args.corpus, args.out, gifs=args.gifs)
+    path = write_report(args.corpus, args.out, gifs=args.gifs, compare=args.compare)
     log.info("wrote %s", path)
     return 0
 

@@ -20,6 +20,9 @@ def register(sub) -> None:
     tr.add_argument("--init", default=None, metavar="MODEL.pt",
                     help="a new run that continues a trained model (e.g. the bundled one) in its LDM stage: its "
                          "config and weights, then --set overrides")  # fmt: skip
+    tr.add_argument("--init-stage", default="ldm", choices=["vae", "ldm"],
+                    help="with --init: start by fine-tuning its VAE (vae; e.g. after a corpus rebuild changed "
+                         "the motion) or go straight to the denoiser (ldm, default)")  # fmt: skip
     tr.add_argument("--threads", type=int, default=None, help="torch threads per process")
     tr.add_argument("--seed", type=int, default=None)
     tr.add_argument("--representation", default=None, choices=REPRESENTATION_NAMES,
@@ -106,7 +109,7 @@ def cmd_train(args) -> int:
         log.error("--data DIR is required (unless --resume)")
         return 2
     res = train(cfg, args.data, args.out, resume=args.resume, threads=args.threads, stop_after=args.steps,
-                overrides=args.set, init=None if args.resume else args.init)  # fmt: skip
+                overrides=args.set, init=None if args.resume else args.init, init_stage=args.init_stage)  # fmt: skip
     log.info("stopped at stage %s step %d: %s", res.stage, res.step,
              {k: round(v, 5) for k, v in res.last_losses.items()})  # fmt: skip
     return 0

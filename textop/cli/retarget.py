@@ -68,9 +68,9 @@ def cmd_retarget(args) -> int:
     dt = time.perf_counter() - t0
     for row in report:
         log.info(
-            "%-40s %6d frames  skate %.2f cm/s  penetration %.2f cm  limits %d  EE err %.1f cm",
-            row["clip"], row["frames"], row["foot_skating_cm_s"], row["penetration_cm"], row["limit_violations"],
-            row["ee_error_cm"],
+            "%-40s %6d frames  swing clearance %.1f cm  skate %.2f cm/s  penetration %.2f cm  limits %d  EE %.1f cm",
+            row["clip"], row["frames"], row["swing_clearance_cm"], row["foot_skating_cm_s"], row["penetration_cm"],
+            row["limit_violations"], row["ee_error_cm"],
         )  # fmt: skip
     log.info(
         "%d clip(s), %d frames in %.1f s (%.0f frames/s) -> %s", len(report), frames, dt, frames / max(dt, 1e-9), out

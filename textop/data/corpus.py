@@ -26,7 +26,7 @@ from textop.motion.motion import Motion, MotionError, atomic_write, load_motion,
 
 log = logging.getLogger(__name__)
 
-CORPUS_VERSION = 1  # bump when outputs change for the same inputs and config
+CORPUS_VERSION = 2  # bump when outputs change for the same inputs and config
 
 LICENSES = {
     "bandai": "CC BY-NC 4.0 (c) 2022 Bandai Namco Research Inc.",
@@ -184,6 +184,7 @@ def _load_clip(job: Job) -> tuple[list[tuple[str, Motion]], list[dict]]:
 def _process(job: Job, out: Path, cfg: BuildConfig) -> list[dict]:
     from dataclasses import replace
 
+    from textop.motion.contacts import foot_metrics
     from textop.motion.mirror import mirror_motion
 
     clips, qualities = _load_clip(job)
@@ -210,7 +211,9 @@ def _process(job: Job, out: Path, cfg: BuildConfig) -> list[dict]:
             "kind": job.kind, "text": job.text, "frames": motion.num_frames, "fps": motion.fps,
             "seconds": round(motion.duration, 3), "labels": [list(lab) for lab in motion.labels],
             "mirrored_labels": [list(lab) for lab in variants[-1][1].labels] if cfg.mirror else [],
-            "quality": quality, "meta": job.meta, "outputs": outputs,
+            "quality": quality, "feet": foot_metrics(motion.root_pos, motion.root_quat, motion.dof_pos,
+                                                     motion.fps).as_dict(),
+            "meta": job.meta, "outputs": outputs,
         })  # fmt: skip
     return entries
 
@@ -315,7 +318,24 @@ def summarize(entries: list[dict], cfg: BuildConfig | None = None) -> dict:
         if qual
         else {},  # fmt: skip
         "labels": len(label_frames),
+        "feet": feet_by_group(entries),
     }
+
+
+MOVING_SHARE = 25.0  # %: a clip whose feet swing this often counts as walking/running in the foot tables
+
+
+def feet_by_group(entries: list[dict]) -> dict[str, dict]:
+    """Per source group, the median foot figures over its walking/running clips (feet moving >= 25 % of frames)."""
+    from textop.motion.contacts import FootMetrics, summarize_foot_metrics
+
+    out = {}
+    for g in dict.fromkeys(e["group"] for e in entries):
+        rows = [FootMetrics(**e["feet"]) for e in entries
+                if e["group"] == g and e.get("feet") and e["feet"]["swing_share_pct"] >= MOVING_SHARE]  # fmt: skip
+        if rows:
+            out[g] = {"clips": len(rows)} | {k: round(v, 3) for k, v in summarize_foot_metrics(rows).items()}
+    return out
 
 
 def load_corpus_clips(out, mirrored: bool = False) -> list[Motion]:

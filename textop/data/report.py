@@ -1,5 +1,6 @@
 """HTML report of a built corpus: totals, label and clip-length histograms, retargeting quality table,
-and side-by-side animations (scaled human skeleton | G1) of a few retargeted clips."""
+foot plausibility per source (optionally next to another build's), and side-by-side animations
+(scaled human skeleton | G1) of a few retargeted clips."""
 
 from __future__ import annotations
 
@@ -146,7 +147,39 @@ def pick_gif_clips(manifest: list[dict], n: int) -> list[dict]:
     return chosen[:n]
 
 
-def write_report(corpus, out, gifs: int = 4) -> Path:
+def corpus_feet(corpus: Path, manifest: list[dict]) -> dict[str, dict]:
+    """Per-source foot figures of a build; clips of builds older than the figures are measured from their files."""
+    from textop.data.corpus import feet_by_group
+    from textop.motion.contacts import foot_metrics
+    from textop.motion.motion import load_motion
+
+    for e in manifest:
+        if not e.get("feet"):
+            m = load_motion(corpus / e["outputs"]["clip"])
+            e["feet"] = foot_metrics(m.root_pos, m.root_quat, m.dof_pos, m.fps).as_dict()
+    return feet_by_group(manifest)
+
+
+FOOT_COLUMNS = ["clips", "swing_clearance_cm", "swing_clearance_p10_cm", "skating_cm_s", "penetration_cm",
+                "floating_pct"]  # fmt: skip
+
+
+def _feet_table(feet: dict, before: dict | None) -> str:
+    head = "".join(f"<th>{k}</th>" for k in FOOT_COLUMNS)
+    rows = []
+    for g, v in feet.items():
+        for tag, row in (("", v), (" (compared build)", (before or {}).get(g))):
+            if row:
+                cells = "".join(
+                    f"<td>{row[k]:.2f}</td>" if k != "clips" else f"<td>{row[k]}</td>" for k in FOOT_COLUMNS
+                )
+                rows.append(
+                    f"<tr{' class=med' if not tag else ''}><td>{html.escape(g + tag)}</td><td></td>{cells}</tr>"
+                )
+    return f"<table><tr><th>source</th><th></th>{head}</tr>{''.join(rows)}</table>"
+
+
+def write_report(corpus, out, gifs: int = 4, compare=None) -> Path:
     from textop.motion.motion import atomic_write
 
     corpus, out = Path(corpus), Path(out)
@@ -154,6 +187,7 @@ def write_report(corpus, out, gifs: int = 4) -> Path:
         raise FileNotFoundError(f"{corpus} has no manifest.json: build it with `textop data build`")
     manifest = json.loads((corpus / "manifest.json").read_text())
     summary = json.loads((corpus / "summary.json").read_text())
+    feet = corpus_feet(corpus, manifest)
     assets = out.parent / f"{out.stem}_files"
     assets.mkdir(parents=True, exist_ok=True)
 
@@ -175,8 +209,8 @@ def write_report(corpus, out, gifs: int = 4) -> Path:
         for g, v in summary["groups"].items()
     )
     qrows = []
-    keys = ["foot_skating_cm_s", "penetration_cm", "limit_violations", "ee_error_cm", "max_ee_error_cm",
-            "skating_paper_rule_cm_s"]  # fmt: skip
+    keys = ["swing_clearance_cm", "foot_skating_cm_s", "penetration_cm", "limit_violations", "ee_error_cm",
+            "max_ee_error_cm", "skating_paper_rule_cm_s"]  # fmt: skip
     retargeted = [e for e in manifest if e["quality"]]
     for e in sorted(retargeted, key=lambda e: -e["quality"]["ee_error_cm"]):
         q = e["quality"]
@@ -185,8 +219,17 @@ def write_report(corpus, out, gifs: int = 4) -> Path:
             f"<tr{' class=bad' if bad else ''}><td>{html.escape(e['name'])}</td><td>{html.escape(e['text'])}</td>"
             f"<td>{e['frames']}</td>" + "".join(f"<td>{q[k]:.2f}</td>" for k in keys) + "</tr>"
         )
-    med = {k: np.median([e["quality"][k] for e in retargeted]) if retargeted else float("nan") for k in keys}
+    for e in retargeted:  # builds older than the clearance figure
+        e["quality"].setdefault("swing_clearance_cm", e.get("feet", {}).get("swing_clearance_cm", float("nan")))
+    med = {k: np.nanmedian([e["quality"][k] for e in retargeted]) if retargeted else float("nan") for k in keys}
     med_row = "<tr class=med><td>median</td><td></td><td></td>" + "".join(f"<td>{med[k]:.2f}</td>" for k in keys)
+    before = None
+    if compare:
+        other = Path(compare)
+        if not (other / "manifest.json").is_file():
+            raise FileNotFoundError(f"--compare {other}: no manifest.json there")
+        before = corpus_feet(other, json.loads((other / "manifest.json").read_text()))
+    clearance_bars = _bar_svg([(g, v["swing_clearance_cm"]) for g, v in feet.items()], "cm")
     label_items = list(summary["label_hours"].items())[:40]
     lengths = _histogram([e["seconds"] for e in manifest], 20, "s")
     skipped = "".join(
@@ -207,6 +250,12 @@ built from <code>{html.escape(summary["source_folder"])}</code> in {summary["bui
 <h2>Human skeleton vs G1</h2>{"".join(gif_html)}
 <h2>Hours per label (top 40, original clips)</h2>{_bar_svg(label_items, "h")}
 <h2>Clip lengths</h2>{_bar_svg(lengths, "clips")}
+<h2>Foot plausibility per source (walking/running clips: feet swinging &ge; 25 % of the frames)</h2>
+{_feet_table(feet, before)}
+<p>Swing clearance: the lowest sole point while the foot moves faster than 0.5 m/s (median over clips of each
+clip's median and 10th percentile); a foot sliding on the floor scores 0, Unitree's LAFAN1 retargets 1.8-3.7 cm.
+Definitions: <code>textop/motion/contacts.py</code>.</p>
+<h3>Median swing clearance per source</h3>{clearance_bars}
 <h2>Retargeting quality ({len(retargeted)} clips, worst end-effector error first; red = fails a threshold)</h2>
 <div class=scroll><table><tr><th>clip</th><th>text</th><th>frames</th>{"".join(f"<th>{k}</th>" for k in keys)}</tr>
 {med_row}{"".join(qrows)}</table></div>

@@ -118,6 +118,18 @@ def _text_motion_scores(ev, real_emb, gen_emb, texts, seed) -> dict:
     return out
 
 
+FOOT_KEYS = {"swing clr.": "swing_clearance_cm", "swing p10": "swing_clearance_p10_cm", "skate": "skating_cm_s",
+             "penetr.": "penetration_cm", "float %": "floating_pct"}  # fmt: skip
+
+
+def foot_scores(motions: list[Motion]) -> dict:
+    """Median over motions of the foot figures (textop.motion.contacts), under the report's column names."""
+    from textop.motion.contacts import foot_metrics, summarize_foot_metrics
+
+    med = summarize_foot_metrics([foot_metrics(m.root_pos, m.root_quat, m.dof_pos, m.fps) for m in motions])
+    return {col: med[key] for col, key in FOOT_KEYS.items()}
+
+
 def _summarise(reps: list[dict]) -> dict:
     keys = reps[0].keys()
     return {k: M.mean_ci([r[k] for r in reps]) for k in keys}
@@ -140,6 +152,7 @@ def evaluate_generation(generator, evaluator, val_motions, replications: int = 3
     real_pos = _body_positions([t.real_window for t in trans]) if trans else None
     j_avg = M.dataset_jerk_level(real_pos) if trans else float("nan")
     real_tr = evaluator.embed_motions([motion_to_features(t.real_window)[0] for t in trans]) if trans else None
+    real_feet = foot_scores([s.motion for s in segs])
     seg_reps, tr_reps, ds_seg, ds_tr = [], [], [], []
     curves = []
     for r in range(replications):
@@ -147,10 +160,10 @@ def evaluate_generation(generator, evaluator, val_motions, replications: int = 3
         gen = [_generate(generator, x.motion, [(x.text, x.motion.num_frames - HISTORY_FRAMES)], s * 100003 + i)
                for i, x in enumerate(tqdm(segs, desc=f"segments rep {r}", disable=not progress))]  # fmt: skip
         gen_emb = evaluator.embed_motions([motion_to_features(g.slice(0, min(g.num_frames, 201)))[0] for g in gen])
-        seg_reps.append(_text_motion_scores(evaluator, real_seg, gen_emb, seg_texts, s))
+        seg_reps.append(_text_motion_scores(evaluator, real_seg, gen_emb, seg_texts, s) | foot_scores(gen))
         a, b = half_split(len(segs), s)
         ds_seg.append(_text_motion_scores(evaluator, real_seg[a], real_seg[b],
-                                          [seg_texts[i] for i in b], s))  # fmt: skip
+                                          [seg_texts[i] for i in b], s) | real_feet)  # fmt: skip
         if trans:
             windows = []
             for i, t in enumerate(tqdm(trans, desc=f"transitions rep {r}", disable=not progress)):

@@ -26,6 +26,7 @@ import numpy as np
 
 from textop.bundled import ASSETS
 from textop.eval import metrics as M
+from textop.eval.protocols import FOOT_KEYS, foot_scores
 from textop.eval.report_render import GEN_METRICS, TRACK_METRICS, write_report
 from textop.motion.motion import Motion, atomic_write
 
@@ -245,20 +246,22 @@ def tracking_generated_section(drivers: dict, model, evaluator, train: list[Moti
 
 
 def _executed_quality(evaluator, clips, qpos, real_emb, seed) -> dict:
-    """FID/Diversity/R@k/MM-Dist of what the robot did, cut into each text's span (<= 200 frames)."""
+    """FID/Diversity/R@k/MM-Dist and the foot figures of what the robot did, cut into each text's span (<= 200
+    frames)."""
     from textop.motion.features import motion_to_features
     from textop.tracker.evaluate import executed_motion
 
-    feats, texts = [], []
+    feats, texts, spans = [], [], []
     for (_, ref), q in zip(clips, qpos, strict=True):
         done = executed_motion(q, ref.fps)
         for s, e, t in ref.labels:
             e = min(e, done.num_frames, s + 201)
             if e - s >= 30:
-                feats.append(motion_to_features(done.slice(s, e))[0])
+                spans.append(done.slice(s, e))
+                feats.append(motion_to_features(spans[-1])[0])
                 texts.append(t)
     if len(feats) < 2:
-        return {k: float("nan") for k in GEN_METRICS}
+        return {k: float("nan") for k in (*GEN_METRICS, *FOOT_KEYS)}
     emb = evaluator.embed_motions(feats)
     temb = evaluator.embed_texts(texts)
     res = {"FID": M.fid(real_emb, emb), "Diversity": M.diversity(emb, seed=seed), "MM-Dist": M.mm_dist(temb, emb)}
@@ -267,7 +270,7 @@ def _executed_quality(evaluator, clips, qpos, real_emb, seed) -> dict:
         res.update({"R@1": float(r[0]), "R@2": float(r[1]), "R@3": float(r[2])})
     else:
         res.update({"R@1": float("nan"), "R@2": float("nan"), "R@3": float("nan")})
-    return res
+    return res | foot_scores(spans)
 
 
 # --- orchestration ----------------------------------------------------------------------------------------

@@ -12,6 +12,7 @@ from textop.motion.motion import atomic_write
 
 GEN_METRICS = ("FID", "Diversity", "R@1", "R@2", "R@3", "MM-Dist")
 TRANS_METRICS = ("FID", "Diversity", "PJ", "AUJ")
+FOOT_METRICS = ("swing clr.", "swing p10", "skate", "penetr.", "float %")
 TRACK_METRICS = ("succ", "g_mpjpe", "mpjpe", "e_acc", "e_vel")
 TRACK_HEAD = ("Succ", "g-MPJPE", "MPJPE", "E_acc", "E_vel")
 
@@ -55,22 +56,29 @@ def tables(results: dict) -> list[tuple[str, list[str], list[list[str]], str]]:
     """(title, header, rows, caption) of every table; rows in Markdown cell syntax."""
     out = []
     g = results["generation"]
-    head = ["Method", *[f"seg {k}" for k in GEN_METRICS], *[f"trans {k}" for k in TRANS_METRICS]]
+    head = ["Method", *[f"seg {k}" for k in GEN_METRICS], *[f"trans {k}" for k in TRANS_METRICS],
+            *[f"feet {k}" for k in FOOT_METRICS]]  # fmt: skip
     rows = []
+
+    def cells(res: dict) -> list[str]:
+        return [*[_fmt(res["segment"].get(k)) for k in GEN_METRICS], *[_fmt(res["transition"].get(k)) for k in
+                TRANS_METRICS], *[_fmt(res["segment"].get(k), 2) for k in FOOT_METRICS]]  # fmt: skip
+
     if g["dataset"]:
-        rows.append(["Dataset (ours, real vs real)", *[_fmt(g["dataset"]["segment"].get(k)) for k in GEN_METRICS],
-                     *[_fmt(g["dataset"]["transition"].get(k)) for k in TRANS_METRICS]])  # fmt: skip
+        rows.append(["Dataset (ours, real vs real)", *cells(g["dataset"])])
     for name, res in g["methods"].items():
-        rows.append([name, *[_fmt(res["segment"].get(k)) for k in GEN_METRICS],
-                     *[_fmt(res["transition"].get(k)) for k in TRANS_METRICS]])  # fmt: skip
+        rows.append([name, *cells(res)])
     for name, (seg, tr) in PAPER_REPRESENTATION.items():
-        rows.append([f"*paper: {name}*", *_paper(seg), *_paper(tr)])
+        rows.append([f"*paper: {name}*", *_paper(seg), *_paper(tr), *["–"] * len(FOOT_METRICS)])
     counts = next(iter(g["methods"].values()))["counts"]
     out.append(("Generation and representation ablation", head, rows,
                 f"Segment protocol on {counts.get('segments')} validation segments (<= 200 frames), transition "
                 f"protocol on {counts.get('transitions')} text switches (±15 frames); mean ± 95 % CI over "
-                f"{results['config']['replications']} seeds. Italic rows: the paper's numbers (its data and "
-                "BABEL evaluator — compare relations such as generated vs real R@3, not values)."))  # fmt: skip
+                f"{results['config']['replications']} seeds. Feet (segments; cm, cm/s, %): median over motions of "
+                "the lowest sole point while the foot moves (swing clr., p10), skating of soles on the floor, "
+                "penetration, and frames with both feet in the air (textop/motion/contacts.py); the dataset row's "
+                "are the real segments'. Italic rows: the paper's numbers (its data and BABEL evaluator — compare "
+                "relations such as generated vs real R@3, not values)."))  # fmt: skip
     if "tracking_dataset" in results:
         t = results["tracking_dataset"]
         rows = []
@@ -90,17 +98,18 @@ def tables(results: dict) -> list[tuple[str, list[str], list[list[str]], str]]:
         for ctrl, res in t["controllers"].items():
             for key, label in (("dr_off", "DR off"), ("dr_on", "DR on")):
                 o, q = res[key]["overall"], res[key]["quality"]
-                rows.append([f"{ctrl} ({label})", *_track_cells(o), *[_fmt(q.get(k)) for k in GEN_METRICS]])
+                rows.append([f"{ctrl} ({label})", *_track_cells(o), *[_fmt(q.get(k)) for k in GEN_METRICS],
+                             *[_fmt(q.get(k), 2) for k in FOOT_METRICS]])  # fmt: skip
         for name, (tr, q) in PAPER_TRACK_GENERATED.items():
-            rows.append([f"*paper: {name}*", *_paper(tr), *_paper(q)])
+            rows.append([f"*paper: {name}*", *_paper(tr), *_paper(q), *["–"] * len(FOOT_METRICS)])
         out.append(
             (
                 "Tracking on generated motions",
-                ["Controller", *TRACK_HEAD, *GEN_METRICS],
+                ["Controller", *TRACK_HEAD, *GEN_METRICS, *[f"feet {k}" for k in FOOT_METRICS]],
                 rows,
                 f"{t['streams']} text streams of {t['stream_s']:g} s per seed (texts from the training labels, "
-                "durations proportional to their spans), the same streams for every controller; motion quality of "
-                "the executed motion per text span.",
+                "durations proportional to their spans), the same streams for every controller; motion quality and "
+                "foot figures (as in the generation table) of the executed motion per text span.",
             )
         )
     return out
@@ -143,6 +152,17 @@ def plots(results: dict, out: Path) -> list[tuple[str, str]]:
         ax.set_xticks(range(len(vals)), labels, rotation=30, ha="right", fontsize=8)
         ax.set_title(f"{part} {k}", fontsize=9)
     save(fig, "generation_bars.png", "Generation metrics per method (bars: mean, whiskers: 95 % CI).")
+    feet = [("swing clr.", "swing clearance (cm)"), ("skate", "skating (cm/s)"), ("float %", "both feet up (%)")]
+    fig, axes = plt.subplots(1, len(feet), figsize=(3.2 * len(feet), 3.2))
+    for ax, (k, title) in zip(axes, feet, strict=True):
+        rows = [(n, (g["dataset"] if n == "Dataset" else g["methods"][n] or {}).get("segment", {}).get(k))
+                for n in ["Dataset", *names] if n != "Dataset" or g["dataset"]]  # fmt: skip
+        rows = [(n, v) for n, v in rows if v is not None and np.isfinite(v[0])]
+        ax.bar(range(len(rows)), [v[0] for _, v in rows], yerr=[v[1] for _, v in rows], capsize=3,
+               color=["#888" if n == "Dataset" else f"C{i}" for i, (n, _) in enumerate(rows)])  # fmt: skip
+        ax.set_xticks(range(len(rows)), [n for n, _ in rows], rotation=30, ha="right", fontsize=8)
+        ax.set_title(title, fontsize=9)
+    save(fig, "generation_feet.png", "Foot plausibility of generated vs real segments (a shuffle scores ~0 cm).")
     if g.get("jerk_curves"):
         fig, ax = plt.subplots(figsize=(6, 3.2))
         for n, curve in g["jerk_curves"].items():

@@ -64,9 +64,12 @@ class Trainer:
     STAGES = ("vae", "ldm")
 
     def __init__(self, config: GeneratorConfig, data, out, resume: bool = False, threads: int | None = None,
-                 motions=None, overrides=(), init=None):  # fmt: skip
+                 motions=None, overrides=(), init=None, init_stage: str = "ldm"):  # fmt: skip
         """``init``: a model.pt to continue from (a new run in ``out``): its VAE, denoiser and feature statistics,
-        straight into the LDM stage (the latent space stays the one the init model learnt)."""
+        straight into the LDM stage (the latent space stays the one the init model learnt), or with
+        ``init_stage="vae"`` first fine-tuning its VAE (new data whose motion the old decoder does not produce)."""
+        if init_stage not in ("vae", "ldm"):
+            raise TrainError(f"init stage must be 'vae' or 'ldm', got {init_stage!r}")
         self.rank, self.world = _dist_info()
         if self.world > 1 and not torch.distributed.is_initialized():
             torch.distributed.init_process_group("gloo")
@@ -141,7 +144,7 @@ class Trainer:
         if resume:
             self._restore(ck)
         else:
-            self._new_stage("ldm" if init is not None else "vae")
+            self._new_stage("ldm" if init is not None and init_stage == "ldm" else "vae")
         self.writer = None
         self._stop = False
         self.last_losses: dict = {}
@@ -436,9 +439,9 @@ class Trainer:
 
 def train(config: GeneratorConfig, data, out, resume: bool = False, threads: int | None = None,
           stop_after: int | None = None, progress: bool = True, motions=None, overrides=(),
-          init=None) -> TrainResult:  # fmt: skip
+          init=None, init_stage: str = "ldm") -> TrainResult:  # fmt: skip
     trainer = Trainer(config, data, out, resume=resume, threads=threads, motions=motions, overrides=overrides,
-                      init=init)  # fmt: skip
+                      init=init, init_stage=init_stage)  # fmt: skip
     return trainer.run(stop_after, progress)
 
 

@@ -144,7 +144,7 @@ class Retargeter:
 
 def ground_correction(root_pos, root_quat, dof, human_contacts, blend: int = 6) -> np.ndarray:
     """(T,) vertical shift: lowest sole on z = 0 while a foot is in contact, never below it, smooth between."""
-    from textop.retarget.quality import sole_heights
+    from textop.motion.contacts import sole_heights
     from textop.robot.kinematics import fk_mujoco
 
     pos, quat = fk_mujoco(root_pos, root_quat, dof)

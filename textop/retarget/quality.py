@@ -10,56 +10,20 @@ Definitions (stated here because the acceptance thresholds refer to them):
 - penetration (cm): max over frames and feet of how far the sole is below z = 0.
 - joint-limit violations: count of (frame, joint) values outside the MJCF ranges by more than 1e-6 rad.
 - end-effector error (cm): mean distance of ankles and wrists to their IK targets (scaled human).
+- swing clearance (cm): median and 10th percentile of the sole height while the foot moves (see
+  ``textop.motion.contacts.FootMetrics``, the same figure every report shows).
 """
 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
-from functools import lru_cache
 
 import numpy as np
 
-from textop.geometry import quat_rotate
+from textop.motion.contacts import PLANTED_SOLE_HEIGHT, foot_metrics_from_feet, sole_heights
 from textop.robot.g1 import FEET_BODIES, body_index, joint_limits
 
-SKATE_SOLE_HEIGHT = 0.02  # m
 LIMIT_TOLERANCE = 1e-6  # rad
-
-
-@lru_cache(maxsize=1)
-def sole_points_local() -> tuple[np.ndarray, float]:
-    """Endpoints (K, 3) of the left foot's collision capsules in the ankle_roll_link frame, and their radius.
-
-    The right foot is the mirror image (same x, z), so the lowest-point computation uses these for both.
-    """
-    import mujoco
-
-    from textop.robot.g1 import load_model
-
-    model = load_model()
-    body = model.body(FEET_BODIES[0]).id
-    pts, radii = [], []
-    for g in range(model.ngeom):
-        if model.geom_bodyid[g] != body or model.geom_type[g] != mujoco.mjtGeom.mjGEOM_CAPSULE:
-            continue
-        mat = np.zeros(9)
-        mujoco.mju_quat2Mat(mat, model.geom_quat[g])
-        axis = mat.reshape(3, 3)[:, 2]
-        half = model.geom_size[g][1]
-        pts += [model.geom_pos[g] + half * axis, model.geom_pos[g] - half * axis]
-        radii.append(model.geom_size[g][0])
-    if not pts:
-        raise RuntimeError(f"no capsule collision geoms on {FEET_BODIES[0]} in the G1 model")
-    return np.array(pts), float(max(radii))
-
-
-def sole_heights(foot_pos: np.ndarray, foot_quat: np.ndarray) -> np.ndarray:
-    """(T, 2, 3), (T, 2, 4) feet poses -> (T, 2) lowest sole point z."""
-    pts, radius = sole_points_local()
-    world = foot_pos[:, :, None, :] + quat_rotate(
-        foot_quat[:, :, None, :], np.broadcast_to(pts, (*foot_pos.shape[:2], *pts.shape))
-    )
-    return world[..., 2].min(axis=-1) - radius
 
 
 @dataclass
@@ -72,6 +36,9 @@ class Quality:
     limit_violations: int
     ee_error_cm: float
     max_ee_error_cm: float
+    swing_clearance_cm: float = float("nan")
+    swing_clearance_p10_cm: float = float("nan")
+    swing_share_pct: float = 0.0
 
     def as_dict(self) -> dict:
         return {k: (round(v, 3) if isinstance(v, float) else v) for k, v in asdict(self).items()}
@@ -92,8 +59,8 @@ def evaluate(motion, ee_targets: dict[str, np.ndarray] | None = None, planted: n
     sole = sole_heights(pos[:, feet], quat[:, feet])
     paper = motion.contacts.astype(bool)
     planted = paper if planted is None else np.asarray(planted, dtype=bool)
-    skating = _skating(pos[:, feet, :2], planted & (sole < SKATE_SOLE_HEIGHT), motion.fps)
-    skating_paper = _skating(pos[:, feet, :2], paper & (sole < SKATE_SOLE_HEIGHT), motion.fps)
+    skating = _skating(pos[:, feet, :2], planted & (sole < PLANTED_SOLE_HEIGHT), motion.fps)
+    skating_paper = _skating(pos[:, feet, :2], paper & (sole < PLANTED_SOLE_HEIGHT), motion.fps)
     lim = joint_limits()
     viol = int(((motion.dof_pos < lim[:, 0] - LIMIT_TOLERANCE) | (motion.dof_pos > lim[:, 1] + LIMIT_TOLERANCE)).sum())
     floating = float(np.median(sole[motion.contacts.astype(bool)]) * 100) if motion.contacts.any() else 0.0
@@ -101,6 +68,7 @@ def evaluate(motion, ee_targets: dict[str, np.ndarray] | None = None, planted: n
     for name, target in (ee_targets or {}).items():
         errs.append(np.linalg.norm(pos[:, body_index([name])[0]] - target, axis=1))
     err = np.stack(errs) if errs else np.zeros((1, 1))
+    feet_figures = foot_metrics_from_feet(pos[:, feet], quat[:, feet], motion.fps) if motion.num_frames > 1 else None
     return Quality(
         frames=motion.num_frames,
         foot_skating_cm_s=skating,
@@ -110,4 +78,7 @@ def evaluate(motion, ee_targets: dict[str, np.ndarray] | None = None, planted: n
         limit_violations=viol,
         ee_error_cm=float(err.mean() * 100),
         max_ee_error_cm=float(err.max() * 100),
+        swing_clearance_cm=feet_figures.swing_clearance_cm if feet_figures else float("nan"),
+        swing_clearance_p10_cm=feet_figures.swing_clearance_p10_cm if feet_figures else float("nan"),
+        swing_share_pct=feet_figures.swing_share_pct if feet_figures else 0.0,
     )

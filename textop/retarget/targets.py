@@ -5,6 +5,13 @@ frames) and scaled per chain, so the robot's wider hips and longer torso do not 
 and arms. Orientations are built from joint positions (pelvis from the hips and spine, torso from
 the shoulders and neck, feet from ankle -> toe), which works for any skeleton whose rest pose and
 joint-frame conventions we do not know.
+
+Swing feet (see ``swing_feet``): the G1 foot is one rigid plate with no toe joint, so the human's toe-off
+pitch copied onto it buries the G1 toe and the retargeted robot shuffles. In swing the G1 sole's heel and toe
+are kept at or above the human's own foot clearance (the rise of their heel and toe over the standing pose,
+scaled with the leg), first by flattening the pitch toward the human's, then by lifting the ankle; the foot's
+heading in the air turns smoothly from one footprint's to the next (the human toe vector's horizontal part is
+unreliable once the foot points down).
 """
 
 from __future__ import annotations
@@ -13,7 +20,7 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
+from scipy.ndimage import gaussian_filter1d, maximum_filter1d, minimum_filter1d
 
 from textop.geometry import matrix_to_quat
 from textop.motion.resample import lerp_frames
@@ -35,6 +42,8 @@ class TargetConfig:
     min_contact_frames: int = 3
     lock_blend_frames: int = 4  # ramp between a locked foot and the free target
     lock_feet: bool = True
+    swing_clearance: float = 1.0  # share of the human's foot clearance the G1 sole keeps in swing (0: off)
+    min_swing_clearance: float = 0.03  # m at mid-swing (a half-sine over each step), even where the human shuffles
 
 
 @dataclass
@@ -179,23 +188,23 @@ def build_targets(human: HumanMotion, skeleton: str | None = None, cfg: TargetCo
 
     # Body frames from joint positions.
     hip_c = 0.5 * (p["hip_left"] + p["hip_right"])
-    sh_c = 0.5 * (p["shoulder_left"] + p["shoulder_right"])
     r_pelvis = frame_from_axes(p["hip_left"] - p["hip_right"], p["spine"] - hip_c)
     r_torso = frame_from_axes(p["shoulder_left"] - p["shoulder_right"], p["neck"] - 0.5 * (p["spine"] + hip_c))
-    del sh_c
 
     contacts = np.zeros((t, 2), dtype=bool)
-    feet_r = {}
+    pitch_rel, yaw, clearance = {}, {}, {}
     for k, side in enumerate(SIDES):
         contacts[:, k] = detect_foot_contacts(p[f"ankle_{side}"], g1_ankle_h, cfg.fps, cfg)
         d = _normalize(p[f"toe_{side}"] - p[f"ankle_{side}"])
         pitch = np.arcsin(np.clip(-d[:, 2], -1, 1))  # > 0: toe below ankle
         flat = np.median(pitch[contacts[:, k]]) if contacts[:, k].sum() > 5 else np.median(pitch)
-        heading = _normalize(np.stack([d[:, 0], d[:, 1], np.zeros(t)], axis=1))
-        y = np.cross(up, heading)
-        rel = pitch - flat  # pitch of the sole relative to a flat foot
-        x = heading * np.cos(rel)[:, None] - up * np.sin(rel)[:, None]
-        feet_r[side] = np.stack([x, y, np.cross(x, y)], axis=-1)
+        pitch_rel[side] = pitch - flat  # pitch of the sole relative to a flat foot
+        yaw[side] = _swing_yaw(np.arctan2(d[:, 1], d[:, 0]), contacts[:, k])
+        rise = [p[f"{j}_{side}"][:, 2] - np.percentile(p[f"{j}_{side}"][:, 2], 10) for j in ("ankle", "toe")]
+        human = cfg.swing_clearance * np.maximum(0.0, np.minimum(*rise))
+        clearance[side] = np.where(
+            contacts[:, k], 0.0, np.maximum(human, step_arc(contacts[:, k], cfg.min_swing_clearance))
+        )
 
     # G1-anchored limb targets.
     pelvis_off = rest["pelvis"] - 0.5 * (rest[anchors["hip_left"]] + rest[anchors["hip_right"]])
@@ -214,6 +223,11 @@ def build_targets(human: HumanMotion, skeleton: str | None = None, cfg: TargetCo
             points[f"ankle_{side}"] = _lock(
                 points[f"ankle_{side}"], contacts[:, SIDES.index(side)], g1_ankle_h, cfg.lock_blend_frames
             )
+    feet_r = {}
+    for side in SIDES:
+        feet_r[side], points[f"ankle_{side}"] = swing_feet(
+            points[f"ankle_{side}"], pitch_rel[side], yaw[side], clearance[side]
+        )
     frames = {"pelvis": r_pelvis, "torso": r_torso, "foot_left": feet_r["left"], "foot_right": feet_r["right"]}
     return Targets(
         fps=cfg.fps,
@@ -226,13 +240,64 @@ def build_targets(human: HumanMotion, skeleton: str | None = None, cfg: TargetCo
     )
 
 
+def step_arc(contact: np.ndarray, height: float) -> np.ndarray:
+    """(T,) arc of ``height`` over each swing between two footprints, sqrt(sin) so the foot clears the floor
+    early and late in the step (0 while planted, and before the first / after the last footprint)."""
+    out = np.zeros(len(contact))
+    for s, e in _spans(~contact):
+        if s > 0 and e < len(contact):
+            out[s:e] = height * np.sqrt(np.sin(np.pi * (np.arange(s, e) - s + 0.5) / (e - s)))
+    return out
+
+
+def _swing_yaw(raw: np.ndarray, contact: np.ndarray) -> np.ndarray:
+    """(T,) foot heading: the human's while planted, in the air turned linearly from the last footprint's
+    to the next one's (held at the clip's ends); the raw heading where the foot never touches down."""
+    if contact.sum() < 2:
+        return np.unwrap(raw)
+    anchors = np.flatnonzero(contact)
+    unwrapped = np.unwrap(raw[anchors])
+    return np.interp(np.arange(len(raw)), anchors, unwrapped)
+
+
+def foot_rotation(pitch: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """(T, 3, 3) sole frames: heading ``yaw``, toe down by ``pitch`` (rad), no roll."""
+    up = np.array([0.0, 0.0, 1.0])
+    heading = np.stack([np.cos(yaw), np.sin(yaw), np.zeros_like(yaw)], axis=1)
+    x = heading * np.cos(pitch)[:, None] - up * np.sin(pitch)[:, None]
+    y = np.cross(up, heading)
+    return np.stack([x, y, np.cross(x, y)], axis=-1)
+
+
+def g1_sole_height(ankle: np.ndarray, rot: np.ndarray) -> np.ndarray:
+    """(T,) lowest point of the G1 sole with the ankle_roll_link at ``ankle`` (T, 3) turned by ``rot`` (T, 3, 3)."""
+    from textop.motion.contacts import sole_points_local
+
+    pts, radius = sole_points_local()
+    return ankle[:, 2] + (rot[:, 2, :] @ pts.T).min(axis=1) - radius
+
+
+def swing_feet(ankle: np.ndarray, pitch: np.ndarray, yaw: np.ndarray, clearance: np.ndarray, steps: int = 20):
+    """Sole rotations (T, 3, 3) and ankle targets (T, 3) whose lowest sole point stays >= ``clearance`` (T,).
+
+    The human's pitch is scaled toward flat just as much as needed (the largest share of it that clears), then
+    whatever is still missing at a flat foot lifts the ankle; both are smoothed over a few frames.
+    """
+    shares = np.linspace(1.0, 0.0, steps + 1)
+    low = np.stack([g1_sole_height(ankle, foot_rotation(a * pitch, yaw)) for a in shares])  # (S, T)
+    ok = low >= clearance - 1e-4
+    share = np.where(ok.any(axis=0), shares[np.argmax(ok, axis=0)], 0.0)
+    share = gaussian_filter1d(minimum_filter1d(share, 5), 1.0, mode="nearest")
+    rot = foot_rotation(share * pitch, yaw)
+    lift = np.maximum(0.0, clearance - g1_sole_height(ankle, rot))
+    lift = gaussian_filter1d(maximum_filter1d(lift, 5), 1.0, mode="nearest")
+    return rot, ankle + lift[:, None] * np.array([0.0, 0.0, 1.0])
+
+
 @lru_cache(maxsize=1)
 def _sole_offset() -> float:
     """Height of the ankle_roll_link origin above the lowest sole point with the foot flat, m."""
-    from textop.retarget.quality import sole_points_local
-
-    points, radius = sole_points_local()
-    return float(radius - points[:, 2].min())
+    return float(-g1_sole_height(np.zeros((1, 3)), np.eye(3)[None])[0])
 
 
 def quat_targets(r: np.ndarray) -> np.ndarray:
