@@ -27,6 +27,10 @@ def register(sub) -> None:
     tr.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="override a config field of a new run, e.g. env.assist.decay_iterations=300")  # fmt: skip
     tr.add_argument("--init", default=None, help="start a new run from this checkpoint .pt (fine-tuning)")
+    tr.add_argument("--bootstrap", default="none", choices=["none", "residual"],
+                    help="residual: learn a correction on top of the locomotion-backed (hybrid) controller, "
+                         "which walks and balances from the first step (new runs; none: from scratch, as the "
+                         "paper)")  # fmt: skip
     tr.set_defaults(func=cmd_train)
 
     ex = tsub.add_parser("export", help="export a run's policy, or the hybrid controller, to one ONNX file")
@@ -95,12 +99,14 @@ def register(sub) -> None:
 
 def cmd_train(args) -> int:
     from textop.overrides import apply_overrides
-    from textop.tracker.config import preset
+    from textop.tracker.config import bootstrap_residual, preset
     from textop.tracker.train import train
 
     cfg = None
     if not args.resume:
         cfg = preset(args.preset)
+        if args.bootstrap == "residual":
+            bootstrap_residual(cfg)
         cfg.seed = args.seed
         if args.num_envs:
             cfg.env.num_envs = args.num_envs

@@ -66,14 +66,15 @@ def available_controllers(policy: str | Path | None = None) -> list[str]:
     return out
 
 
-def _is_hybrid_export(path) -> bool:
+def onnx_format(path) -> str:
+    """The ``format`` metadata of an ONNX file ('' when it is not one: the tracker's loader says what is wrong)."""
     import onnxruntime as ort
 
     try:
         meta = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"]).get_modelmeta()
-    except Exception:  # not an ONNX file: the tracker's loader says what is wrong with it
-        return False
-    return meta.custom_metadata_map.get("format") == "textop-hybrid-1"
+    except Exception:
+        return ""
+    return meta.custom_metadata_map.get("format", "")
 
 
 def ranking() -> dict:
@@ -94,7 +95,7 @@ def resolve_controller(name: str, policy: str | Path | None = None) -> str:
             raise FileNotFoundError("no controller is installed: neither a tracker policy nor the locomotion prior "
                                     "(run scripts/setup)")  # fmt: skip
         if policy:  # a file named on the command line is what the user wants run
-            return "hybrid" if _is_hybrid_export(policy) else "tracker"
+            return "hybrid" if onnx_format(policy) == "textop-hybrid-1" else "tracker"
         scores = ranking()
         return max(have, key=lambda c: (scores.get(c, -np.inf), c == "tracker"))
     if name not in have:
@@ -107,9 +108,15 @@ def resolve_controller(name: str, policy: str | Path | None = None) -> str:
 
 
 def make_controller(name: str, policy: str | Path | None = None, threads: int = 1, loco_prior: str = "ppo"):
-    """A Controller instance: ``tracker`` (``policy`` = its ONNX, default bundled) or ``hybrid`` (``loco_prior``:
-    its walking policy; ``policy`` may name a ``textop track export --controller hybrid`` file)."""
+    """A Controller instance: ``tracker`` (``policy`` = its ONNX, default bundled; a residual tracker's export
+    runs with its hybrid inside) or ``hybrid`` (``loco_prior``: its walking policy; ``policy`` may name a
+    ``textop track export --controller hybrid`` file)."""
     if name == "tracker":
+        path = Path(policy) if policy else bundled_policy_path()
+        if path.is_file() and onnx_format(path) == "textop-residual-1":
+            from textop.runtime.hybrid import ExportedResidualController
+
+            return ExportedResidualController(path, threads=threads)
         return TrackerController(policy, threads=threads)
     if name == "hybrid":
         from textop.runtime.hybrid import ExportedHybridController, HybridConfig, HybridController

@@ -255,3 +255,59 @@ class ExportedHybridController:
         targets, self.command, self.memory = self.session.run(None, feeds)
         self._reset = False
         return JointCommand(q=targets[0], kp=self.kp.copy(), kd=self.kd.copy())
+
+
+class ExportedResidualController:
+    """A residual tracker's single-file export (``textop track export`` of a ``--bootstrap residual`` run): the
+    hybrid controller plus the learned correction on the tracker's observation, onnxruntime only. Runs as
+    ``--controller tracker``; without a measured base position the tracker's observation takes the reference's
+    (as ``TrackerController``) and the hybrid's P-correction is off."""
+
+    name = "tracker"
+
+    def __init__(self, path, threads: int = 1):
+        import onnxruntime as ort
+
+        opts = ort.SessionOptions()
+        opts.intra_op_num_threads = threads
+        opts.inter_op_num_threads = 1
+        self.session = ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
+        meta = self.session.get_modelmeta().custom_metadata_map
+        if meta.get("format") != "textop-residual-1":
+            raise ValueError(f"{path} is not a residual tracker export (format {meta.get('format')!r})")
+        self.window = int(meta["window"])
+        if int(meta["future_steps"]) != self.window:
+            raise ValueError(f"{path}: observation window {meta['future_steps']} != the hybrid's {self.window}")
+        csv = lambda key: np.array([float(v) for v in meta[key].split(",")])  # noqa: E731
+        self.kp, self.kd, self.default = csv("joint_stiffness"), csv("joint_damping"), csv("default_joint_pos")
+        self.memory_dim = int(meta["memory_dim"])
+        self.reset(None, None)
+
+    def reset(self, state: RobotState | None, ref: ReferenceWindow | None) -> None:
+        self.memory = np.zeros((1, self.memory_dim))
+        self.last_action = np.zeros(29)
+        self._reset = True
+
+    def act(self, state: RobotState, ref: ReferenceWindow) -> JointCommand:
+        import dataclasses
+
+        from textop.tracker.policy import actor_observation
+
+        known = state.root_pos is not None
+        seen = state if known else dataclasses.replace(state, root_pos=ref.root_pos[0], root_lin_vel=np.zeros(3))
+        if seen.root_lin_vel is None:
+            seen = dataclasses.replace(seen, root_lin_vel=np.zeros(3))
+        k = self.window
+        window = dataclasses.replace(ref, root_pos=ref.root_pos[:k], root_quat=ref.root_quat[:k],
+                                     dof_pos=ref.dof_pos[:k], dof_vel=ref.dof_vel[:k])  # fmt: skip
+        obs = actor_observation(window, seen, self.last_action, self.default)
+        f = lambda x: np.asarray(x, dtype=np.float64)[None]  # noqa: E731
+        feeds = {"dof_pos": f(state.dof_pos), "dof_vel": f(state.dof_vel), "base_quat": f(state.base_quat),
+                 "base_ang_vel": f(state.base_ang_vel), "root_pos": f(seen.root_pos),
+                 "pos_known": np.array([[float(known)]]), "ref_root_pos": f(window.root_pos),
+                 "ref_root_quat": f(window.root_quat), "ref_dof_pos": f(window.dof_pos), "memory": self.memory,
+                 "reset": np.array([[float(self._reset)]]), "obs": obs[None].astype(np.float32)}  # fmt: skip
+        targets, self.command, self.memory, actions = self.session.run(None, feeds)
+        self.last_action = actions[0].astype(np.float64)
+        self._reset = False
+        return JointCommand(q=targets[0], kp=self.kp.copy(), kd=self.kd.copy())

@@ -82,6 +82,17 @@ def _float32_inverse_trig():
         torch.atan2, torch.asin = atan2, asin
 
 
+def hybrid_metadata(cfg: HybridConfig) -> dict[str, str]:
+    """What a runner of any graph with the hybrid inside needs: window, memory size, rate, the prior's credit."""
+    return {
+        "window": str(cfg.window),
+        "memory_dim": str(MEMORY_DIM),
+        "policy_dt": f"{cfg.dt:g}",
+        "embedded_prior": f"{loco.PRIORS[cfg.prior]} from {loco.PACKAGE}",
+        "embedded_prior_license": loco.LICENSE,
+    }
+
+
 def export_hybrid(out: str | os.PathLike, config: HybridConfig | None = None) -> Path:
     """Write the hybrid controller's single-file ONNX graph (atomically) with its metadata."""
     import onnx
@@ -102,14 +113,10 @@ def export_hybrid(out: str | os.PathLike, config: HybridConfig | None = None) ->
         "joint_names": ",".join(JOINT_NAMES),
         "joint_stiffness": ",".join(f"{v:.9g}" for v in STIFFNESS),
         "joint_damping": ",".join(f"{v:.9g}" for v in DAMPING),
-        "window": str(k),
-        "memory_dim": str(MEMORY_DIM),
-        "policy_dt": f"{cfg.dt:g}",
+        **hybrid_metadata(cfg),
         "inputs": ",".join(INPUTS),
         "outputs": ",".join(OUTPUTS),
         "hybrid_config": json.dumps(dataclasses.asdict(cfg)),
-        "embedded_prior": f"{loco.PRIORS[cfg.prior]} from {loco.PACKAGE}",
-        "embedded_prior_license": loco.LICENSE,
     }
 
     def write(tmp):

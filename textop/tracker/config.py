@@ -177,6 +177,18 @@ class EnvConfig:
     # The same for the other joints (legs and waist): with both at 1 the policy is a residual on the whole
     # reference pose, which makes locomotion learnable with a CPU's sample budget.
     body_feedforward: float = 0.0
+    # "hybrid": the policy is a residual on the locomotion-backed controller (textop.tracker.residual): targets =
+    # hybrid targets + residual_scale * ACTION_SCALE * action. "none": the paper (default + ACTION_SCALE * action).
+    base: str = "none"
+    residual_scale: float = 0.25
+
+    def __post_init__(self):
+        from textop.config import ConfigError
+
+        if self.base not in ("none", "hybrid"):
+            raise ConfigError(f"env.base must be 'none' or 'hybrid', got {self.base!r}")
+        if self.base != "none" and (self.arm_feedforward or self.body_feedforward):
+            raise ConfigError("env.base 'hybrid' already places the joints; set arm/body_feedforward to 0")
 
 
 @dataclass
@@ -197,6 +209,10 @@ class PPOConfig:
     max_grad_norm: float = 1.0
     desired_kl: float = 0.01
     schedule: str = "adaptive"
+    # Iterations at the start of a run during which only the critic learns (the actor is put back after each
+    # update): a bootstrapped actor is already good, and a random critic's advantages would undo it.
+    critic_warmup: int = 0
+    zero_init_actor: bool = False  # output layer at zero: a residual starts at exactly its base controller
 
 
 @dataclass
@@ -253,6 +269,19 @@ def _filter() -> TrackerConfig:
     cfg.env.terminations.pelvis_height = False
     cfg.env.terminations.ee_height = False
     cfg.env.assist.enabled = False
+    return cfg
+
+
+def bootstrap_residual(cfg: TrackerConfig) -> TrackerConfig:
+    """Make ``cfg`` a residual run on the hybrid controller (``textop track train --bootstrap residual``): the
+    base balances and walks from the first step, so no assist; small exploration noise (the base falls under
+    large leg perturbations); critic warm-up before the actor moves."""
+    cfg.env.base = "hybrid"
+    cfg.env.assist.enabled = False
+    cfg.env.arm_feedforward = cfg.env.body_feedforward = 0.0
+    cfg.ppo.zero_init_actor = True
+    cfg.ppo.init_std = 0.3
+    cfg.ppo.critic_warmup = 20
     return cfg
 
 

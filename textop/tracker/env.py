@@ -127,6 +127,11 @@ class TrackingEnv:
         self.episode_return = np.zeros(n)
         self.assist = cfg.assist.start if cfg.assist.enabled else 0.0
         self.auto_reset = True  # False: done envs keep running (evaluation decides what to do)
+        self.base = None
+        if cfg.base == "hybrid":
+            from textop.tracker.residual import HybridBase
+
+            self.base = HybridBase(n)
         self.reset(np.arange(n))
         self._obs = self.compute_observations()
 
@@ -149,6 +154,8 @@ class TrackingEnv:
 
     def step(self, actions: torch.Tensor):
         a = np.clip(np.asarray(actions.detach().cpu(), dtype=np.float64), -self.cfg.action_clip, self.cfg.action_clip)
+        if self.base is not None:
+            return self._advance(a, self.base.targets(self) + self.cfg.residual_scale * ACTION_SCALE * a)
         if self.cfg.arm_feedforward or self.cfg.body_feedforward:
             ref_q = self.lib.dof_pos[self.lib.rows(self.clip, self.frame)].astype(np.float64)
             a = a + feedforward_action(ref_q, self.cfg.arm_feedforward, self.cfg.body_feedforward)
@@ -259,6 +266,8 @@ class TrackingEnv:
             v[ids] = 0.0
         self._sample_push_timer(ids)
         self.randomize(ids)
+        if self.base is not None:
+            self.base.reset(self, ids)
 
     def randomize(self, ids: np.ndarray) -> None:
         """Per-env physics randomisation (the paper's DR table), resampled at every reset."""

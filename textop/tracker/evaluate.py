@@ -48,32 +48,47 @@ class HybridDriver:
 
     def __init__(self, config=None):
         from textop.runtime.hybrid import HybridConfig
-        from textop.runtime.loco import LocoPolicy
 
         self.config = config or HybridConfig()
-        self.policy = LocoPolicy(self.config.prior)
-
-    def _inputs(self, env: TrackingEnv):
-        lib, k = env.lib, self.config.window
-        rows = lib.rows(env.clip[:, None], env.frame[:, None] + np.arange(k))
-        q, v = env.sim.qpos, env.sim.qvel
-        return q, v, lib.body_pos[rows, 0].astype(np.float64), lib.body_quat[rows, 0].astype(np.float64), \
-            lib.dof_pos[rows].astype(np.float64)  # fmt: skip
+        self.base = None
 
     def reset(self, env: TrackingEnv) -> None:
-        from textop.runtime.hybrid import initial_memory
+        from textop.tracker.residual import HybridBase
 
-        q, _, ref_pos, ref_quat, _ = self._inputs(env)
-        self.memory = initial_memory(q[:, 3:7], q[:, :3], ref_pos, ref_quat)
+        self.base = HybridBase(env.num_envs, self.config)
+        self.base.reset(env, np.arange(env.num_envs))
 
     def step(self, env: TrackingEnv, obs):
-        from textop.runtime.hybrid import hybrid_step
+        return env.step_targets(self.base.targets(env))
 
-        q, v, ref_pos, ref_quat, ref_dof = self._inputs(env)
-        targets, _, self.memory = hybrid_step(
-            self.config, self.policy, q[:, 7:], v[:, 6:], q[:, 3:7], v[:, 3:6], q[:, :3], np.ones((len(q), 1)),
-            ref_pos, ref_quat, ref_dof, self.memory, self.policy.command_low, self.policy.command_high,
-        )  # fmt: skip
+
+class ResidualDriver:
+    """Drives the env with a residual tracker's export through the deploy-side controller, one per robot."""
+
+    name = "tracker"
+
+    def __init__(self, path: Path):
+        from textop.runtime.hybrid import ExportedResidualController
+
+        self.path = path
+        self.policy = self  # what reports read the file name from
+        self.make = lambda: ExportedResidualController(path)
+        self.controllers = []
+
+    def reset(self, env: TrackingEnv) -> None:
+        self.controllers = [self.make() for _ in range(env.num_envs)]
+
+    def step(self, env: TrackingEnv, obs):
+        from textop.robot.state import ReferenceWindow, RobotState
+
+        k = self.controllers[0].window
+        ref = env.lib.frame(env.lib.rows(env.clip[:, None], env.frame[:, None] + np.arange(k)))
+        targets = np.zeros((env.num_envs, 29))
+        for i, ctrl in enumerate(self.controllers):
+            window = ReferenceWindow(root_pos=ref["body_pos"][i, :, 0], root_quat=ref["body_quat"][i, :, 0],
+                                     dof_pos=ref["dof_pos"][i], dof_vel=ref["dof_vel"][i])  # fmt: skip
+            state = RobotState.from_mujoco(env.sim.qpos[i], env.sim.qvel[i])
+            targets[i] = ctrl.act(state, window).q
         return env.step_targets(targets)
 
 
@@ -91,6 +106,10 @@ def make_driver(controller: str = "tracker", policy: str | os.PathLike | None = 
         raise FileNotFoundError(
             f"no tracker policy at {path}" + ("; pass --policy PATH.onnx" if policy is None else "")
         )
+    from textop.runtime.controller import onnx_format
+
+    if onnx_format(path) == "textop-residual-1":
+        return ResidualDriver(path)
     return PolicyDriver(OnnxPolicy(path))
 
 
@@ -195,7 +214,7 @@ def evaluate(policy: str | os.PathLike | None = None, motions=None, dr: bool = F
         clips.append((f"stand_{stand_s:g}s", standing_motion(stand_s)))
     if not clips:
         raise ValueError("no motions to evaluate")
-    label = driver.policy.path.name if isinstance(driver, PolicyDriver) else "the hybrid controller"
+    label = driver.policy.path.name if hasattr(driver, "policy") else "the hybrid controller"
     log.info("evaluating %s on %d clip(s), DR %s", label, len(clips), "on" if dr else "off")
     results, qpos, lib = run_policy(driver, clips, dr=dr, seed=seed)
     per_clip = {}

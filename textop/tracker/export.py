@@ -131,6 +131,10 @@ def export_onnx(run: str | os.PathLike, out: str | os.PathLike, int8: bool = Fal
     from textop.tracker.train import load_policy
 
     actor, cfg, _ = load_policy(run)
+    if cfg.env.base == "hybrid":
+        if int8:
+            raise ValueError("--int8 is for the plain tracker; a residual run exports with its prior as shipped")
+        return export_residual(run, out)
     from textop.tracker.env import obs_layout
 
     lay = obs_layout(cfg.env.obs.future_steps, privileged_actor=cfg.env.obs.privileged_actor)
@@ -144,3 +148,73 @@ def read_metadata(path: str | os.PathLike) -> dict[str, str]:
 
     sess = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
     return dict(sess.get_modelmeta().custom_metadata_map)
+
+
+RESIDUAL_FORMAT = "textop-residual-1"
+
+
+class ResidualGraph(nn.Module):
+    """A residual run's whole controller: the hybrid graph (its prior inside) + the residual actor on the
+    tracker observation; targets = hybrid targets + residual_scale * ACTION_SCALE * actions."""
+
+    def __init__(self, hybrid: nn.Module, policy: nn.Module, residual_scale: float):
+        super().__init__()
+        self.hybrid, self.policy = hybrid, policy
+        self.register_buffer("scale", torch.tensor(residual_scale * ACTION_SCALE, dtype=torch.float64)[None])
+
+    def forward(self, dof_pos, dof_vel, base_quat, base_ang_vel, root_pos, pos_known, ref_root_pos, ref_root_quat,
+                ref_dof_pos, memory, reset, obs):  # fmt: skip
+        targets, command, memory = self.hybrid(dof_pos, dof_vel, base_quat, base_ang_vel, root_pos, pos_known,
+                                               ref_root_pos, ref_root_quat, ref_dof_pos, memory, reset)  # fmt: skip
+        actions = self.policy(obs)
+        return targets + self.scale * actions.double(), command, memory, actions
+
+
+def export_residual(run: str | os.PathLike, out: str | os.PathLike) -> Path:
+    """One ONNX file for a ``--bootstrap residual`` run: the hybrid export's inputs plus ``obs`` (1, 431), outputs
+    joint_targets, command, memory_out and actions (the residual, fed back as the observation's last action)."""
+    import dataclasses
+    import json
+    import warnings
+
+    import onnx
+
+    from textop.motion.motion import atomic_write
+    from textop.runtime import loco
+    from textop.runtime.hybrid import MEMORY_DIM, HybridConfig
+    from textop.runtime.hybrid_export import INPUTS, HybridGraph, _float32_inverse_trig, hybrid_metadata
+    from textop.tracker.env import obs_layout
+    from textop.tracker.train import load_policy
+
+    actor, cfg, _ = load_policy(run)
+    if cfg.env.base != "hybrid":
+        raise ValueError(f"{run} is not a residual run (env.base = {cfg.env.base!r}); use the plain export")
+    hcfg = HybridConfig()
+    prior = loco.LocoPolicy(hcfg.prior)
+    module = ResidualGraph(HybridGraph(hcfg, prior.command_low, prior.command_high), NormalizedPolicy(actor),
+                           cfg.env.residual_scale).eval()  # fmt: skip
+    lay = obs_layout(cfg.env.obs.future_steps)
+    k = hcfg.window
+    z = lambda *s: torch.zeros(*s, dtype=torch.float64)  # noqa: E731
+    quat = torch.tensor([[1.0, 0.0, 0.0, 0.0]], dtype=torch.float64)
+    example = (z(1, 29), z(1, 29), quat, z(1, 3), z(1, 3), torch.ones(1, 1, dtype=torch.float64), z(1, k, 3),
+               quat[:, None].repeat(1, k, 1), z(1, k, 29), z(1, MEMORY_DIM), torch.ones(1, 1, dtype=torch.float64),
+               torch.zeros(1, lay.actor_dim))  # fmt: skip
+    names = [*INPUTS, "obs"]
+    outputs = ["joint_targets", "command", "memory_out", "actions"]
+    metadata = {**policy_metadata(cfg, str(run)), **hybrid_metadata(hcfg), "format": RESIDUAL_FORMAT,
+                "residual_scale": f"{cfg.env.residual_scale:g}", "inputs": ",".join(names),
+                "outputs": ",".join(outputs), "hybrid_config": json.dumps(dataclasses.asdict(hcfg))}  # fmt: skip
+
+    def write(tmp):
+        with warnings.catch_warnings(), _float32_inverse_trig():
+            warnings.simplefilter("ignore")
+            torch.onnx.export(module, example, str(tmp), input_names=names, output_names=outputs, opset_version=17,
+                              dynamo=False)  # fmt: skip
+        model = onnx.load(str(tmp))
+        del model.metadata_props[:]
+        for key, value in metadata.items():
+            model.metadata_props.add(key=key, value=value)
+        onnx.save(model, str(tmp))
+
+    return atomic_write(out, write)

@@ -277,6 +277,10 @@ def train(motions, out: str | os.PathLike, cfg: TrackerConfig | None = None, res
         alg.actor.load_state_dict(src["actor_state_dict"])
         alg.critic.load_state_dict(src["critic_state_dict"])
         log.info("initialised from %s (iteration %d of its run)", init, src.get("iter", -1))
+    if cfg.ppo.zero_init_actor and ckpt is None and init is None:
+        with torch.no_grad():  # a residual's first action is zero: the run starts as its base controller
+            alg.actor.mlp[-1].weight.zero_()
+            alg.actor.mlp[-1].bias.zero_()
     if multi:
         alg.broadcast_parameters()
         _sync_normalizers(alg)
@@ -326,7 +330,11 @@ def train(motions, out: str | os.PathLike, cfg: TrackerConfig | None = None, res
                                 writer.add_scalar(f"reward_terms/{k[4:]}", float(np.mean(v)), it)
                 alg.compute_returns(obs)
             t1 = time.perf_counter()
+            warming = it < cfg.ppo.critic_warmup
+            kept_actor = {k: v.clone() for k, v in alg.actor.state_dict().items()} if warming else None
             losses = alg.update()
+            if kept_actor is not None:  # critic warm-up: only the value function moved
+                alg.actor.load_state_dict(kept_actor)
             update_normalizers(alg, seen)
             if multi:
                 _sync_normalizers(alg)
