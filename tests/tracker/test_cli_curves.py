@@ -17,6 +17,12 @@ def test_curves_png(tmp_path):
     assert len(read_metrics(tmp_path)) == 30 and read_metrics(tmp_path)[-1]["reward"] == 0.5
     out = plot_curves(tmp_path, tmp_path / "c.png", width=600, panel_h=200)
     assert Image.open(out).size == (600, 600)
+    other = tmp_path / "other"  # two runs in one figure, with the periodic evaluation as its own panels
+    other.mkdir()
+    evals = [dict(r, eval_succ=0.1 * i, eval_mpjpe=100.0 - i) if i % 10 == 9 else r for i, r in enumerate(rows)]
+    (other / "metrics.jsonl").write_text("".join(json.dumps(r) + "\n" for r in evals))
+    out = plot_curves([tmp_path, other], tmp_path / "both.png", width=600, panel_h=200, labels=["a", "b"])
+    assert Image.open(out).size == (600, 1000)
 
 
 def test_cli_errors_are_exit_codes(tmp_path):

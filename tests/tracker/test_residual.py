@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import numpy as np
 import torch
@@ -59,8 +60,12 @@ def test_bootstrap_run_starts_at_zero_and_warms_up_the_critic(tmp_path, motion_d
     cfg.env.num_envs, cfg.env.sim.nthread, cfg.ppo.steps_per_env = 4, 1, 4
     cfg.ppo.actor_hidden = cfg.ppo.critic_hidden = (16, 16)
     cfg.ppo.critic_warmup = 2
+    from textop.tracker.train import PeriodicEval
+
     out = tmp_path / "r"
-    train(motion_dir, out, cfg, iterations=2, progress=False)
+    train(motion_dir, out, cfg, iterations=2, progress=False, evaluator=PeriodicEval([motion_dir], every=2))
+    rows = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
+    assert "eval_succ" not in rows[0] and 0.0 <= rows[1]["eval_succ"] <= 1.0 and rows[1]["eval_mpjpe"] > 0
     state = torch.load(RunDir(out).latest(), weights_only=False)
     actor, critic = state["actor_state_dict"], state["critic_state_dict"]
     assert torch.count_nonzero(actor["mlp.4.weight"]) == 0 and torch.count_nonzero(actor["mlp.4.bias"]) == 0

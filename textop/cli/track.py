@@ -31,6 +31,10 @@ def register(sub) -> None:
                     help="residual: learn a correction on top of the locomotion-backed (hybrid) controller, "
                          "which walks and balances from the first step (new runs; none: from scratch, as the "
                          "paper)")  # fmt: skip
+    tr.add_argument("--eval-motions", nargs="+", default=None, metavar="PATH",
+                    help="every --eval-every iterations, log Succ and MPJPE (DR on) on windows of these motions")
+    tr.add_argument("--eval-every", type=int, default=50, help="iterations between those evaluations")
+    tr.add_argument("--eval-windows", type=int, default=24, help="10-s windows drawn from --eval-motions")
     tr.set_defaults(func=cmd_train)
 
     ex = tsub.add_parser("export", help="export a run's policy, or the hybrid controller, to one ONNX file")
@@ -55,7 +59,7 @@ def register(sub) -> None:
     fl.set_defaults(func=cmd_filter)
 
     cu = tsub.add_parser("curves", help="draw a run's training curves (reward, episode length, success) as PNG")
-    cu.add_argument("run", help="run folder")
+    cu.add_argument("run", nargs="+", help="run folder(s): several are drawn together (e.g. bootstrapped vs scratch)")
     cu.add_argument("--out", required=True, help="curves.png")
     cu.set_defaults(func=cmd_curves)
 
@@ -116,8 +120,12 @@ def cmd_train(args) -> int:
             cfg.device = args.device
     if cfg is not None:
         apply_overrides(cfg, args.set)
+    from textop.tracker.train import PeriodicEval
+
+    evaluator = PeriodicEval(args.eval_motions, args.eval_every, max_windows=args.eval_windows) \
+        if args.eval_motions else None  # fmt: skip
     ckpt = train(args.motions, args.out, cfg, resume=args.resume, iterations=args.iterations,
-                 progress=not args.no_progress, init=args.init)  # fmt: skip
+                 progress=not args.no_progress, init=args.init, evaluator=evaluator)  # fmt: skip
     log.info("last checkpoint: %s", ckpt)
     return 0
 

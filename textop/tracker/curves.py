@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 PANELS = (("reward", "reward / step"), ("ep_len", "episode length (steps)"), ("success", "episode success"),
+          ("eval_succ", "Succ on the eval windows (DR on)"), ("eval_mpjpe", "MPJPE on the eval windows (mm)"),
           ("assist", "training assist factor"))  # fmt: skip
 
 
@@ -32,24 +33,40 @@ def _smooth(y: np.ndarray, n: int) -> np.ndarray:
     return np.concatenate([y[: n - 1] * 0 + out[0], out])
 
 
-def plot_curves(run: str | os.PathLike, out: str | os.PathLike, width: int = 1200, panel_h: int = 260) -> Path:
-    """One panel per logged quantity against samples: raw (light) and a 20-iteration running mean."""
+def plot_curves(run, out: str | os.PathLike, width: int = 1200, panel_h: int = 260, labels=None) -> Path:
+    """One panel per logged quantity against samples: raw (light) and a 20-iteration running mean; the periodic
+    evaluations as points. ``run`` may be a list of runs (e.g. bootstrapped vs from scratch), one colour each."""
     from textop.plots import pyplot, save_figure
 
-    rows = read_metrics(run)
-    x = np.array([r["steps"] for r in rows], dtype=float)
-    panels = [(k, t) for k, t in PANELS if any(k in r for r in rows)]  # runs without an assist: 3 panels
+    runs = [run] if isinstance(run, (str, os.PathLike)) else list(run)
+    labels = list(labels) if labels else [Path(r).name for r in runs]
+    data = [read_metrics(r) for r in runs]
+    panels = [(k, t) for k, t in PANELS if any(k in row for rows in data for row in rows)]
     plt = pyplot()
     dpi = 100
     fig, axes = plt.subplots(len(panels), 1, figsize=(width / dpi, panel_h * len(panels) / dpi), squeeze=False,
                              sharex=True)  # fmt: skip
+    colours = [("#b4c8e6", "#143ca0"), ("#f2c4a6", "#c0501c"), ("#bfe0bf", "#2a7a2a"), ("#ddd", "#444")]
     for ax, (key, title) in zip(axes[:, 0], panels, strict=True):
-        y = np.array([r.get(key, np.nan) for r in rows], dtype=float)
-        known = y[np.isfinite(y)]
-        ax.plot(x, y, color="#b4c8e6", lw=1)
-        ax.plot(x, _smooth(y, 20), color="#143ca0", lw=2)
-        ax.set_title(f"{title}   (last {known[-1]:.4g})" if len(known) else title, loc="left", fontsize=10)
+        last = []
+        for k, (rows, label) in enumerate(zip(data, labels, strict=True)):
+            light, dark = colours[k % len(colours)]
+            x = np.array([r["steps"] for r in rows], dtype=float)
+            y = np.array([r.get(key, np.nan) for r in rows], dtype=float)
+            known = np.isfinite(y)
+            if not known.any():
+                continue
+            tag = label if len(runs) > 1 else None
+            if key.startswith("eval_"):
+                ax.plot(x[known], y[known], "o-", color=dark, lw=1.5, ms=4, label=tag)
+            else:
+                ax.plot(x, y, color=light, lw=1)
+                ax.plot(x, _smooth(y, 20), color=dark, lw=2, label=tag)
+            last.append(f"{label} {y[known][-1]:.4g}" if len(runs) > 1 else f"{y[known][-1]:.4g}")
+        ax.set_title(f"{title}   (last: {', '.join(last)})", loc="left", fontsize=10)
         ax.grid(alpha=0.3)
+        if len(runs) > 1:
+            ax.legend(fontsize=8, loc="best")
     axes[-1, 0].set_xlabel("samples")
     fig.tight_layout()
     return save_figure(fig, out, dpi=dpi, tight=False)

@@ -41,6 +41,23 @@ class PolicyDriver:
         return env.step(torch.from_numpy(self.policy(obs["actor"].numpy())))
 
 
+class ActorDriver:
+    """Drives the env with a training run's torch actor (deterministic), in the run's own env kind (``base``):
+    the evaluation ``textop track train --eval-motions`` logs while it trains."""
+
+    name = "tracker"
+
+    def __init__(self, actor, base: str = "none", future_steps: int = 5):
+        self.actor, self.env_base, self.future_steps = actor, base, future_steps
+
+    def reset(self, env: TrackingEnv) -> None:
+        pass
+
+    def step(self, env: TrackingEnv, obs):
+        with torch.inference_mode():
+            return env.step(self.actor(obs))
+
+
 class HybridDriver:
     """Drives the env with the hybrid controller, batched over the envs (the same ``hybrid_step`` as at run time)."""
 
@@ -161,6 +178,9 @@ def run_policy(policy, motions: list[tuple[str, Motion]], dr: bool = False, seed
     n = lib.num_clips
     onnx = driver.policy if isinstance(driver, PolicyDriver) else None
     cfg = eval_env_config(onnx, n, dr, float(lib.clip_length.max() / lib.fps), **terminations)
+    if isinstance(driver, ActorDriver):
+        cfg = dataclasses.replace(cfg, base=driver.env_base,
+                                  obs=dataclasses.replace(cfg.obs, future_steps=driver.future_steps))  # fmt: skip
     env = TrackingEnv(cfg, lib, seed=seed)
     try:
         env.auto_reset = False

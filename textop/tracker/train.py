@@ -223,9 +223,37 @@ class _StopFlag:
             signal.signal(sig, old)
 
 
+class PeriodicEval:
+    """Succ and MPJPE of the current actor on fixed motion windows (DR on, as ``textop track eval --dr on``), for
+    learning curves against samples that answer "how good is it now" rather than "how long are episodes"."""
+
+    def __init__(self, motions, every: int, window_s: float = 10.0, max_windows: int = 24, seed: int = 0):
+        from textop.tracker.evaluate import windows
+        from textop.tracker.motion_lib import read_motion_paths
+
+        clips = windows([(n, m) for n, m, _ in read_motion_paths(motions)], window_s)
+        if not clips:
+            raise ValueError(f"--eval-motions {motions}: no motion windows of {window_s:g} s there")
+        rng = np.random.default_rng(seed)
+        keep = sorted(rng.choice(len(clips), min(max_windows, len(clips)), replace=False))
+        self.clips, self.every, self.seed = [clips[i] for i in keep], every, seed
+
+    def due(self, it: int) -> bool:
+        return self.every > 0 and (it + 1) % self.every == 0
+
+    def __call__(self, alg, cfg: TrackerConfig) -> dict:
+        from textop.tracker import metrics as M
+        from textop.tracker.evaluate import ActorDriver, run_policy
+
+        driver = ActorDriver(alg.actor, cfg.env.base, cfg.env.obs.future_steps)
+        results, _, _ = run_policy(driver, self.clips, dr=True, seed=self.seed)
+        o = M.summarize([M.clip_metrics(p, r, fell) for _, p, r, fell in results])
+        return {"eval_succ": float(o["succ"]), "eval_mpjpe": float(o["mpjpe"]), "eval_falls": int(o["falls"])}
+
+
 def train(motions, out: str | os.PathLike, cfg: TrackerConfig | None = None, resume: bool = False,
           iterations: int | None = None, progress: bool = True,
-          init: str | os.PathLike | None = None) -> Path:  # fmt: skip
+          init: str | os.PathLike | None = None, evaluator: PeriodicEval | None = None) -> Path:  # fmt: skip
     """Train (or resume) a tracker run; returns the last checkpoint path.
 
     ``init``: a new run starts from another run's checkpoint (actor and critic weights; fresh optimiser,
@@ -353,6 +381,10 @@ def train(motions, out: str | os.PathLike, cfg: TrackerConfig | None = None, res
                 "assist": env.assist, "action_std": float(alg.get_policy().output_std.detach().mean()),
                 **{f"loss_{k}": v for k, v in losses.items()},
             }  # fmt: skip
+            if evaluator is not None and main_rank and evaluator.due(it):
+                t3 = time.perf_counter()
+                row.update(evaluator(alg, cfg))
+                row["eval_s"] = round(time.perf_counter() - t3, 1)
             for k, v in row.items():
                 if k != "it":
                     writer.add_scalar(f"train/{k}", v, it)
