@@ -31,8 +31,13 @@ def register(sub) -> None:
                     help="residual: learn a correction on top of the locomotion-backed (hybrid) controller, "
                          "which walks and balances from the first step (new runs; none: from scratch, as the "
                          "paper)")  # fmt: skip
-    tr.add_argument("--eval-motions", nargs="+", default=None, metavar="PATH",
-                    help="every --eval-every iterations, log Succ and MPJPE (DR on) on windows of these motions")
+    tr.add_argument(
+        "--eval-motions",
+        nargs="+",
+        default=None,
+        metavar="PATH",
+        help="every --eval-every iterations, log Succ and MPJPE (DR on) on windows of these motions",
+    )
     tr.add_argument("--eval-every", type=int, default=50, help="iterations between those evaluations")
     tr.add_argument("--eval-windows", type=int, default=24, help="10-s windows drawn from --eval-motions")
     tr.set_defaults(func=cmd_train)

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from textop.config import Presets, from_dict
+from textop.tracker.rewards import REWARD_TERMS
 
 
 @dataclass
@@ -76,12 +77,6 @@ class RewardConfig:
 
     def weights(self) -> dict[str, float]:
         return {n: getattr(self, n) for n in REWARD_TERMS}
-
-
-REWARD_TERMS = (
-    "pelvis_pos", "pelvis_ori", "body_pos", "body_ori", "body_lin_vel", "body_ang_vel",
-    "action_rate", "joint_limit", "undesired_contact", "feet_slide", "soft_landing", "overspeed", "overeffort",
-)  # fmt: skip
 
 
 @dataclass

@@ -31,8 +31,9 @@ from textop.robot import (
 )  # fmt: skip
 from textop.tracker import observations as O
 from textop.tracker import terms as T
-from textop.tracker.config import REWARD_TERMS, EnvConfig
+from textop.tracker.config import EnvConfig
 from textop.tracker.motion_lib import AdaptiveSampler, MotionLibrary
+from textop.tracker.rewards import REWARD_TERMS, RewardInputs, reward_terms
 from textop.tracker.sim import BatchSim
 
 log = logging.getLogger(__name__)
@@ -348,34 +349,25 @@ class TrackingEnv:
         return self._noise_vec
 
     def reward_terms(self, s, ref, target) -> dict[str, np.ndarray]:
-        """Un-weighted value of every reward row at the new state vs reference frame t+1."""
+        """Un-weighted value of every reward row (textop.tracker.rewards) at the new state vs reference frame t+1."""
         rc = self.cfg.rewards
         a, key = self.anchor_idx, self.key_idx
-        r_anchor_pos, r_anchor_quat = ref["body_pos"][:, a], ref["body_quat"][:, a]
-        anchor_pos, anchor_quat = s.body_pos[:, a], s.body_quat[:, a]
-        tpos, tquat = T.relative_body_targets(anchor_pos, anchor_quat, r_anchor_pos, r_anchor_quat,
-                                              ref["body_pos"][:, key], ref["body_quat"][:, key])  # fmt: skip
-        contact = s.foot_force > rc.contact_threshold
-        torque = T.pd_torque(target, s.dof_pos, s.dof_vel, STIFFNESS, DAMPING)
-        return {
-            "pelvis_pos": T.rew_pelvis_pos(anchor_pos, r_anchor_pos, rc.pelvis_pos_sigma),
-            "pelvis_ori": T.rew_pelvis_ori(anchor_quat, r_anchor_quat, rc.pelvis_ori_sigma),
-            "body_pos": T.rew_body_pos(s.body_pos[:, key], tpos, rc.body_pos_sigma),
-            "body_ori": T.rew_body_ori(s.body_quat[:, key], tquat, rc.body_ori_sigma),
-            "body_lin_vel": T.rew_body_lin_vel(
-                s.body_lin_vel[:, key], ref["body_lin_vel"][:, key], rc.body_lin_vel_sigma
-            ),  # fmt: skip
-            "body_ang_vel": T.rew_body_ang_vel(
-                s.body_ang_vel[:, key], ref["body_ang_vel"][:, key], rc.body_ang_vel_sigma
-            ),  # fmt: skip
-            "action_rate": T.rew_action_rate(self.action, self.last_action),
-            "joint_limit": T.rew_joint_limit(s.dof_pos, self.soft_limits),
-            "undesired_contact": T.rew_undesired_contact(s.body_contact_force, rc.contact_threshold),
-            "feet_slide": T.rew_feet_slide(s.body_lin_vel[:, self.feet_idx], contact),
-            "soft_landing": T.rew_soft_landing(s.foot_force, contact, self.last_foot_contact),
-            "overspeed": T.rew_overspeed(s.dof_vel, rc.overspeed_limit),
-            "overeffort": T.rew_overeffort(torque, EFFORT_LIMIT),
-        }
+        tpos, tquat = T.relative_body_targets(s.body_pos[:, a], s.body_quat[:, a], ref["body_pos"][:, a],
+                                              ref["body_quat"][:, a], ref["body_pos"][:, key],
+                                              ref["body_quat"][:, key])  # fmt: skip
+        inputs = RewardInputs(
+            anchor_pos=s.body_pos[:, a], anchor_quat=s.body_quat[:, a], ref_anchor_pos=ref["body_pos"][:, a],
+            ref_anchor_quat=ref["body_quat"][:, a], body_pos=s.body_pos[:, key], body_quat=s.body_quat[:, key],
+            target_pos=tpos, target_quat=tquat, body_lin_vel=s.body_lin_vel[:, key],
+            ref_body_lin_vel=ref["body_lin_vel"][:, key], body_ang_vel=s.body_ang_vel[:, key],
+            ref_body_ang_vel=ref["body_ang_vel"][:, key], action=self.action, last_action=self.last_action,
+            dof_pos=s.dof_pos, dof_vel=s.dof_vel, soft_limits=self.soft_limits,
+            body_contact_force=s.body_contact_force, foot_lin_vel=s.body_lin_vel[:, self.feet_idx],
+            foot_force=s.foot_force, foot_contact=s.foot_force > rc.contact_threshold,
+            last_foot_contact=self.last_foot_contact,
+            torque=T.pd_torque(target, s.dof_pos, s.dof_vel, STIFFNESS, DAMPING), effort_limit=EFFORT_LIMIT,
+        )  # fmt: skip
+        return reward_terms(inputs, rc)
 
     def combine_rewards(self, rew_terms: dict[str, np.ndarray]) -> np.ndarray:
         w = self.cfg.rewards.weights()
