@@ -147,15 +147,11 @@ class OnnxSampler:
     """ONNX Runtime session of the sampler (with no path: the model's cached export, made on first use)."""
 
     def __init__(self, model: MotionGenerator, path=None, threads: int | None = None):
-        import onnxruntime as ort
+        from textop.onnx_io import session
 
         if path is None:
             path = cached_sampler(model)
-        opts = ort.SessionOptions()
-        opts.intra_op_num_threads = threads or 1
-        opts.inter_op_num_threads = 1
-        opts.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
-        self.session = ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
+        self.session = session(path, threads or 1, optimize=True)
         self.path = Path(path)
 
     def run(self, history_n: np.ndarray, text: np.ndarray, noises: np.ndarray, cfg: float) -> np.ndarray:

@@ -53,6 +53,25 @@ class _Objective(nn.Module):
         self.geo = geo
         self.cfg = gen.config
 
+    def rollout(self, windows, rollout, primitive) -> dict[str, torch.Tensor]:
+        """The per-sample mean of each loss term over the N_prim primitives of ``windows``.
+
+        ``primitive(k, hist, fut) -> (pred, fut, parts)`` predicts primitive k (returning the future it is
+        scored against and its own loss terms); where ``rollout[:, k]``, the next primitive's history is the
+        last predicted frames (detached) instead of the real ones (scheduled sampling)."""
+        d = self.cfg.data
+        x = self.g.normalize(windows)
+        terms: dict[str, torch.Tensor] = {}
+        prev = None
+        for k in range(d.num_primitives):
+            hist, fut = split_primitive(self.g, windows, x, k, d)
+            if prev is not None:
+                hist = torch.where(rollout[:, k, None, None], prev, hist)
+            pred, fut, parts = primitive(k, hist, fut)
+            prev = _next_history(self.g, pred, d.history)
+            _accumulate(terms, parts, self.geo, self.g, hist, pred, fut, d)
+        return terms
+
 
 class VAEObjective(_Objective):
     """Loss over N_prim consecutive primitives; history of primitive k>0 is, where ``rollout[:, k]``,
@@ -63,21 +82,14 @@ class VAEObjective(_Objective):
         self.vae = gen.vae
 
     def forward(self, windows, rollout, eps):
-        d, w = self.cfg.data, self.cfg.loss
-        x = self.g.normalize(windows)
-        terms: dict[str, torch.Tensor] = {}
-        prev = None
-        for k in range(d.num_primitives):
-            hist, fut = split_primitive(self.g, windows, x, k, d)
-            if prev is not None:
-                m = rollout[:, k, None, None]
-                hist = torch.where(m, prev, hist)
+        w = self.cfg.loss
+
+        def primitive(k, hist, fut):
             mu, logvar = self.vae.encode(torch.cat([hist, fut], 1))
-            z = mu + torch.exp(0.5 * logvar) * eps[:, k]
-            pred = self.vae.decode(hist, z)
-            prev = _next_history(self.g, pred, d.history)
-            parts = {"rec": huber(pred, fut), "kl": kl_loss(mu, logvar)}
-            _accumulate(terms, parts, self.geo, self.g, hist, pred, fut, d)
+            pred = self.vae.decode(hist, mu + torch.exp(0.5 * logvar) * eps[:, k])
+            return pred, fut, {"rec": huber(pred, fut), "kl": kl_loss(mu, logvar)}
+
+        terms = self.rollout(windows, rollout, primitive)
         total = w.rec * terms["rec"] + w.kl * terms["kl"] + self.geo.total(terms)
         return total, terms
 
@@ -93,25 +105,20 @@ class LDMObjective(_Objective):
         self.denoiser = gen.denoiser
 
     def forward(self, windows, text, k_steps, noise, rollout, learn=None):
-        d, w = self.cfg.data, self.cfg.loss
+        w = self.cfg.loss
         vae, sched = self.g.vae, self.g.schedule
-        x = self.g.normalize(windows)
-        terms: dict[str, torch.Tensor] = {}
-        prev = None
-        for k in range(d.num_primitives):
-            hist, fut = split_primitive(self.g, windows, x, k, d)
-            if prev is not None:
-                hist = torch.where(rollout[:, k, None, None], prev, hist)
+
+        def primitive(k, hist, fut):
             with torch.no_grad():
                 z0 = vae.encode(torch.cat([hist, fut], 1))[0] / vae.latent_std
             zk = q_sample(sched, z0, k_steps[:, k], noise[:, k])
             z0_hat = self.denoiser(zk, k_steps[:, k], hist, text[:, k])
             pred = vae.decode(hist, z0_hat * vae.latent_std)
-            prev = _next_history(self.g, pred, d.history)
             if learn is not None:
                 z0 = torch.where(learn[:, k, None, None], z0, z0_hat.detach())
                 fut = torch.where(learn[:, k, None, None], fut, pred.detach())
-            parts = {"simple": huber(z0_hat, z0), "rec": huber(pred, fut)}
-            _accumulate(terms, parts, self.geo, self.g, hist, pred, fut, d)
+            return pred, fut, {"simple": huber(z0_hat, z0), "rec": huber(pred, fut)}
+
+        terms = self.rollout(windows, rollout, primitive)
         total = w.simple * terms["simple"] + w.rec * terms["rec"] + self.geo.total(terms)
         return total, terms

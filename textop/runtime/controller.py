@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from textop.bundled import ASSETS, bundled_policy_path
+from textop.onnx_io import file_format
 from textop.robot.state import JointCommand, ReferenceWindow, RobotState
 
 log = logging.getLogger(__name__)
@@ -66,17 +67,6 @@ def available_controllers(policy: str | Path | None = None) -> list[str]:
     return out
 
 
-def onnx_format(path) -> str:
-    """The ``format`` metadata of an ONNX file ('' when it is not one: the tracker's loader says what is wrong)."""
-    import onnxruntime as ort
-
-    try:
-        meta = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"]).get_modelmeta()
-    except Exception:
-        return ""
-    return meta.custom_metadata_map.get("format", "")
-
-
 def ranking() -> dict:
     """{controller: score} from the bundled benchmark ranking (empty when there is none)."""
     if not RANKING.is_file():
@@ -95,7 +85,7 @@ def resolve_controller(name: str, policy: str | Path | None = None) -> str:
             raise FileNotFoundError("no controller is installed: neither a tracker policy nor the locomotion prior "
                                     "(run scripts/setup)")  # fmt: skip
         if policy:  # a file named on the command line is what the user wants run
-            return "hybrid" if onnx_format(policy) == "textop-hybrid-1" else "tracker"
+            return "hybrid" if file_format(policy) == "textop-hybrid-1" else "tracker"
         scores = ranking()
         return max(have, key=lambda c: (scores.get(c, -np.inf), c == "tracker"))
     if name not in have:
@@ -113,7 +103,7 @@ def make_controller(name: str, policy: str | Path | None = None, threads: int = 
     ``textop track export --controller hybrid`` file)."""
     if name == "tracker":
         path = Path(policy) if policy else bundled_policy_path()
-        if path.is_file() and onnx_format(path) == "textop-residual-1":
+        if path.is_file() and file_format(path) == "textop-residual-1":
             from textop.runtime.hybrid import ExportedResidualController
 
             return ExportedResidualController(path, threads=threads)

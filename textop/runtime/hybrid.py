@@ -226,13 +226,10 @@ class ExportedHybridController:
     name = "hybrid"
 
     def __init__(self, path, threads: int = 1):
-        import onnxruntime as ort
+        from textop.onnx_io import metadata, session
 
-        opts = ort.SessionOptions()
-        opts.intra_op_num_threads = threads
-        opts.inter_op_num_threads = 1
-        self.session = ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
-        meta = self.session.get_modelmeta().custom_metadata_map
+        self.session = session(path, threads)
+        meta = metadata(self.session)
         if meta.get("format") != "textop-hybrid-1":
             raise ValueError(f"{path} is not a hybrid controller export (format {meta.get('format')!r})")
         self.window = int(meta["window"])
@@ -266,13 +263,10 @@ class ExportedResidualController:
     name = "tracker"
 
     def __init__(self, path, threads: int = 1):
-        import onnxruntime as ort
+        from textop.onnx_io import metadata, session
 
-        opts = ort.SessionOptions()
-        opts.intra_op_num_threads = threads
-        opts.inter_op_num_threads = 1
-        self.session = ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
-        meta = self.session.get_modelmeta().custom_metadata_map
+        self.session = session(path, threads)
+        meta = metadata(self.session)
         if meta.get("format") != "textop-residual-1":
             raise ValueError(f"{path} is not a residual tracker export (format {meta.get('format')!r})")
         self.window = int(meta["window"])

@@ -19,7 +19,6 @@ import contextlib
 import dataclasses
 import json
 import os
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -95,9 +94,7 @@ def hybrid_metadata(cfg: HybridConfig) -> dict[str, str]:
 
 def export_hybrid(out: str | os.PathLike, config: HybridConfig | None = None) -> Path:
     """Write the hybrid controller's single-file ONNX graph (atomically) with its metadata."""
-    import onnx
-
-    from textop.motion.motion import atomic_write
+    from textop.onnx_io import export_with_metadata
 
     cfg = config or HybridConfig()
     prior = loco.LocoPolicy(cfg.prior)
@@ -119,15 +116,4 @@ def export_hybrid(out: str | os.PathLike, config: HybridConfig | None = None) ->
         "hybrid_config": json.dumps(dataclasses.asdict(cfg)),
     }
 
-    def write(tmp):
-        with warnings.catch_warnings(), _float32_inverse_trig():
-            warnings.simplefilter("ignore")
-            torch.onnx.export(module, example, str(tmp), input_names=list(INPUTS), output_names=list(OUTPUTS),
-                              opset_version=17, dynamo=False)  # fmt: skip
-        model = onnx.load(str(tmp))
-        del model.metadata_props[:]
-        for key, value in metadata.items():
-            model.metadata_props.add(key=key, value=value)
-        onnx.save(model, str(tmp))
-
-    return atomic_write(out, write)
+    return export_with_metadata(module, example, out, INPUTS, OUTPUTS, metadata, _float32_inverse_trig())

@@ -128,15 +128,12 @@ class LocoPolicy:
     """ONNX Runtime session of a loco prior: ``actions = policy(obs)`` for (N, 100) observations."""
 
     def __init__(self, name: str = "ppo", threads: int = 1, path: str | Path | None = None):
-        import onnxruntime as ort
+        from textop.onnx_io import metadata, session
 
         self.name = name
         self.path = Path(path) if path else prior_path(name)
-        opts = ort.SessionOptions()
-        opts.intra_op_num_threads = threads
-        opts.inter_op_num_threads = 1
-        self.session = ort.InferenceSession(str(self.path), opts, providers=["CPUExecutionProvider"])
-        self.meta = dict(self.session.get_modelmeta().custom_metadata_map)
+        self.session = session(self.path, threads)
+        self.meta = metadata(self.session)
         inp = self.session.get_inputs()[0]
         self.input_name = inp.name
         if inp.shape[-1] != LOCO_OBS_DIM:

@@ -152,16 +152,12 @@ class MiniLMEncoder(TextEncoder):
 
     def _onnx_session(self):
         if self._ort is None:
-            import onnxruntime as ort
+            from textop.onnx_io import session
 
             path = cache_dir() / "minilm-l6-v2.onnx"
             if not path.is_file():
                 self.export_onnx(path)
-            opts = ort.SessionOptions()
-            if self.threads:
-                opts.intra_op_num_threads = self.threads
-            opts.inter_op_num_threads = 1
-            self._ort = ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
+            self._ort = session(path, self.threads)
         return self._ort
 
     def export_onnx(self, path: Path) -> Path:

@@ -123,9 +123,9 @@ def make_driver(controller: str = "tracker", policy: str | os.PathLike | None = 
         raise FileNotFoundError(
             f"no tracker policy at {path}" + ("; pass --policy PATH.onnx" if policy is None else "")
         )
-    from textop.runtime.controller import onnx_format
+    from textop.onnx_io import file_format
 
-    if onnx_format(path) == "textop-residual-1":
+    if file_format(path) == "textop-residual-1":
         return ResidualDriver(path)
     return PolicyDriver(OnnxPolicy(path))
 

@@ -90,9 +90,8 @@ def export_module(module: nn.Module, obs_dim: int, out: str | os.PathLike, metad
                   int8: bool = False) -> Path:  # fmt: skip
     """One self-contained ONNX file; ``int8``: weights dynamically quantised (4x smaller, ~4x faster
     for the paper-size MLP on a CPU, actions within a few mrad of fp32: see bench/tracker.py)."""
-    import onnx
-
     from textop.motion.motion import atomic_write
+    from textop.onnx_io import stamp_metadata
 
     module = module.eval().cpu()
     out = Path(out)
@@ -116,12 +115,7 @@ def export_module(module: nn.Module, obs_dim: int, out: str | os.PathLike, metad
                 quantize_int8(fp32, tmp, feeds={"obs": sample})  # records its scheme and error in the metadata
             finally:
                 fp32.unlink(missing_ok=True)
-        model = onnx.load(str(tmp))  # weights are inline (< 2 GB): one self-contained file
-        kept = {p.key: p.value for p in model.metadata_props}
-        del model.metadata_props[:]
-        for k, v in {**kept, **metadata, "precision": "int8" if int8 else "fp32"}.items():
-            model.metadata_props.add(key=k, value=v)
-        onnx.save(model, str(tmp))
+        stamp_metadata(tmp, {**metadata, "precision": "int8" if int8 else "fp32"}, keep=True)  # int8's record
 
     return atomic_write(out, write)
 
@@ -144,10 +138,9 @@ def export_onnx(run: str | os.PathLike, out: str | os.PathLike, int8: bool = Fal
 
 
 def read_metadata(path: str | os.PathLike) -> dict[str, str]:
-    import onnxruntime as ort
+    from textop.onnx_io import metadata
 
-    sess = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
-    return dict(sess.get_modelmeta().custom_metadata_map)
+    return metadata(path)
 
 
 RESIDUAL_FORMAT = "textop-residual-1"
@@ -175,11 +168,8 @@ def export_residual(run: str | os.PathLike, out: str | os.PathLike) -> Path:
     joint_targets, command, memory_out and actions (the residual, fed back as the observation's last action)."""
     import dataclasses
     import json
-    import warnings
 
-    import onnx
-
-    from textop.motion.motion import atomic_write
+    from textop.onnx_io import export_with_metadata
     from textop.runtime import loco
     from textop.runtime.hybrid import MEMORY_DIM, HybridConfig
     from textop.runtime.hybrid_export import INPUTS, HybridGraph, _float32_inverse_trig, hybrid_metadata
@@ -206,15 +196,4 @@ def export_residual(run: str | os.PathLike, out: str | os.PathLike) -> Path:
                 "residual_scale": f"{cfg.env.residual_scale:g}", "inputs": ",".join(names),
                 "outputs": ",".join(outputs), "hybrid_config": json.dumps(dataclasses.asdict(hcfg))}  # fmt: skip
 
-    def write(tmp):
-        with warnings.catch_warnings(), _float32_inverse_trig():
-            warnings.simplefilter("ignore")
-            torch.onnx.export(module, example, str(tmp), input_names=names, output_names=outputs, opset_version=17,
-                              dynamo=False)  # fmt: skip
-        model = onnx.load(str(tmp))
-        del model.metadata_props[:]
-        for key, value in metadata.items():
-            model.metadata_props.add(key=key, value=value)
-        onnx.save(model, str(tmp))
-
-    return atomic_write(out, write)
+    return export_with_metadata(module, example, out, names, outputs, metadata, _float32_inverse_trig())

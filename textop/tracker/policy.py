@@ -24,16 +24,13 @@ class OnnxPolicy:
     """ONNX Runtime session of an exported tracker + the metadata that configures what runs around it."""
 
     def __init__(self, path: str | os.PathLike, threads: int = 1):
-        import onnxruntime as ort
+        from textop.onnx_io import metadata, session
 
         if not Path(path).is_file():
             raise FileNotFoundError(f"no tracker policy at {path}")
-        opts = ort.SessionOptions()
-        opts.intra_op_num_threads = threads
-        opts.inter_op_num_threads = 1
         self.path = Path(path)
-        self.session = ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
-        self.meta = dict(self.session.get_modelmeta().custom_metadata_map)
+        self.session = session(path, threads)
+        self.meta = metadata(self.session)
         names = tuple(self.meta.get("joint_names", "").split(","))
         if names != JOINT_NAMES:
             raise ValueError(f"{path}: joint order in the metadata does not match the G1's ({names[:3]}...)")
