@@ -39,9 +39,12 @@ def tiny_policy(tmp_path_factory, labelled_dir):
     return out
 
 
-def test_report_writes_every_table_plot_and_file(tmp_path, labelled_dir, tiny_policy):
+def test_report_writes_every_table_plot_and_file(tmp_path, labelled_dir, tiny_policy, caplog):
+    import logging
+
     from textop.eval.report import ReportConfig, run_report
 
+    caplog.set_level(logging.INFO, logger="textop.eval.report")
     torch.manual_seed(0)
     cfg = ReportConfig(
         out=str(tmp_path / "rep"),
@@ -58,6 +61,8 @@ def test_report_writes_every_table_plot_and_file(tmp_path, labelled_dir, tiny_po
     )
     page = run_report(cfg, argv=["eval", "report", "--out", cfg.out])
     out = page.parent
+    stages = [r.getMessage() for r in caplog.records if r.getMessage().startswith("stage ")]
+    assert stages[0] == "stage 1/4: generation" and stages[-1].startswith("stage 4/4 (writing the report) took")
     for f in (
         "report.html",
         "report.md",

@@ -302,6 +302,33 @@ def _load_models(cfg: ReportConfig) -> dict:
     return models
 
 
+class Stages:
+    """The report's outer progress: a bar of its stages (each stage's own bars run below it) and a log line per
+    stage with the time it took."""
+
+    def __init__(self, names: list[str]):
+        from tqdm import tqdm
+
+        self.names, self.k, self.t0 = names, -1, time.perf_counter()
+        self.bar = tqdm(total=len(names), desc="report", unit="stage", position=0, leave=True)
+
+    def _finish(self) -> None:
+        if self.k >= 0:
+            self.bar.update(1)
+            log.info("stage %d/%d (%s) took %.1f min", self.k + 1, len(self.names), self.names[self.k],
+                     (time.perf_counter() - self.t0) / 60)  # fmt: skip
+
+    def next(self) -> None:
+        self._finish()
+        self.k, self.t0 = self.k + 1, time.perf_counter()
+        self.bar.set_description_str(f"report, stage {self.k + 1}/{len(self.names)}: {self.names[self.k]}")
+        log.info("stage %d/%d: %s", self.k + 1, len(self.names), self.names[self.k])
+
+    def close(self) -> None:
+        self._finish()
+        self.bar.close()
+
+
 def run_report(cfg: ReportConfig, argv: list[str] | None = None) -> Path:
     """Compute every section, write results.json, report.md, report.html and plots into ``cfg.out``."""
     import torch
@@ -322,7 +349,6 @@ def run_report(cfg: ReportConfig, argv: list[str] | None = None) -> Path:
     evaluator = Evaluator.load(cfg.evaluator)
     results: dict = {"config": asdict(cfg), "command": _command(argv), "data": str(data),
                      "train_motions": len(train), "val_motions": len(val)}  # fmt: skip
-    results["generation"] = generation_section(models, evaluator, val, cfg)
     drivers = {}
     for name in cfg.controllers:
         try:
@@ -330,15 +356,23 @@ def run_report(cfg: ReportConfig, argv: list[str] | None = None) -> Path:
         except (FileNotFoundError, ValueError, AssetNotFoundError) as e:
             log.warning("no tracking rows for the %s controller: %s", name, e)
             results.setdefault("tracking_note", []).append(f"{name}: {e}")
+    stages = Stages(["generation", *(["tracking on dataset motions", "tracking on generated motions"] if drivers
+                                      else []), "writing the report"])  # fmt: skip
+    stages.next()
+    results["generation"] = generation_section(models, evaluator, val, cfg)
     if drivers:
         if "tracker" in drivers:
             results["policy"] = str(drivers["tracker"].policy.path)
+        stages.next()
         results["tracking_dataset"] = tracking_dataset_section(drivers, train + val, cfg)
+        stages.next()
         results["tracking_generated"] = tracking_generated_section(drivers, ours, evaluator, train, val, cfg)
+    stages.next()
     results["seconds"] = round(time.perf_counter() - t_start, 1)
     text = json.dumps(results, indent=1, default=float)
     atomic_write(out / "results.json", lambda tmp: Path(tmp).write_text(text))
     write_report(results, out)
+    stages.close()
     log.info("report in %s (%.1f min)", out, results["seconds"] / 60)
     return out / "report.html"
 
