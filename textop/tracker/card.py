@@ -53,7 +53,8 @@ def bundle(run: str | os.PathLike, out_dir: str | os.PathLike, reports=(), data_
     card = [
         "# textop bundled tracker policy", "",
         f"Trained with `textop track train --preset {cfg.preset}"
-        f"{' --bootstrap residual' if cfg.env.base == 'hybrid' else ''}` (PPO from rsl-rl-lib, asymmetric actor-critic, "
+        f"{' --bootstrap residual' if cfg.env.base == 'hybrid' else ''}` (PPO from rsl-rl-lib, asymmetric "
+        "actor-critic, "
         f"actor {list(cfg.ppo.actor_hidden)}, critic {list(cfg.ppo.critic_hidden)}, {cfg.env.num_envs} envs x "
         f"{cfg.ppo.steps_per_env} steps, lr {cfg.ppo.learning_rate:g} ({cfg.ppo.schedule}), seed {cfg.seed}).", "",
         f"- checkpoint: `{ckpt.name}`, iteration {last['it']}, **{last['steps']:,} samples**, "
@@ -68,8 +69,8 @@ def bundle(run: str | os.PathLike, out_dir: str | os.PathLike, reports=(), data_
            "the ONNX graph adds the term, so its output is a full action)"]
           if cfg.env.arm_feedforward or cfg.env.body_feedforward else []),
         *([f"- a residual on the locomotion-backed controller: joint targets = the hybrid controller's (legs and waist "
-           f"from {RESIDUAL_PRIOR}, arms on the reference) + {cfg.env.residual_scale:g} x action scale x action; output "
-           f"layer zero at the start (the run begins as the hybrid), critic warm-up {cfg.ppo.critic_warmup} "
+           f"from {RESIDUAL_PRIOR}, arms on the reference) + {cfg.env.residual_scale:g} x action scale x action; "
+           f"output layer zero at the start (the run begins as the hybrid), critic warm-up {cfg.ppo.critic_warmup} "
            "iterations; the ONNX graph holds both, prior weights embedded (its license in the metadata)"]
           if cfg.env.base == "hybrid" else []),
         "",
