@@ -18,6 +18,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from textop.bundled import cache_dir
 from textop.generator.model import MotionGenerator
 
 log = logging.getLogger(__name__)
@@ -114,11 +115,6 @@ def quantize_sampler(model: MotionGenerator, fp32_path: str | os.PathLike, path:
     log.info("int8 sampler: %.1f %% mean relative error against fp32 on a standing-start 'walk' primitive",
              100 * error)  # fmt: skip
     return Path(path)
-
-
-def cache_dir() -> Path:
-    """Where exported samplers are kept between runs ($TEXTOP_CACHE, else ~/.cache/textop)."""
-    return Path(os.environ.get("TEXTOP_CACHE") or Path.home() / ".cache" / "textop")
 
 
 def cached_sampler(model: MotionGenerator) -> Path:

@@ -107,16 +107,19 @@ class PrimitiveSampler:
 
 
 def model_vocabulary(model, text_encoder=None, threshold: float | None = None):
-    """The model's training texts as a textop.text.understand.Vocabulary (what a command is understood as);
-    None for a model that lists none (untrained, or saved before models kept their texts)."""
+    """The model's training texts and their known phrasings (textop.text.paraphrase) as a
+    textop.text.understand.Vocabulary (what a command is understood as); None for a model that lists no texts
+    (untrained, or saved before models kept their texts)."""
     from textop.text import get_encoder
+    from textop.text.paraphrase import paraphrases
     from textop.text.understand import DEFAULT_THRESHOLD, Vocabulary
 
     texts = model.meta.get("texts") or []
     if not texts:
         return None
     encoder = text_encoder or get_encoder(model.config.text_encoder)
-    return Vocabulary(encoder, texts, DEFAULT_THRESHOLD if threshold is None else threshold)
+    aliases = {p: t for t in texts for p in paraphrases(t)}
+    return Vocabulary(encoder, texts, DEFAULT_THRESHOLD if threshold is None else threshold, aliases)
 
 
 HOLD_AFTER_S = 2.0  # a stationary command samples the model this long, then holds (see StreamingGenerator)
@@ -129,11 +132,16 @@ class StreamingGenerator(PrimitiveSampler):
 
     def __init__(self, model: MotionGenerator, seed: int = 0, cfg_scale: float | None = None,
                  backend: str = "torch", text_encoder=None, onnx_path=None, threads: int | None = None,
-                 seam_frames: int = 4, start: str = "default", hold_after_s: float | None = HOLD_AFTER_S):  # fmt: skip
+                 seam_frames: int = 4, start: str = "default", hold_after_s: float | None = HOLD_AFTER_S,
+                 understand: bool = True):  # fmt: skip
         """``hold_after_s``: once a stationary command ("stand", "stop", "stay still"...) has run this long, the
-        stream eases into the model's still standing pose and holds it instead of sampling (None: never)."""
+        stream eases into the model's still standing pose and holds it instead of sampling (None: never).
+        ``understand``: generate each text as the training text it was understood as (textop.text.understand),
+        when it was understood; False: embed the text as typed."""
         super().__init__(model, seed, cfg_scale, text_encoder)
         self.hold_after_s = hold_after_s
+        self.understand = understand
+        self._acted: dict[str, str] = {}
         self._still_frames = self._hold_k = 0
         self._stationary: dict[str, bool] = {}
         if start not in ("default", "rest"):
@@ -200,6 +208,16 @@ class StreamingGenerator(PrimitiveSampler):
             self._stationary[text] = still
         return self._stationary[text]
 
+    def acted_text(self, text: str) -> str:
+        """The text the model is given for ``text``: the training text it was understood as (when it was, and
+        ``understand`` is on), else ``text`` itself."""
+        if not self.understand or self.vocabulary is None or not text.strip():
+            return text
+        if text not in self._acted:
+            u = self.vocabulary.understand(text)
+            self._acted[text] = u.known if u.understood else text
+        return self._acted[text]
+
     def step(self, text: str) -> Primitive:
         t0 = time.perf_counter()
         holding = False
@@ -212,9 +230,9 @@ class StreamingGenerator(PrimitiveSampler):
             fut = self._hold_features()
         else:
             self._hold_k = 0
-            model_text, flip = text, False
+            model_text, flip = self.acted_text(text), False
             if self.model.config.data.canonical_side and self.rep.name == _OURS:
-                model_text, flip = canonical_side(text)  # a left-side text: sample its mirror image, mirror back
+                model_text, flip = canonical_side(model_text)  # a left-side text: sample its mirror, mirror back
             emb = self.text_encoder.encode([model_text])[0]
             hist = mirror_features(self.history) if flip else self.history
             fut = self.sample_features(hist, emb, self.noises()).astype(np.float64)

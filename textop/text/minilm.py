@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from textop.bundled import cache_dir
 from textop.text.base import TextEncoder, TextEncoderError
 
 log = logging.getLogger(__name__)
@@ -42,10 +43,6 @@ def model_dir() -> Path:
         if not (path / f).is_file():
             raise TextEncoderError(f"MiniLM file {path / f} is missing")
     return path
-
-
-def cache_dir() -> Path:
-    return Path(os.environ.get("TEXTOP_CACHE", Path.home() / ".cache" / "textop"))
 
 
 def _build_bert(cfg: dict, weights: dict):

@@ -1,5 +1,11 @@
-"""What a typed command was understood as: the nearest text the generator was trained on, by cosine similarity
-in the text encoder's space, and whether that is close enough to act on.
+"""What a typed command was understood as: the training text it means, found by cosine similarity in the text
+encoder's space among the model's training texts and their known phrasings, and whether that is close enough to
+act on. The generator then acts on that training text, so what the user is shown is what the robot does.
+
+Two things MiniLM alone gets wrong, fixed here: it places texts by wording, so "lift your left hand" is nearest
+"raise up right hand" (cosine 0.97) — a command that names one side is never matched to a text that names only
+the other; and a phrasing far from every label in wording may be close to a known paraphrase of one
+(``textop.text.paraphrase``), whose label it then gets.
 
 Below ``threshold`` a command is refused ("not understood; closest known: ...") and the robot keeps doing what
 it did, instead of acting on a text the model never learnt. The default threshold comes from the vocabulary
@@ -9,35 +15,57 @@ model card).
 
 from __future__ import annotations
 
+import hashlib
+import logging
+import re
 from dataclasses import dataclass
 
 import numpy as np
 
+log = logging.getLogger(__name__)
+
 DEFAULT_THRESHOLD = 0.6
+_SIDE = re.compile(r"\b(left|right)", re.IGNORECASE)
+
+
+def side_of(text: str) -> str | None:
+    """'left' or 'right' when the text names exactly one side; None for neither or both."""
+    sides = {w.lower() for w in _SIDE.findall(text)}
+    return sides.pop() if len(sides) == 1 else None
 
 
 @dataclass(frozen=True)
 class Understanding:
     text: str  # as typed (normalised)
-    known: str  # the closest training text
-    similarity: float  # cosine similarity of the two embeddings
+    known: str  # the training text it was understood as
+    similarity: float  # cosine similarity to the closest match (the training text or one of its phrasings)
     understood: bool  # similarity >= the threshold
+    via: str = ""  # the known phrasing that matched, when it was not the training text itself
 
     def describe(self) -> str:
         if self.text == self.known:
             return f"{self.text!r} (a trained text)"
-        return f"{self.text!r} understood as {self.known!r} (similarity {self.similarity:.2f})"
+        via = f" via {self.via!r}" if self.via and self.via not in (self.text, self.known) else ""
+        return f"{self.text!r} understood as {self.known!r}{via} (similarity {self.similarity:.2f})"
 
 
 class Vocabulary:
-    """The texts a model knows, embedded once; ``understand(text)`` finds the nearest."""
+    """The texts a model knows and their phrasings (``aliases``: phrasing -> text), embedded once;
+    ``understand(text)`` finds what a command means."""
 
-    def __init__(self, encoder, texts, threshold: float = DEFAULT_THRESHOLD):
+    def __init__(self, encoder, texts, threshold: float = DEFAULT_THRESHOLD, aliases: dict[str, str] | None = None):
         self.texts = list(dict.fromkeys(t for t in texts if t))
         if not self.texts:
             raise ValueError("a vocabulary needs at least one known text")
+        known = set(self.texts)
+        self.target = {t: t for t in self.texts}
+        for phrase, text in (aliases or {}).items():
+            if text in known and phrase not in self.target:
+                self.target[phrase] = text
+        self.phrases = list(self.target)
         self.encoder, self.threshold = encoder, float(threshold)
-        self._emb = self._unit(encoder.encode(self.texts))
+        self._emb = self._unit(_cached_encode(encoder, self.phrases))
+        self._side = np.array([side_of(p) or "" for p in self.phrases])
 
     @staticmethod
     def _unit(x: np.ndarray) -> np.ndarray:
@@ -45,11 +73,42 @@ class Vocabulary:
         return x / np.maximum(np.linalg.norm(x, axis=-1, keepdims=True), 1e-12)
 
     def similarities(self, text: str) -> np.ndarray:
-        return self._emb @ self._unit(self.encoder.encode([text]))[0]
+        """Cosine similarity of ``text`` to every known phrasing (``self.phrases``); phrasings of the other side
+        than the one ``text`` names score -1."""
+        sims = self._emb @ self._unit(self.encoder.encode([text]))[0]
+        side = side_of(text)
+        if side:
+            sims = np.where(self._side == {"left": "right", "right": "left"}[side], -1.0, sims)
+        return sims
 
     def understand(self, text: str, threshold: float | None = None) -> Understanding:
-        """The nearest known text; ``threshold`` (default: the vocabulary's) decides ``understood``."""
+        """What ``text`` means; ``threshold`` (default: the vocabulary's) decides ``understood``."""
+        if text in self.target:
+            return Understanding(text, self.target[text], 1.0, True, "" if self.target[text] == text else text)
         sims = self.similarities(text)
         i = int(np.argmax(sims))
-        sim = 1.0 if self.texts[i] == text else float(sims[i])
-        return Understanding(text, self.texts[i], sim, sim >= (self.threshold if threshold is None else threshold))
+        phrase, sim = self.phrases[i], float(sims[i])
+        known = self.target[phrase]
+        return Understanding(text, known, sim, sim >= (self.threshold if threshold is None else threshold),
+                             "" if phrase == known else phrase)  # fmt: skip
+
+
+def _cached_encode(encoder, phrases: list[str]) -> np.ndarray:
+    """Embeddings of many phrasings, kept in the cache between runs (embedding ~2000 of them takes seconds)."""
+    from textop.bundled import cache_dir
+
+    key = hashlib.sha256(("\n".join([getattr(encoder, "name", type(encoder).__name__), *phrases])).encode())
+    path = cache_dir() / f"vocabulary-{key.hexdigest()[:16]}.npy"
+    if path.is_file():
+        emb = np.load(path)
+        if emb.shape[0] == len(phrases):
+            return emb
+    emb = np.asarray(encoder.encode(phrases), dtype=np.float32)
+    try:
+        from textop.motion.motion import atomic_write
+
+        path.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write(path, lambda tmp: np.save(open(tmp, "wb"), emb))
+    except OSError as e:  # a read-only home: embed again next time
+        log.debug("vocabulary cache not written: %s", e)
+    return emb

@@ -1,0 +1,51 @@
+"""What a typed command is understood as: side words respected, known phrasings used, the generator acts on it."""
+
+from __future__ import annotations
+
+import pytest
+
+from textop.text.understand import Vocabulary, side_of
+
+
+@pytest.fixture(scope="module")
+def encoder():
+    from textop.text import get_encoder
+
+    return get_encoder("minilm")
+
+
+def test_side_of():
+    assert side_of("wave your Left hand") == "left" and side_of("turn right") == "right"
+    assert side_of("stand") is None and side_of("left and right") is None and side_of("upright") is None
+
+
+def test_a_command_naming_one_side_never_means_the_other(encoder):
+    vocab = Vocabulary(encoder, ["raise up left hand", "raise up right hand", "stand"], 0.5)
+    for typed, side in (("lift your left hand", "left"), ("hold your right hand up high", "right"),
+                        ("left arm up", "left"), ("put the right arm up", "right")):  # fmt: skip
+        assert side_of(vocab.understand(typed).known) == side, typed
+    # Without the rule MiniLM puts some of these on the wrong side: the rule is what makes them right.
+    sims = vocab._emb @ vocab._unit(encoder.encode(["lift your left hand"]))[0]
+    assert abs(sims[0] - sims[1]) < 0.05  # wording alone barely separates the sides
+
+
+def test_known_phrasings_carry_their_label(encoder):
+    vocab = Vocabulary(encoder, ["walk", "stand"], 0.6, aliases={"take a few steps forward": "walk", "x": "nope"})
+    u = vocab.understand("take a few steps forward")
+    assert (u.known, u.similarity, u.understood, u.via) == ("walk", 1.0, True, "take a few steps forward")
+    assert "nope" not in vocab.target.values()  # an alias of a text the model does not know is dropped
+    u = vocab.understand("please take some steps forward")
+    assert u.known == "walk" and u.via == "take a few steps forward" and "via" in u.describe()
+    assert not vocab.understand("recite a poem").understood
+
+
+def test_the_generator_acts_on_what_it_understood():
+    from textop.generator.model import MotionGenerator, bundled_model_path
+    from textop.generator.stream import StreamingGenerator
+
+    model = MotionGenerator.load(bundled_model_path())
+    gen = StreamingGenerator(model)
+    assert gen.acted_text("lift your left hand") == "raise up left hand"
+    assert gen.acted_text("walk") == "walk" and gen.acted_text("") == ""
+    assert gen.acted_text("recite a poem") == "recite a poem"  # not understood: as typed (the runtime refuses it)
+    assert StreamingGenerator(model, understand=False).acted_text("lift your left hand") == "lift your left hand"
