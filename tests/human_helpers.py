@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from textop.baselines.human_features import BANDAI_JOINTS, BANDAI_PARENTS, ROOT_FRAME
 from textop.geometry import matrix_to_quat, quat_from_euler, quat_mul, quat_normalize, rotate_z
-from textop.motion.human_features import BANDAI_JOINTS, BANDAI_PARENTS, ROOT_FRAME
 from textop.retarget.skeleton import HumanMotion
 
 # Joint positions (m) of a person standing at the origin facing +x (y left, z up).

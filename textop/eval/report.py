@@ -289,7 +289,7 @@ def bundled_ablations() -> list[str]:
 def _load_models(cfg: ReportConfig) -> dict:
     """Generators by name; an ablation model trained on a human skeleton (its saved config says so) comes
     back as the DART+Retarget baseline, a ready streaming generator that retargets its output to the G1."""
-    from textop.generator.dart_retarget import DartRetargetGenerator, is_human_model
+    from textop.baselines.dart_retarget import DartRetargetGenerator, is_human_model
     from textop.generator.model import MotionGenerator, bundled_model_path
 
     models = {"Ours": MotionGenerator.load(cfg.generator or bundled_model_path())}

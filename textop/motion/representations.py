@@ -420,16 +420,20 @@ def solve_ik(root_pos, root_quat, targets, dof_guess=None, iters: int = 30, tol:
 REPRESENTATIONS: dict[str, Representation] = {
     r.name: r for r in (Ours(), BeyondMimic(), HumanML3D(), RobotMDM())
 }  # fmt: skip
-# Features of a human skeleton (the DART+Retarget baseline), registered by textop.motion.human_features.
+# Features of a human skeleton (the DART+Retarget baseline): registered by their module, imported on first use.
 HUMAN_REPRESENTATIONS: dict[str, Representation] = {}
-import textop.motion.human_features  # noqa: E402,F401
+_HUMAN_MODULES = {"human_bandai": "textop.baselines.human_features"}
 
 
 def get_representation(name: str | Representation) -> Representation:
     if isinstance(name, Representation):
         return name
+    if name in _HUMAN_MODULES and name not in HUMAN_REPRESENTATIONS:
+        import importlib
+
+        importlib.import_module(_HUMAN_MODULES[name])
     rep = REPRESENTATIONS.get(name) or HUMAN_REPRESENTATIONS.get(name)
     if rep is None:
-        known = ", ".join([*REPRESENTATIONS, *HUMAN_REPRESENTATIONS])
+        known = ", ".join([*REPRESENTATIONS, *_HUMAN_MODULES])
         raise ValueError(f"unknown motion representation {name!r}; choose from {known}")
     return rep

@@ -172,7 +172,7 @@ class HumanBandai(_reps.Representation):
 
     def decode(self, feats, start, fps: float = FPS, labels=(), source: str = "", dof_guess=None):
         raise TypeError(f"{self.name} features decode to a human skeleton, not a G1 Motion: use "
-                        "decode_arrays or textop.data.human.features_to_human")  # fmt: skip
+                        "decode_arrays or textop.baselines.human_data.features_to_human")  # fmt: skip
 
 
 _reps.HUMAN_REPRESENTATIONS.setdefault(HumanBandai.name, HumanBandai())

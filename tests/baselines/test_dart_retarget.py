@@ -9,8 +9,8 @@ import torch
 from helpers import synthetic_motion
 from human_helpers import standing_human
 
+from textop.baselines.dart_retarget import DartRetargetGenerator, is_human_model
 from textop.generator.config import TransformerConfig, cpu_config
-from textop.generator.dart_retarget import DartRetargetGenerator, is_human_model
 from textop.generator.model import MotionGenerator
 from textop.geometry import quat_to_euler
 from textop.motion.motion import MotionError
@@ -136,7 +136,7 @@ def test_report_loads_a_human_model_as_dart_retarget(human_model, tmp_path):
 
 def test_training_on_human_clips(tmp_path):
     """Two stages on labelled human clips: no G1 FK terms, and the saved model starts a stream."""
-    from textop.data.human import LabelledHuman
+    from textop.baselines.human_data import LabelledHuman
     from textop.generator.train import Trainer
 
     clips = []

@@ -2,7 +2,7 @@
 the corpus's own text labels, at 50 Hz, split exactly as the G1 corpus is.
 
 Each labelled G1 clip of group 'bandai' in the corpus was retargeted from one BVH file; this module reads
-that BVH again, keeps the 21 joints of ``textop.motion.human_features.BANDAI_JOINTS`` and resamples it to
+that BVH again, keeps the 21 joints of ``textop.baselines.human_features.BANDAI_JOINTS`` and resamples it to
 50 Hz on the same time grid as the retargeter (``textop.retarget.targets``: linear for positions, here
 slerp for orientations), so the G1 clip's frame-span labels apply unchanged. Each human clip takes the
 G1 clip's ``source`` string, so a split by source sorts them in the same hash order; the validation
@@ -24,8 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
+from textop.baselines.human_features import BANDAI_JOINTS, BANDAI_PARENTS, joint_index
 from textop.geometry import quat_normalize, slerp
-from textop.motion.human_features import BANDAI_JOINTS, BANDAI_PARENTS, joint_index
 from textop.motion.motion import MotionError, atomic_write, load_motion
 from textop.motion.resample import interp_index, lerp_at
 from textop.retarget.skeleton import HumanMotion

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from human_helpers import standing_human
 
+from textop.baselines.human_features import BANDAI_JOINTS, NUM_JOINTS, HumanBandai, joint_index
 from textop.geometry import quat_from_euler, quat_mul, rotate_z
-from textop.motion.human_features import BANDAI_JOINTS, NUM_JOINTS, HumanBandai, joint_index
 from textop.motion.representations import get_representation
 
 
@@ -75,7 +75,7 @@ def test_bad_input_is_reported():
 
 
 def test_round_trip_on_a_real_bandai_clip(shared_data):
-    from textop.data.human import bandai_subset, resample_human
+    from textop.baselines.human_data import bandai_subset, resample_human
     from textop.retarget.bvh import read_bvh
 
     folder = shared_data / "human_bvh_bandai_namco" / "dataset-1"

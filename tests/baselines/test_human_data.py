@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from human_helpers import standing_human
 
-from textop.data.human import (
+from textop.baselines.human_data import (
     features_to_human,
     load_bandai_clips,
     matching_val_fraction,

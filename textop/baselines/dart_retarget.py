@@ -1,8 +1,8 @@
 """The paper's "DART+Retarget" baseline: generate on the HUMAN skeleton, then retarget to the G1.
 
 The generator is ours (same VAE + latent diffusion, configs and training loop) trained on the Bandai
-human feature (``textop.motion.human_features``, representation ``human_bandai``) from the corpus's
-Bandai BVH clips and labels (``textop.data.human``); the G1 FK losses are off for it (human skeleton).
+human feature (``textop.baselines.human_features``, representation ``human_bandai``) from the corpus's
+Bandai BVH clips and labels (``textop.baselines.human_data``); the G1 FK losses are off for it (human skeleton).
 ``DartRetargetGenerator`` has ``StreamingGenerator``'s interface (``reset(initial, seed)``,
 ``step(text) -> Primitive``), so the evaluation protocols score its retargeted G1 motion exactly like
 the other rows.
@@ -21,7 +21,7 @@ by training as ``rest_history``) and only the G1's placement follows ``initial``
 is moved and turned so that its last frame sits at ``initial``'s second-to-last frame (the history's last
 frame; the first generated frame takes ``initial``'s last frame's slot), as ``StreamingGenerator`` does.
 
-Training: ``python -m textop.generator.dart_retarget train --corpus data/corpus --out runs/NAME``.
+Training: ``python -m textop.baselines.dart_retarget train --corpus data/corpus --out runs/NAME``.
 """
 
 from __future__ import annotations
@@ -35,10 +35,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from textop.baselines.human_features import BANDAI_JOINTS, BANDAI_PARENTS, HumanBandai
 from textop.generator.model import MotionGenerator
 from textop.generator.stream import Primitive, PrimitiveSampler
 from textop.geometry import quat_continuous, quat_mul, quat_to_euler, rotate_z, yaw_quat
-from textop.motion.human_features import BANDAI_JOINTS, BANDAI_PARENTS, HumanBandai
 from textop.motion.motion import Motion, MotionError
 from textop.retarget.ik import IKConfig, Retargeter
 from textop.retarget.skeleton import HumanMotion
@@ -160,9 +160,9 @@ class DartRetargetGenerator(PrimitiveSampler):
 # ----------------------------------------------------------------------------------------------- training
 def train_human(corpus, out, preset: str = "cpu", overrides=(), threads: int | None = 1, resume: bool = False,
                 stop_after: int | None = None, cache=DEFAULT_CACHE, progress: bool = True):  # fmt: skip
-    """Train the generator on the corpus's Bandai human clips (``textop.data.human``), validation split as
+    """Train the generator on the corpus's Bandai human clips (``textop.baselines.human_data``), validation split as
     the G1 corpus's; the data settings go in as overrides, so ``resume`` checks they did not change."""
-    from textop.data.human import g1_validation_sources, load_bandai_clips, matching_val_fraction
+    from textop.baselines.human_data import g1_validation_sources, load_bandai_clips, matching_val_fraction
     from textop.generator.config import get_preset
     from textop.generator.train import train
     from textop.overrides import apply_overrides
@@ -177,7 +177,7 @@ def train_human(corpus, out, preset: str = "cpu", overrides=(), threads: int | N
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m textop.generator.dart_retarget",
+    p = argparse.ArgumentParser(prog="python -m textop.baselines.dart_retarget",
                                 description="DART+Retarget baseline: train the human-skeleton generator")  # fmt: skip
     sub = p.add_subparsers(dest="command", required=True)
     tr = sub.add_parser("train", help="train on the corpus's Bandai BVH clips (needs ../shared/data)")
