@@ -40,10 +40,9 @@ from textop.geometry import (
     quat_to_euler,
     quat_to_matrix,
     rotate_z,
-    wrap_angle,
 )
 from textop.motion import representations as _reps
-from textop.motion.features import integrate_root
+from textop.motion.features import decode_roll_pitch, encode_root, integrate_root
 
 BANDAI_JOINTS: tuple[str, ...] = (
     "Hips", "Spine", "Chest", "Neck", "Head",
@@ -109,20 +108,14 @@ class HumanBandai(_reps.Representation):
         r_root = rot[:, 0] @ ROOT_FRAME
         roll, pitch, yaw = quat_to_euler(matrix_to_quat(r_root))
         root = pos[:, 0]
-        dyaw = wrap_angle(yaw[1:] - yaw[:-1])
-        dp = rotate_z(-yaw[:-1], root[1:] - root[:-1])
+        roll_pitch, dyaw, dp, height = encode_root(root, roll, pitch, yaw)
         body = pos[:, 1:]
         rel = rotate_z(-yaw[:, None], body - root[:, None])
         rel_rot = np.swapaxes(r_root, -1, -2)[:, None] @ rot[:, 1:]  # in the root frame
         d6 = matrix_to_6d(rel_rot)
         vel = rotate_z(-yaw[:-1, None], body[1:] - body[:-1])
         t = len(pos) - 1
-        parts = [
-            np.sin(roll[:-1])[:, None], (np.cos(roll[:-1]) - 1)[:, None],
-            np.sin(pitch[:-1])[:, None], (np.cos(pitch[:-1]) - 1)[:, None],
-            dyaw[:, None], dp, root[:-1, 2:3],
-            rel[:-1].reshape(t, -1), d6[:-1].reshape(t, -1), vel.reshape(t, -1),
-        ]  # fmt: skip
+        parts = [roll_pitch, dyaw, dp, height, rel[:-1].reshape(t, -1), d6[:-1].reshape(t, -1), vel.reshape(t, -1)]
         return np.concatenate(parts, axis=-1)
 
     @staticmethod
@@ -134,9 +127,7 @@ class HumanBandai(_reps.Representation):
     def _root(self, feats, init_pos, init_yaw):
         """Root roll/pitch/yaw and positions of every frame (yaw and xy integrated from the start)."""
         s = self.slices
-        rp = feats[..., s["roll_pitch"]]
-        roll = np.arctan2(rp[..., 0], rp[..., 1] + 1)
-        pitch = np.arctan2(rp[..., 2], rp[..., 3] + 1)
+        roll, pitch = decode_roll_pitch(feats[..., s["roll_pitch"]])
         dyaw = feats[..., s["dyaw"]][..., 0]
         yaw, xy = integrate_root(dyaw[:-1], feats[:-1, s["dpos"]], np.asarray(init_pos), np.asarray(init_yaw))
         return roll, pitch, yaw, np.concatenate([xy, feats[..., s["height"]]], axis=-1)

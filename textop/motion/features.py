@@ -38,20 +38,31 @@ class InitPose:
     quat: np.ndarray
 
 
-def encode(root_pos, root_quat, dof_pos, contacts):
-    """Arrays (T, .) -> features (T-1, 69), numpy or torch.
+def encode_root(root_pos, roll, pitch, yaw):
+    """The root part of a feature frame (ours and the human baseline's), numpy or torch: roll and pitch as
+    (sin, cos - 1) (T-1, 4), the yaw step (T-1, 1), the step in the heading frame (T-1, 3), the height (T-1, 1).
 
     Yaw differences are wrapped to [-pi, pi): the same as unwrapping yaw first, so dyaw never jumps.
     """
     xp = array_namespace(root_pos)
-    roll, pitch, yaw = quat_to_euler(root_quat)
-    dyaw = wrap_angle(yaw[1:] - yaw[:-1])
+    r, p = roll[:-1, None], pitch[:-1, None]
+    roll_pitch = xp.concatenate([xp.sin(r), xp.cos(r) - 1, xp.sin(p), xp.cos(p) - 1], axis=-1)
+    dyaw = wrap_angle(yaw[1:] - yaw[:-1])[..., None]
     dp = rotate_z(-yaw[:-1], root_pos[1:] - root_pos[:-1])
-    parts = [
-        xp.sin(roll[:-1])[..., None], (xp.cos(roll[:-1]) - 1)[..., None],
-        xp.sin(pitch[:-1])[..., None], (xp.cos(pitch[:-1]) - 1)[..., None],
-        dyaw[..., None], contacts[:-1], dp, root_pos[:-1, 2:3], dof_pos[:-1], dof_pos[1:] - dof_pos[:-1],
-    ]  # fmt: skip
+    return roll_pitch, dyaw, dp, root_pos[:-1, 2:3]
+
+
+def decode_roll_pitch(roll_pitch):
+    """(..., 4) (sin, cos - 1) pairs -> roll (...), pitch (...): the inverse of ``encode_root``'s first part."""
+    xp = array_namespace(roll_pitch)
+    return xp.atan2(roll_pitch[..., 0], roll_pitch[..., 1] + 1), xp.atan2(roll_pitch[..., 2], roll_pitch[..., 3] + 1)
+
+
+def encode(root_pos, root_quat, dof_pos, contacts):
+    """Arrays (T, .) -> features (T-1, 69), numpy or torch."""
+    xp = array_namespace(root_pos)
+    roll_pitch, dyaw, dp, height = encode_root(root_pos, *quat_to_euler(root_quat))
+    parts = [roll_pitch, dyaw, contacts[:-1], dp, height, dof_pos[:-1], dof_pos[1:] - dof_pos[:-1]]
     return xp.concatenate(parts, axis=-1)
 
 
@@ -75,8 +86,7 @@ def decode(features, init_pos, init_yaw):
     """
     xp = array_namespace(features)
     f = features
-    roll = xp.atan2(f[..., 0], f[..., 1] + 1)
-    pitch = xp.atan2(f[..., 2], f[..., 3] + 1)
+    roll, pitch = decode_roll_pitch(f[..., :4])
     yaw, xy = integrate_root(f[..., :-1, 4], f[..., :-1, DPOS], init_pos, init_yaw)
     root_pos = xp.concatenate([xy, f[..., HEIGHT]], axis=-1)
     root_quat = quat_from_euler(roll, pitch, yaw)
