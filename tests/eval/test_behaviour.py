@@ -38,6 +38,9 @@ def test_walking_backwards_fails_forward_and_passes_backward():
     assert judge("fast", _motion(vx=2.0))  # ...it is fast
     assert not judge("forward", _motion(vy=0.5))  # sideways is not forward
     assert judge("sideways_left", _motion(vy=0.5)) and not judge("sideways_left", _motion(vy=-0.5))
+    diagonal = _motion(vx=0.4, vy=0.15)  # forward and to the left, as Bandai's walk-left takes
+    assert judge("forward_left", diagonal) and not judge("sideways_left", diagonal)
+    assert not judge("forward_left", _motion(vx=0.4, vy=-0.15)) and not judge("forward_left", _motion(vx=0.4))
 
 
 def test_still_turns_and_hands():

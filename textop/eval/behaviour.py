@@ -66,6 +66,7 @@ JUDGES: dict[str, Callable[[Span], bool]] = {
     "turn_right": lambda s: s.yaw <= -np.radians(45),
     "fast": lambda s: s.speed >= 1.3,
     "sideways_left": lambda s: s.left >= 0.4 and s.left > abs(s.forward),
+    "forward_left": lambda s: s.forward >= 0.5 and 0.2 <= s.left < s.forward and abs(s.yaw) < np.radians(45),
     "jump": lambda s: s.pelvis_rise >= 0.08,
     "bow": lambda s: s.lean >= np.radians(30) and np.hypot(s.forward, s.left) < 0.6,
 }
@@ -80,6 +81,7 @@ RULES = {
     "turn_right": "heading turns >= 45 deg to the right",
     "fast": "mean speed >= 1.3 m/s",
     "sideways_left": "travels >= 0.4 m to the left, more than forward or back",
+    "forward_left": "travels >= 0.5 m forward and >= 0.2 m (less than forward) to the left, turning < 45 deg",
     "jump": "pelvis rises >= 8 cm above its median height",
     "bow": "torso leans forward >= 30 deg (root + waist pitch) without walking off",
 }

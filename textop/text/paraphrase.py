@@ -82,6 +82,11 @@ GRAMMAR: dict[str, list[str]] = {
     "walk sideways to the right": _cross(("step", "move", "walk", "shuffle", "slide", "side step", "sidestep",
                                           "strafe"), ("right", "to the right", "sideways to the right",
                                                       "to your right")),
+    "walk forward and to the left": _cross(("walk", "go", "head", "move"), ("diagonally", "forward and", "ahead and"),
+                                           ("left", "to the left")) + ["walk to the front left", "veer left"],
+    "walk forward and to the right": _cross(("walk", "go", "head", "move"), ("diagonally", "forward and",
+                                            "ahead and"), ("right", "to the right"))
+    + ["walk to the front right", "veer right"],
     "bow": ["bow", "take a bow", "bow down", "make a bow", "give a bow", "bow politely", "bow deeply", "bow slowly"],
 }  # fmt: skip
 
