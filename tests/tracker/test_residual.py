@@ -110,3 +110,18 @@ def test_the_export_is_the_hybrid_plus_the_residual(tmp_path, motion_dir):
         np.testing.assert_allclose(got - want, cfg.env.residual_scale * ACTION_SCALE * bias.numpy(), atol=1e-5)
     report = evaluate(str(path), [str(motion_dir)])
     assert report["overall"]["clips"] == 2 and report["policy"].endswith("residual.onnx")
+
+
+def test_a_prior_that_is_not_a_plain_mlp_runs_through_its_onnx_file(library):
+    from textop.runtime.hybrid import HybridConfig
+    from textop.runtime.loco import LocoPolicy
+    from textop.tracker.residual import HybridBase, PriorMLP
+
+    env = _env(library, "none")
+    try:
+        base = HybridBase(2, HybridConfig(prior="fastsac"))
+        assert isinstance(base.prior, LocoPolicy) and isinstance(HybridBase(2).prior, PriorMLP)
+        base.reset(env, np.arange(2))
+        assert base.targets(env).shape == (2, 29)
+    finally:
+        env.close()

@@ -6,8 +6,9 @@ targets are ``hybrid(state, reference) + residual_scale * ACTION_SCALE * action`
 layer starts at zero, so training begins exactly at the hybrid controller and PPO (the paper's rewards,
 terminations and DR) learns only the correction.
 
-The prior runs here as a numpy MLP (its ONNX weights, the same the hybrid export re-embeds), one matrix
-product per layer for all robots instead of one ONNX call per robot.
+The PPO prior runs here as a numpy MLP (its ONNX weights, the same the hybrid export re-embeds), one matrix
+product per layer for all robots instead of one ONNX call per robot; a prior that is not a plain MLP (FastSAC)
+runs through its ONNX file.
 """
 
 from __future__ import annotations
@@ -39,9 +40,12 @@ class HybridBase:
 
     def __init__(self, num_envs: int, config: HybridConfig | None = None):
         self.config = config or HybridConfig()
-        self.prior = PriorMLP(self.config.prior)
-        ranges = loco.LocoPolicy(self.config.prior)
-        self.low, self.high = ranges.command_low, ranges.command_high
+        session = loco.LocoPolicy(self.config.prior)
+        try:
+            self.prior = PriorMLP(self.config.prior)
+        except ValueError:  # not a plain Gemm/ELU stack (FastSAC's normalisation layers): its ONNX file, per robot
+            self.prior = session
+        self.low, self.high = session.command_low, session.command_high
         self.memory = np.zeros((num_envs, 0))
         self.command = np.zeros((num_envs, 3))
 
