@@ -192,6 +192,7 @@ def test_paraphrases_are_embedded_and_swapped_in(tiny_config, labelled_clips, tm
     t = Trainer(tiny_config, None, tmp_path / "p", motions=labelled_clips)
     table = t.table
     assert set(paraphrases("walk")) <= set(table.texts)
+    assert "walk" in t.labels and not set(paraphrases("walk")) & set(t.labels)  # the model's texts: its labels
     walk, gap = table.index["walk"], table.index[""]
     tidx = torch.tensor([[walk, gap]] * 5000)  # every one of the ~150 paraphrases is drawn
     g = torch.Generator().manual_seed(0)

@@ -120,6 +120,9 @@ class Trainer:
             self.table = TextTable(ck["texts"], ck["text_emb"]).extended(wanted, cfg.text_encoder)
         else:
             self.table = TextTable.build([train_ds, val_ds], cfg.text_encoder, cfg.train.paraphrase > 0)
+        # The model's texts are its data's labels; the paraphrases it also learnt are known by their label
+        # (textop.text.understand), so a command in other words is understood as the label it means.
+        self.labels = TextTable.wanted([train_ds, val_ds], False)[1:]
         self.train_b = Batcher(train_ds, self.table, cfg.train.text_balance)
         self.val_b = Batcher(val_ds, self.table) if len(val_ds) else None
 
@@ -221,6 +224,7 @@ class Trainer:
             "rng": rng,
             "texts": self.table.texts,
             "text_emb": self.table.emb.numpy(),
+            "labels": self.labels,
             "data": self.data,
             "time": time.time(),
         }
@@ -235,7 +239,7 @@ class Trainer:
         if self.rank != 0:
             return
         meta = {
-            "stage": self.stage, "stage_step": self.step, "texts": self.table.texts[1:],
+            "stage": self.stage, "stage_step": self.step, "texts": self.labels,
             "rest_history": rest_history(self.train_ds),
             "train_summary": {k: v for k, v in self.train_ds.summary().items() if k != "primitive_texts"},
         }  # fmt: skip
@@ -456,5 +460,6 @@ def model_from_checkpoint(path) -> MotionGenerator:
     if ck.get("ema"):  # torch's AveragedModel of the denoiser: "module." + the denoiser's keys
         avg = {k[len("module.") :]: v for k, v in ck["ema"].items() if k.startswith("module.")}
         model.denoiser.load_state_dict(avg)
-    model.meta.update({"stage": ck["stage"], "stage_step": ck["step"], "texts": list(ck.get("texts", []))[1:]})
+    texts = ck.get("labels") or list(ck.get("texts", []))[1:]  # checkpoints before "labels": the whole table
+    model.meta.update({"stage": ck["stage"], "stage_step": ck["step"], "texts": list(texts)})
     return model
