@@ -110,6 +110,8 @@ def test_the_export_is_the_hybrid_plus_the_residual(tmp_path, motion_dir):
         np.testing.assert_allclose(got - want, cfg.env.residual_scale * ACTION_SCALE * bias.numpy(), atol=1e-5)
     report = evaluate(str(path), [str(motion_dir)])
     assert report["overall"]["clips"] == 2 and report["policy"].endswith("residual.onnx")
+    hybrid_report = evaluate(None, [str(motion_dir)], controller="hybrid")  # the same clips, the hybrid alone
+    assert hybrid_report["overall"]["clips"] == 2 and hybrid_report["policy"] == ""
 
 
 def test_a_prior_that_is_not_a_plain_mlp_runs_through_its_onnx_file(library):

@@ -234,13 +234,14 @@ def evaluate(policy: str | os.PathLike | None = None, motions=None, dr: bool = F
         clips.append((f"stand_{stand_s:g}s", standing_motion(stand_s)))
     if not clips:
         raise ValueError("no motions to evaluate")
-    label = driver.policy.path.name if hasattr(driver, "policy") else "the hybrid controller"
+    path = getattr(getattr(driver, "policy", None), "path", None)
+    label = path.name if path else "the hybrid controller"
     log.info("evaluating %s on %d clip(s), DR %s", label, len(clips), "on" if dr else "off")
     results, qpos, lib = run_policy(driver, clips, dr=dr, seed=seed)
     per_clip = {}
     for name, p, r, fell in results:
         per_clip[name] = M.clip_metrics(p, r, fell)
-    report = {"controller": controller, "policy": str(getattr(driver.policy, "path", "")), "dr": dr, "seed": seed,
+    report = {"controller": controller, "policy": str(path or ""), "dr": dr, "seed": seed,
               "window_s": window_s,
               "overall": M.summarize(list(per_clip.values())), "per_clip": per_clip}  # fmt: skip
     if video:
