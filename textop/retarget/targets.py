@@ -43,7 +43,7 @@ class TargetConfig:
     lock_blend_frames: int = 4  # ramp between a locked foot and the free target
     lock_feet: bool = True
     swing_clearance: float = 1.0  # share of the human's foot clearance the G1 sole keeps in swing (0: off)
-    min_swing_clearance: float = 0.03  # m at mid-swing (a half-sine over each step), even where the human shuffles
+    min_swing_clearance: float = 0.03  # m at mid-swing (the step arc, see step_arc), even where the human shuffles
 
 
 @dataclass
