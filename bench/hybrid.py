@@ -5,7 +5,10 @@ command, wrist heights while waving. The figures of textop/assets/controllers/HY
 Run: .venv/bin/python bench/hybrid.py [--prior ppo fastsac] [--seeds 0-5] [--kick 0 0.5 1.0]
          [--script "stand:2, walk forward:4, turn left:3, wave right hand:4, walk forward:3, stand:2"]
          [--set arm_observation=reference ...]
+     .venv/bin/python bench/hybrid.py --speed-ceiling [--prior ppo fastsac]
 A kick adds a horizontal pelvis velocity of that size (random direction) every 3 s of simulated time.
+--speed-ceiling: how fast the hybrid walks behind straight references of 0.6 / 0.9 / 1.2 m/s (the TrackingEnv,
+DR off) with the prior's forward command capped at 1 (its training range), 1.5 and 2.
 """
 
 from __future__ import annotations
@@ -57,6 +60,47 @@ def run_once(script: str, seed: int, config, kick: float, folder: Path) -> dict:
     }
 
 
+def speed_ceiling(prior: str, speeds=(0.6, 0.9, 1.2), caps=(1.0, 1.5, 2.0), seconds: float = 12.0) -> None:
+    from textop.motion import Motion
+    from textop.robot import DEFAULT_DOF_POS, DEFAULT_ROOT_HEIGHT
+    from textop.runtime.hybrid import HybridConfig
+    from textop.tracker.env import TrackingEnv
+    from textop.tracker.evaluate import eval_env_config
+    from textop.tracker.motion_lib import MotionLibrary
+    from textop.tracker.residual import HybridBase
+
+    n = int(seconds * 50)
+    t = np.arange(n) / 50.0
+
+    def straight(v):  # 1 s of standing, then v m/s along +x
+        x = np.where(t < 1.0, 0.0, v * (t - 1.0))
+        return Motion(fps=50.0, root_pos=np.stack([x, 0 * t, np.full(n, DEFAULT_ROOT_HEIGHT)], -1),
+                      root_quat=np.tile([1.0, 0, 0, 0], (n, 1)), dof_pos=np.tile(DEFAULT_DOF_POS, (n, 1)))  # fmt: skip
+
+    lib = MotionLibrary([(f"{v:g} m/s", straight(v)) for v in speeds])
+    k = len(speeds)
+    for cap in caps:
+        env = TrackingEnv(eval_env_config(None, k, False, seconds + 1.0), lib, seed=0)
+        env.auto_reset = False
+        env.reset(np.arange(k), clip=np.arange(k), frame=np.zeros(k, dtype=np.int64))
+        base = HybridBase(k, HybridConfig(prior=prior))
+        base.high = base.high.copy()
+        base.high[0] = cap
+        base.reset(env, np.arange(k))
+        fell = np.zeros(k, dtype=bool)
+        start = n // 2  # measured over the second half, after the start-up
+        for step in range(n - 2):
+            _, _, done, extras = env.step_targets(base.targets(env))
+            fell |= done.numpy() & ~extras["time_outs"].numpy()
+            if step == start:
+                x0 = env.sim.qpos[:, 0].copy()
+        speed = (env.sim.qpos[:, 0] - x0) / ((n - 2 - start) / 50.0)
+        env.close()
+        rows = zip(speeds, speed, fell, strict=True)
+        cells = "  ".join(f"ref {v:.1f} -> {s:.2f} m/s{' (fell)' if f else ''}" for v, s, f in rows)
+        print(f"{prior:8s} command cap {cap:.1f}: {cells}", flush=True)
+
+
 def main() -> None:
     import dataclasses
 
@@ -69,8 +113,13 @@ def main() -> None:
     ap.add_argument("--kick", nargs="+", type=float, default=[0.0])
     ap.add_argument("--script", default=SCRIPT)
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a HybridConfig field")
+    ap.add_argument("--speed-ceiling", action="store_true", help="walking speed behind fast straight references")
     args = ap.parse_args()
     logging.basicConfig(level=logging.ERROR)
+    if args.speed_ceiling:
+        for prior in args.prior:
+            speed_ceiling(prior)
+        return
     print(f"script: {args.script}")
     for prior in args.prior:
         for kick in args.kick:
