@@ -56,6 +56,9 @@ class LossWeights:
     dof: float = 0.03
     dof_vel: float = 1e-5
     contact: float = 0.01
+    # Beyond the paper (0 = the paper): foot height error on the frames where the data's foot swings (moves
+    # > 0.5 m/s). The paper's contact rule marks nearly every walking frame as contact, so no term sees a swing.
+    swing: float = 0.0
 
 
 @dataclass

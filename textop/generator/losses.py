@@ -23,7 +23,7 @@ import torch
 from torch.nn import functional as F
 
 from textop.generator.config import LossWeights
-from textop.motion.contacts import HEIGHT_THRESHOLD, VEL_THRESHOLD
+from textop.motion.contacts import HEIGHT_THRESHOLD, SWING_SPEED, VEL_THRESHOLD
 from textop.motion.features import DOF, decode
 from textop.motion.representations import get_representation
 from textop.robot import FEET_BODIES, body_index
@@ -105,6 +105,11 @@ class GeometricLoss:
         feet_p, feet_g = pp[:, f][:, :, self.feet], gp[:, f][:, :, self.feet]
         per = F.smooth_l1_loss(feet_p, feet_g, reduction="none").mean(-1)  # (B, F, 2)
         out["contact"] = (per * contact).sum() / contact.sum().clamp(min=1.0)
+        if self.w.swing:
+            feet_all = gp[:, history - 1 :][:, :, self.feet, :2]
+            swing = torch.linalg.vector_norm(feet_all[:, 1:] - feet_all[:, :-1], dim=-1) * self.fps > SWING_SPEED
+            height = F.smooth_l1_loss(feet_p[..., 2], feet_g[..., 2], reduction="none")  # (B, F, 2)
+            out["swing"] = (height * swing).sum() / swing.sum().clamp(min=1.0)
         return out
 
     def total(self, terms: dict[str, torch.Tensor]) -> torch.Tensor:
@@ -115,7 +120,7 @@ class GeometricLoss:
             return w.body_trans * terms["body_trans"] + w.contact * terms["contact"]
         return (
             w.body_trans * terms["body_trans"] + w.body_rot * terms["body_rot"] + w.dof * terms["dof"]
-            + w.dof_vel * terms["dof_vel"] + w.contact * terms["contact"]
+            + w.dof_vel * terms["dof_vel"] + w.contact * terms["contact"] + w.swing * terms.get("swing", 0.0)
         )  # fmt: skip
 
 

@@ -1,0 +1,35 @@
+"""The swing term (beyond the paper): it sees a foot that is too low while the data's foot swings."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from textop.generator.config import get_preset
+from textop.generator.losses import GeometricLoss
+from textop.motion.features import encode
+from textop.robot import DEFAULT_DOF_POS, DEFAULT_ROOT_HEIGHT
+
+
+def _gliding(speed: float, frames: int = 12) -> torch.Tensor:
+    """Features of the default pose moving forward at ``speed`` m/s (every foot moves that fast)."""
+    t = np.arange(frames + 1) / 50.0
+    pos = np.stack([speed * t, 0 * t, np.full_like(t, DEFAULT_ROOT_HEIGHT)], axis=-1)
+    quat = np.tile([1.0, 0, 0, 0], (frames + 1, 1))
+    f = encode(pos, quat, np.tile(DEFAULT_DOF_POS, (frames + 1, 1)), np.ones((frames + 1, 2)))
+    return torch.from_numpy(f).float()[None]
+
+
+def test_the_swing_term_sees_a_low_foot_only_where_the_data_swings():
+    cfg = get_preset("cpu").loss
+    assert cfg.swing == 0.0 and "swing" not in GeometricLoss(cfg)(_gliding(1.0), _gliding(1.0), 2)  # the paper
+    cfg.swing = 100.0
+    geo = GeometricLoss(cfg)
+    for speed, swings in ((0.1, False), (1.0, True)):
+        gt = _gliding(speed)
+        low = gt.clone()
+        low[..., 10] -= 0.03  # the whole body, feet included, 3 cm lower
+        assert float(geo(gt, gt, 2)["swing"]) == 0.0
+        assert (float(geo(low, gt, 2)["swing"]) > 1e-4) is swings
+    terms = geo(low, gt, 2)
+    assert float(geo.total(terms)) > float(geo.total({**terms, "swing": torch.tensor(0.0)}))
