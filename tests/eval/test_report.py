@@ -85,6 +85,7 @@ def test_report_writes_every_table_plot_and_file(tmp_path, labelled_dir, tiny_po
                 o = res_c[key]["overall"]
                 assert 0.0 <= o["succ"][0] <= 1.0 and o["g_mpjpe"][0] > 0
     assert res["tracking_dataset"]["windows"] == 3
+    assert set(res["tracking_dataset"]["controllers"]["hybrid"]["dr_on"]["feet"]) >= {"swing clr.", "skate"}
     assert set(res["tracking_dataset"]["controllers"]["tracker"]["dr_off"]["categories"]) <= {"walk", "run", "stand"}
     md = (out / "report.md").read_text()
     for title in (

@@ -172,21 +172,25 @@ def _summarise_reps(reps: list[dict]) -> dict:
 
 
 def tracking_dataset_section(drivers: dict, motions: list[Motion], cfg: ReportConfig) -> dict:
+    from textop.tracker.evaluate import executed_motion
+
     clips = dataset_windows(motions, cfg.window_s, cfg.max_windows, cfg.seed)
     out: dict = {"windows": len(clips), "window_s": cfg.window_s, "controllers": {}}
     for name, driver in drivers.items():
         res = out["controllers"][name] = {}
         for dr in (False, True):
-            reps, cats, curve = [], {}, None
+            reps, cats, curve, feet = [], {}, None, []
             for r in range(cfg.replications if dr else 1):  # without DR the rollout is deterministic
-                overall, per_cat, curve_r, _ = track(driver, clips, dr, cfg.seed + r)
+                overall, per_cat, curve_r, qpos = track(driver, clips, dr, cfg.seed + r)
                 reps.append(overall)
+                feet.append(foot_scores([executed_motion(q) for q in qpos if len(q) > 1]))
                 for k, v in per_cat.items():
                     cats.setdefault(k, []).append(v)
                 curve = curve_r if curve is None else curve
             key = "dr_on" if dr else "dr_off"
             res[key] = {"overall": _summarise_reps(reps), "error_curve": curve,
-                        "categories": {k: _summarise_reps(v) for k, v in cats.items()}}  # fmt: skip
+                        "categories": {k: _summarise_reps(v) for k, v in cats.items()},
+                        "feet": {k: list(M.mean_ci([f[k] for f in feet])) for k in FOOT_KEYS}}  # fmt: skip
             log.info("tracking dataset, %s, DR %s: %s", name, "on" if dr else "off",
                      {k: round(v[0], 3) for k, v in res[key]["overall"].items()})  # fmt: skip
     return out

@@ -84,13 +84,17 @@ def tables(results: dict) -> list[tuple[str, list[str], list[list[str]], str]]:
         rows = []
         for ctrl, res in t["controllers"].items():
             for key, label in (("dr_off", "DR off"), ("dr_on", "DR on")):
+                feet = res[key].get("feet", {})
                 for cat, o in [("all", res[key]["overall"]), *sorted(res[key]["categories"].items())]:
-                    rows.append([f"{ctrl}: {cat} ({label})", *_track_cells(o), _fmt(o["falls"], 1)])
+                    foot = [_fmt(feet.get(k), 2) if cat == "all" else "–" for k in FOOT_METRICS]
+                    rows.append([f"{ctrl}: {cat} ({label})", *_track_cells(o), _fmt(o["falls"], 1), *foot])
         for name, v in PAPER_TRACK_DATASET.items():
-            rows.append([f"*paper: {name}*", *_paper(v), "–"])
-        out.append(("Tracking on dataset motions", ["Controller: motions", *TRACK_HEAD, "falls"], rows,
+            rows.append([f"*paper: {name}*", *_paper(v), "–", *["–"] * len(FOOT_METRICS)])
+        out.append(("Tracking on dataset motions", ["Controller: motions", *TRACK_HEAD, "falls",
+                                                    *[f"feet {k}" for k in FOOT_METRICS]], rows,
                     f"{t['windows']} windows of {t['window_s']:g} s from the labelled motions; errors in mm "
-                    "(E_vel mm/frame, E_acc mm/frame²). tracker: our PPO policy; hybrid: legs and waist from the "
+                    "(E_vel mm/frame, E_acc mm/frame²); feet of the executed motion over all windows, as in the "
+                    "generation table. tracker: our PPO policy; hybrid: legs and waist from the "
                     "pretrained locomotion prior, arms on the reference."))  # fmt: skip
     if "tracking_generated" in results:
         t = results["tracking_generated"]
