@@ -115,15 +115,6 @@ class FootMetrics:
         return {k: round(v, 3) for k, v in asdict(self).items()}
 
 
-FOOT_METRIC_LABELS = {
-    "swing_clearance_cm": "swing clear. cm",
-    "swing_clearance_p10_cm": "swing p10 cm",
-    "skating_cm_s": "skate cm/s",
-    "penetration_cm": "penetr. cm",
-    "floating_pct": "float %",
-}
-
-
 def foot_metrics_from_feet(foot_pos: np.ndarray, foot_quat: np.ndarray, fps: float) -> FootMetrics:
     """Foot figures from (T, 2, 3) ankle_roll_link positions and (T, 2, 4) wxyz orientations."""
     if len(foot_pos) < 2:

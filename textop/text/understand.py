@@ -108,7 +108,12 @@ def _cached_encode(encoder, phrases: list[str]) -> np.ndarray:
         from textop.motion.motion import atomic_write
 
         path.parent.mkdir(parents=True, exist_ok=True)
-        atomic_write(path, lambda tmp: np.save(open(tmp, "wb"), emb))
+
+        def write(tmp):
+            with open(tmp, "wb") as f:
+                np.save(f, emb)
+
+        atomic_write(path, write)
     except OSError as e:  # a read-only home: embed again next time
         log.debug("vocabulary cache not written: %s", e)
     return emb

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from textop.runtime import loco
-from textop.runtime.hybrid import HybridConfig, hybrid_step, initial_memory
+from textop.runtime.hybrid import MEMORY_DIM, HybridConfig, hybrid_step, initial_memory
 
 
 class PriorMLP:
@@ -46,7 +46,7 @@ class HybridBase:
         except ValueError:  # not a plain Gemm/ELU stack (FastSAC's normalisation layers): its ONNX file, per robot
             self.prior = session
         self.low, self.high = session.command_low, session.command_high
-        self.memory = np.zeros((num_envs, 0))
+        self.memory = np.zeros((num_envs, MEMORY_DIM))
         self.command = np.zeros((num_envs, 3))
 
     def _reference(self, env, ids=slice(None)):
@@ -59,10 +59,7 @@ class HybridBase:
         """Fresh memory for robots ``ids`` (after the env placed them): standing, aligned with the reference."""
         q = env.sim.qpos[ids]
         ref_pos, ref_quat, _ = self._reference(env, ids)
-        fresh = initial_memory(q[:, 3:7], q[:, :3], ref_pos, ref_quat)
-        if self.memory.shape != (env.num_envs, fresh.shape[1]):
-            self.memory = np.zeros((env.num_envs, fresh.shape[1]))
-        self.memory[ids] = fresh
+        self.memory[ids] = initial_memory(q[:, 3:7], q[:, :3], ref_pos, ref_quat)
 
     def targets(self, env) -> np.ndarray:
         q, v = env.sim.qpos, env.sim.qvel
