@@ -366,7 +366,7 @@ def run_report(cfg: ReportConfig, argv: list[str] | None = None) -> Path:
     results["generation"] = generation_section(models, evaluator, val, cfg)
     if drivers:
         if "tracker" in drivers:
-            results["policy"] = str(drivers["tracker"].policy.path)
+            results["policy"] = str(drivers["tracker"].path)
         stages.next()
         results["tracking_dataset"] = tracking_dataset_section(drivers, train + val, cfg)
         stages.next()

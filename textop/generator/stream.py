@@ -141,9 +141,8 @@ class StreamingGenerator(PrimitiveSampler):
         super().__init__(model, seed, cfg_scale, text_encoder)
         self.hold_after_s = hold_after_s
         self.understand = understand
-        self._acted: dict[str, str] = {}
+        self._known: dict[str, str | None] = {}
         self._still_frames = self._hold_k = 0
-        self._stationary: dict[str, bool] = {}
         if start not in ("default", "rest"):
             raise ValueError(f"start must be 'default' or 'rest', got {start!r}")
         self.backend = backend
@@ -198,25 +197,21 @@ class StreamingGenerator(PrimitiveSampler):
             self.next_pos = m.root_pos[-h - 1].copy()
             self.next_yaw = float(quat_to_euler(m.root_quat[-h - 1])[2])
 
+    def understood_as(self, text: str) -> str | None:
+        """The training text ``text`` was understood as, or None (not understood, or no vocabulary)."""
+        if text not in self._known:
+            u = self.vocabulary.understand(text) if self.vocabulary is not None and text.strip() else None
+            self._known[text] = u.known if u is not None and u.understood else None
+        return self._known[text]
+
     def is_stationary(self, text: str) -> bool:
         """Whether ``text`` asks the robot to stay where it is (its nearest training text is a stand)."""
-        if text not in self._stationary:
-            still = text.strip().lower() in STATIONARY_TEXTS
-            if not still and self.vocabulary is not None:
-                u = self.vocabulary.understand(text)
-                still = u.understood and u.known in STATIONARY_TEXTS
-            self._stationary[text] = still
-        return self._stationary[text]
+        return text.strip().lower() in STATIONARY_TEXTS or self.understood_as(text) in STATIONARY_TEXTS
 
     def acted_text(self, text: str) -> str:
         """The text the model is given for ``text``: the training text it was understood as (when it was, and
         ``understand`` is on), else ``text`` itself."""
-        if not self.understand or self.vocabulary is None or not text.strip():
-            return text
-        if text not in self._acted:
-            u = self.vocabulary.understand(text)
-            self._acted[text] = u.known if u.understood else text
-        return self._acted[text]
+        return (self.understood_as(text) if self.understand else None) or text
 
     def step(self, text: str) -> Primitive:
         t0 = time.perf_counter()

@@ -33,6 +33,7 @@ class PolicyDriver:
 
     def __init__(self, policy: OnnxPolicy):
         self.policy = policy
+        self.path = policy.path
 
     def reset(self, env: TrackingEnv) -> None:
         pass
@@ -88,7 +89,6 @@ class ResidualDriver:
         from textop.runtime.hybrid import ExportedResidualController
 
         self.path = path
-        self.policy = self  # what reports read the file name from
         self.make = lambda: ExportedResidualController(path)
         self.controllers = []
 
@@ -234,7 +234,7 @@ def evaluate(policy: str | os.PathLike | None = None, motions=None, dr: bool = F
         clips.append((f"stand_{stand_s:g}s", standing_motion(stand_s)))
     if not clips:
         raise ValueError("no motions to evaluate")
-    path = getattr(getattr(driver, "policy", None), "path", None)
+    path = getattr(driver, "path", None)  # the ONNX file a tracker driver runs; None for the hybrid
     label = path.name if path else "the hybrid controller"
     log.info("evaluating %s on %d clip(s), DR %s", label, len(clips), "on" if dr else "off")
     results, qpos, lib = run_policy(driver, clips, dr=dr, seed=seed)
