@@ -81,6 +81,33 @@ def _float32_inverse_trig():
         torch.atan2, torch.asin = atan2, asin
 
 
+def hybrid_graph(cfg: HybridConfig) -> HybridGraph:
+    """The hybrid controller as a torch module, its prior's weights and command ranges from the installed wheel."""
+    prior = loco.LocoPolicy(cfg.prior)
+    return HybridGraph(cfg, prior.command_low, prior.command_high)
+
+
+def example_inputs(cfg: HybridConfig) -> tuple:
+    """One robot's tensors in ``INPUTS`` order (what the graph is traced on)."""
+    k = cfg.window
+    z = lambda *s: torch.zeros(*s, dtype=torch.float64)  # noqa: E731
+    quat = torch.tensor([[1.0, 0.0, 0.0, 0.0]], dtype=torch.float64)
+    one = torch.ones(1, 1, dtype=torch.float64)
+    return (
+        z(1, 29),
+        z(1, 29),
+        quat,
+        z(1, 3),
+        z(1, 3),
+        one,
+        z(1, k, 3),
+        quat[:, None].repeat(1, k, 1),
+        z(1, k, 29),
+        z(1, MEMORY_DIM),
+        one,
+    )
+
+
 def hybrid_metadata(cfg: HybridConfig) -> dict[str, str]:
     """What a runner of any graph with the hybrid inside needs: window, memory size, rate, the prior's credit."""
     return {
@@ -97,14 +124,8 @@ def export_hybrid(out: str | os.PathLike, config: HybridConfig | None = None) ->
     from textop.onnx_io import export_with_metadata
 
     cfg = config or HybridConfig()
-    prior = loco.LocoPolicy(cfg.prior)
-    module = HybridGraph(cfg, prior.command_low, prior.command_high).eval()
-    k = cfg.window
-    z = lambda *s: torch.zeros(*s, dtype=torch.float64)  # noqa: E731
-    quat = torch.tensor([[1.0, 0.0, 0.0, 0.0]], dtype=torch.float64)
-    example = (z(1, 29), z(1, 29), quat, z(1, 3), z(1, 3), torch.ones(1, 1, dtype=torch.float64), z(1, k, 3),
-               quat[:, None].repeat(1, k, 1), z(1, k, 29), z(1, MEMORY_DIM),
-               torch.ones(1, 1, dtype=torch.float64))  # fmt: skip
+    module = hybrid_graph(cfg).eval()
+    example = example_inputs(cfg)
     metadata = {
         "format": FORMAT,
         "joint_names": ",".join(JOINT_NAMES),

@@ -128,7 +128,7 @@ def export_onnx(run: str | os.PathLike, out: str | os.PathLike, int8: bool = Fal
     if cfg.env.base == "hybrid":
         if int8:
             raise ValueError("--int8 is for the plain tracker; a residual run exports with its prior as shipped")
-        return export_residual(run, out)
+        return export_residual(actor, cfg, out, str(run))
     from textop.tracker.env import obs_layout
 
     lay = obs_layout(cfg.env.obs.future_steps, privileged_actor=cfg.env.obs.privileged_actor)
@@ -163,37 +163,32 @@ class ResidualGraph(nn.Module):
         return targets + self.scale * actions.double(), command, memory, actions
 
 
-def export_residual(run: str | os.PathLike, out: str | os.PathLike) -> Path:
-    """One ONNX file for a ``--bootstrap residual`` run: the hybrid export's inputs plus ``obs`` (1, 431), outputs
-    joint_targets, command, memory_out and actions (the residual, fed back as the observation's last action)."""
+def export_residual(actor, cfg, out: str | os.PathLike, run_path: str = "") -> Path:
+    """One ONNX file for a ``--bootstrap residual`` run's actor: the hybrid export's inputs plus ``obs`` (1, 431),
+    outputs joint_targets, command, memory_out and actions (the residual, fed back as the observation's last
+    action)."""
     import dataclasses
     import json
 
     from textop.onnx_io import export_with_metadata
-    from textop.runtime import loco
-    from textop.runtime.hybrid import MEMORY_DIM, HybridConfig
-    from textop.runtime.hybrid_export import INPUTS, HybridGraph, _float32_inverse_trig, hybrid_metadata
+    from textop.runtime.hybrid import HybridConfig
+    from textop.runtime.hybrid_export import (
+        INPUTS,
+        _float32_inverse_trig,
+        example_inputs,
+        hybrid_graph,
+        hybrid_metadata,
+    )
     from textop.tracker.env import obs_layout
-    from textop.tracker.train import load_policy
 
-    actor, cfg, _ = load_policy(run)
     if cfg.env.base != "hybrid":
-        raise ValueError(f"{run} is not a residual run (env.base = {cfg.env.base!r}); use the plain export")
+        raise ValueError(f"{run_path} is not a residual run (env.base = {cfg.env.base!r}); use the plain export")
     hcfg = HybridConfig()
-    prior = loco.LocoPolicy(hcfg.prior)
-    module = ResidualGraph(HybridGraph(hcfg, prior.command_low, prior.command_high), NormalizedPolicy(actor),
-                           cfg.env.residual_scale).eval()  # fmt: skip
-    lay = obs_layout(cfg.env.obs.future_steps)
-    k = hcfg.window
-    z = lambda *s: torch.zeros(*s, dtype=torch.float64)  # noqa: E731
-    quat = torch.tensor([[1.0, 0.0, 0.0, 0.0]], dtype=torch.float64)
-    example = (z(1, 29), z(1, 29), quat, z(1, 3), z(1, 3), torch.ones(1, 1, dtype=torch.float64), z(1, k, 3),
-               quat[:, None].repeat(1, k, 1), z(1, k, 29), z(1, MEMORY_DIM), torch.ones(1, 1, dtype=torch.float64),
-               torch.zeros(1, lay.actor_dim))  # fmt: skip
+    module = ResidualGraph(hybrid_graph(hcfg), NormalizedPolicy(actor), cfg.env.residual_scale).eval()
+    example = (*example_inputs(hcfg), torch.zeros(1, obs_layout(cfg.env.obs.future_steps).actor_dim))
     names = [*INPUTS, "obs"]
     outputs = ["joint_targets", "command", "memory_out", "actions"]
-    metadata = {**policy_metadata(cfg, str(run)), **hybrid_metadata(hcfg), "format": RESIDUAL_FORMAT,
+    metadata = {**policy_metadata(cfg, run_path), **hybrid_metadata(hcfg), "format": RESIDUAL_FORMAT,
                 "residual_scale": f"{cfg.env.residual_scale:g}", "inputs": ",".join(names),
                 "outputs": ",".join(outputs), "hybrid_config": json.dumps(dataclasses.asdict(hcfg))}  # fmt: skip
-
     return export_with_metadata(module, example, out, names, outputs, metadata, _float32_inverse_trig())
