@@ -13,6 +13,7 @@ from textop.motion.motion import atomic_write
 GEN_METRICS = ("FID", "Diversity", "R@1", "R@2", "R@3", "MM-Dist")
 TRANS_METRICS = ("FID", "Diversity", "PJ", "AUJ")
 FOOT_METRICS = ("swing clr.", "swing p10", "skate", "penetr.", "float %")
+FOOT_HEAD = tuple(f"feet {k}" for k in FOOT_METRICS)
 TRACK_METRICS = ("succ", "g_mpjpe", "mpjpe", "e_acc", "e_vel")
 TRACK_HEAD = ("Succ", "g-MPJPE", "MPJPE", "E_acc", "E_vel")
 
@@ -48,6 +49,11 @@ def _paper(values) -> list[str]:
     return [f"*{v:.3f}*" for v in values]
 
 
+def _feet(d: dict | None) -> list[str]:
+    """The foot columns of a row (``d``: figures by FOOT_METRICS name; None: a row without them)."""
+    return [_fmt(d.get(k), 2) for k in FOOT_METRICS] if d is not None else ["–"] * len(FOOT_METRICS)
+
+
 def _track_cells(o: dict) -> list[str]:
     return [_fmt(o[k], 3 if k == "succ" else 1) for k in TRACK_METRICS]
 
@@ -57,19 +63,19 @@ def tables(results: dict) -> list[tuple[str, list[str], list[list[str]], str]]:
     out = []
     g = results["generation"]
     head = ["Method", *[f"seg {k}" for k in GEN_METRICS], *[f"trans {k}" for k in TRANS_METRICS],
-            *[f"feet {k}" for k in FOOT_METRICS]]  # fmt: skip
+            *FOOT_HEAD]  # fmt: skip
     rows = []
 
     def cells(res: dict) -> list[str]:
         return [*[_fmt(res["segment"].get(k)) for k in GEN_METRICS], *[_fmt(res["transition"].get(k)) for k in
-                TRANS_METRICS], *[_fmt(res["segment"].get(k), 2) for k in FOOT_METRICS]]  # fmt: skip
+                TRANS_METRICS], *_feet(res["segment"])]  # fmt: skip
 
     if g["dataset"]:
         rows.append(["Dataset (ours, real vs real)", *cells(g["dataset"])])
     for name, res in g["methods"].items():
         rows.append([name, *cells(res)])
     for name, (seg, tr) in PAPER_REPRESENTATION.items():
-        rows.append([f"*paper: {name}*", *_paper(seg), *_paper(tr), *["–"] * len(FOOT_METRICS)])
+        rows.append([f"*paper: {name}*", *_paper(seg), *_paper(tr), *_feet(None)])
     counts = next(iter(g["methods"].values()))["counts"]
     out.append(("Generation and representation ablation", head, rows,
                 f"Segment protocol on {counts.get('segments')} validation segments (<= 200 frames), transition "
@@ -86,12 +92,12 @@ def tables(results: dict) -> list[tuple[str, list[str], list[list[str]], str]]:
             for key, label in (("dr_off", "DR off"), ("dr_on", "DR on")):
                 feet = res[key].get("feet", {})
                 for cat, o in [("all", res[key]["overall"]), *sorted(res[key]["categories"].items())]:
-                    foot = [_fmt(feet.get(k), 2) if cat == "all" else "–" for k in FOOT_METRICS]
+                    foot = _feet(feet if cat == "all" else None)
                     rows.append([f"{ctrl}: {cat} ({label})", *_track_cells(o), _fmt(o["falls"], 1), *foot])
         for name, v in PAPER_TRACK_DATASET.items():
-            rows.append([f"*paper: {name}*", *_paper(v), "–", *["–"] * len(FOOT_METRICS)])
+            rows.append([f"*paper: {name}*", *_paper(v), "–", *_feet(None)])
         out.append(("Tracking on dataset motions", ["Controller: motions", *TRACK_HEAD, "falls",
-                                                    *[f"feet {k}" for k in FOOT_METRICS]], rows,
+                                                    *FOOT_HEAD], rows,
                     f"{t['windows']} windows of {t['window_s']:g} s from the labelled motions; errors in mm "
                     "(E_vel mm/frame, E_acc mm/frame²); feet of the executed motion over all windows, as in the "
                     "generation table. tracker: our PPO policy; hybrid: legs and waist from the "
@@ -103,13 +109,13 @@ def tables(results: dict) -> list[tuple[str, list[str], list[list[str]], str]]:
             for key, label in (("dr_off", "DR off"), ("dr_on", "DR on")):
                 o, q = res[key]["overall"], res[key]["quality"]
                 rows.append([f"{ctrl} ({label})", *_track_cells(o), *[_fmt(q.get(k)) for k in GEN_METRICS],
-                             *[_fmt(q.get(k), 2) for k in FOOT_METRICS]])  # fmt: skip
+                             *_feet(q)])  # fmt: skip
         for name, (tr, q) in PAPER_TRACK_GENERATED.items():
-            rows.append([f"*paper: {name}*", *_paper(tr), *_paper(q), *["–"] * len(FOOT_METRICS)])
+            rows.append([f"*paper: {name}*", *_paper(tr), *_paper(q), *_feet(None)])
         out.append(
             (
                 "Tracking on generated motions",
-                ["Controller", *TRACK_HEAD, *GEN_METRICS, *[f"feet {k}" for k in FOOT_METRICS]],
+                ["Controller", *TRACK_HEAD, *GEN_METRICS, *FOOT_HEAD],
                 rows,
                 f"{t['streams']} text streams of {t['stream_s']:g} s per seed (texts from the training labels, "
                 "durations proportional to their spans), the same streams for every controller; motion quality and "
