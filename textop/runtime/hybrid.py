@@ -219,6 +219,17 @@ class HybridController:
                         "so the robot lags behind it", text, speed, loco.TOP_SPEED[self.config.prior])  # fmt: skip
 
 
+def _open_export(path, threads: int, fmt: str, what: str):
+    """(session, metadata) of a single-file export, refusing a file of another format."""
+    from textop.onnx_io import metadata, session
+
+    sess = session(path, threads)
+    meta = metadata(sess)
+    if meta.get("format") != fmt:
+        raise ValueError(f"{path} is not a {what} export (format {meta.get('format')!r})")
+    return sess, meta
+
+
 class ExportedHybridController:
     """The hybrid controller from its single-file export (``textop track export --controller hybrid``): the
     same Controller interface, onnxruntime only."""
@@ -226,12 +237,7 @@ class ExportedHybridController:
     name = "hybrid"
 
     def __init__(self, path, threads: int = 1):
-        from textop.onnx_io import metadata, session
-
-        self.session = session(path, threads)
-        meta = metadata(self.session)
-        if meta.get("format") != "textop-hybrid-1":
-            raise ValueError(f"{path} is not a hybrid controller export (format {meta.get('format')!r})")
+        self.session, meta = _open_export(path, threads, "textop-hybrid-1", "hybrid controller")
         self.window = int(meta["window"])
         self.kp = np.array([float(v) for v in meta["joint_stiffness"].split(",")])
         self.kd = np.array([float(v) for v in meta["joint_damping"].split(",")])
@@ -263,12 +269,7 @@ class ExportedResidualController:
     name = "tracker"
 
     def __init__(self, path, threads: int = 1):
-        from textop.onnx_io import metadata, session
-
-        self.session = session(path, threads)
-        meta = metadata(self.session)
-        if meta.get("format") != "textop-residual-1":
-            raise ValueError(f"{path} is not a residual tracker export (format {meta.get('format')!r})")
+        self.session, meta = _open_export(path, threads, "textop-residual-1", "residual tracker")
         self.window = int(meta["window"])
         if int(meta["future_steps"]) != self.window:
             raise ValueError(f"{path}: observation window {meta['future_steps']} != the hybrid's {self.window}")
