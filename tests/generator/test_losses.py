@@ -33,3 +33,18 @@ def test_the_swing_term_sees_a_low_foot_only_where_the_data_swings():
         assert (float(geo(low, gt, 2)["swing"]) > 1e-4) is swings
     terms = geo(low, gt, 2)
     assert float(geo.total(terms)) > float(geo.total({**terms, "swing": torch.tensor(0.0)}))
+
+
+def test_the_stance_term_sees_a_hovering_or_skating_foot_only_where_the_data_stands():
+    cfg = get_preset("cpu").loss
+    assert cfg.stance == 0.0 and "stance" not in GeometricLoss(cfg)(_gliding(0.1), _gliding(0.1), 2)  # the paper
+    cfg.stance = 10.0
+    geo = GeometricLoss(cfg)
+    for speed, stands in ((0.1, True), (1.0, False)):
+        gt = _gliding(speed)
+        assert float(geo(gt, gt, 2)["stance"]) == 0.0
+        hover = gt.clone()
+        hover[..., 10] += 0.01  # the whole body, feet included, 1 cm higher
+        assert (float(geo(hover, gt, 2)["stance"]) > 0.005) is stands  # L1: a 1-cm hover costs ~1 cm
+    skate = _gliding(0.4)  # the feet slide 0.3 m/s faster than the standing data's
+    assert float(geo(skate, _gliding(0.1), 2)["stance"]) > 0.005

@@ -119,6 +119,19 @@ def test_the_command_follows_the_reference_velocity_with_a_deadband():
     assert command[0] == pytest.approx(1.0)  # clipped to the prior's command range
 
 
+def test_a_start_in_mid_walk_commands_the_walk_at_once():
+    """A reset while the reference moves (a tracking window in mid-run) starts at the reference's velocity,
+    not at zero ramping up over smooth_s, and in the robot's frame when its heading differs."""
+    cfg = HybridConfig()
+    state = _standing_state()
+    state.base_quat = np.array([np.cos(np.pi / 4), 0, 0, np.sin(np.pi / 4)])  # the robot faces +y
+    ref = _window(0.6)
+    memory = initial_memory(state.base_quat[None], state.root_pos[None], ref.root_pos[None], ref.root_quat[None])
+    np.testing.assert_allclose(split_memory(memory)["velocity"][0], [0.0, 0.6, 0.0], atol=1e-9)
+    _, _, command = _observed(cfg, state, ref, memory)
+    assert command[0] == pytest.approx(0.6 * cfg.speed_gain, abs=1e-6) and abs(command[1]) < 1e-6
+
+
 def test_hybrid_walks_with_a_walking_reference_and_stands_with_a_standing_one():
     from textop.runtime.sim import MujocoBackend, MujocoConfig
     from textop.tracker.config import SimConfig

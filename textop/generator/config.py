@@ -59,6 +59,10 @@ class LossWeights:
     # Beyond the paper (0 = the paper): foot height error on the frames where the data's foot swings (moves
     # > 0.5 m/s). The paper's contact rule marks nearly every walking frame as contact, so no term sees a swing.
     swing: float = 0.0
+    # Beyond the paper: on the frames where the data's foot does not swing, L1 error of the foot's height and of
+    # its per-frame horizontal displacement. L1, not Huber: a foot hovering 1 cm up or skating 1 cm a frame is
+    # pushed as hard as a large error (Huber on metres hardly sees either).
+    stance: float = 0.0
 
 
 @dataclass

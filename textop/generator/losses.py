@@ -2,7 +2,9 @@
 
 Geometric terms decode predicted and ground-truth windows (same history, same canonical start pose)
 to root pose + joints, run the differentiable G1 FK and compare body positions, body rotations,
-joint angles, joint velocities (rad/s) and foot positions on frames where the ground truth has contact.
+joint angles, joint velocities (rad/s) and foot positions on frames where the ground truth has contact; beyond the paper,
+optional ``swing`` (foot height while the data's foot swings) and ``stance`` (foot height and slide while it
+does not) terms.
 
 Per representation (``textop.motion.representations``), through its torch decode:
 - ``ours``, ``humanml3d``: every term, contacts from the features' contact flags.
@@ -105,11 +107,17 @@ class GeometricLoss:
         feet_p, feet_g = pp[:, f][:, :, self.feet], gp[:, f][:, :, self.feet]
         per = F.smooth_l1_loss(feet_p, feet_g, reduction="none").mean(-1)  # (B, F, 2)
         out["contact"] = (per * contact).sum() / contact.sum().clamp(min=1.0)
+        if self.w.swing or self.w.stance:
+            step_g = gp[:, history - 1 :][:, 1:, self.feet, :2] - gp[:, history - 1 :][:, :-1, self.feet, :2]
+            swing = torch.linalg.vector_norm(step_g, dim=-1) * self.fps > SWING_SPEED  # (B, F, 2)
         if self.w.swing:
-            feet_all = gp[:, history - 1 :][:, :, self.feet, :2]
-            swing = torch.linalg.vector_norm(feet_all[:, 1:] - feet_all[:, :-1], dim=-1) * self.fps > SWING_SPEED
             height = F.smooth_l1_loss(feet_p[..., 2], feet_g[..., 2], reduction="none")  # (B, F, 2)
             out["swing"] = (height * swing).sum() / swing.sum().clamp(min=1.0)
+        if self.w.stance:
+            step_p = pp[:, history - 1 :][:, 1:, self.feet, :2] - pp[:, history - 1 :][:, :-1, self.feet, :2]
+            err = (feet_p[..., 2] - feet_g[..., 2]).abs() + (step_p - step_g).abs().sum(-1)
+            stance = ~swing
+            out["stance"] = (err * stance).sum() / stance.sum().clamp(min=1.0)
         return out
 
     def total(self, terms: dict[str, torch.Tensor]) -> torch.Tensor:
@@ -121,6 +129,7 @@ class GeometricLoss:
         return (
             w.body_trans * terms["body_trans"] + w.body_rot * terms["body_rot"] + w.dof * terms["dof"]
             + w.dof_vel * terms["dof_vel"] + w.contact * terms["contact"] + w.swing * terms.get("swing", 0.0)
+            + w.stance * terms.get("stance", 0.0)
         )  # fmt: skip
 
 

@@ -81,16 +81,22 @@ MEMORY_FIELDS = (("last_action", 29), ("phase", 2), ("standing", 1), ("velocity"
 MEMORY_DIM = sum(w for _, w in MEMORY_FIELDS)
 
 
-def initial_memory(base_quat, root_pos, ref_root_pos, ref_root_quat):
-    """(N, MEMORY_DIM): no last action, standing, zero velocity, and the transform that maps the reference's
-    frame onto the robot's (heading offset and, where the position is known, planar offset)."""
+def initial_memory(base_quat, root_pos, ref_root_pos, ref_root_quat, dt: float = 0.02):
+    """(N, MEMORY_DIM): no last action, standing, the reference window's velocity, and the transform that maps
+    the reference's frame onto the robot's (heading offset and, where the position is known, planar offset).
+
+    The velocity starts at the reference's, not at zero: a start in mid-run (a tracking window, a reset while
+    walking) with the command ramping up from zero over ``smooth_s`` made the prior brake a running body."""
     xp = array_namespace(base_quat)
     n = base_quat.shape[0]
     dyaw = wrap_angle(quat_yaw(base_quat) - quat_yaw(ref_root_quat[:, 0]))
     shift = root_pos - rotate_z(dyaw, ref_root_pos[:, 0])
+    span = (ref_root_pos.shape[1] - 1) * dt
+    travel = rotate_z(dyaw, ref_root_pos[:, -1] - ref_root_pos[:, 0])[:, :2]
+    turn = wrap_angle(quat_yaw(ref_root_quat[:, -1]) - quat_yaw(ref_root_quat[:, 0]))[:, None]
     zeros = base_quat[:, :1] * 0.0
     parts = [xp.zeros((n, 29), dtype=base_quat.dtype), zeros + math.pi, zeros + math.pi, zeros + 1.0,
-             xp.zeros((n, 3), dtype=base_quat.dtype), dyaw[:, None], shift[:, :2]]  # fmt: skip
+             travel / span, turn / span, dyaw[:, None], shift[:, :2]]  # fmt: skip
     return xp.concat(parts, axis=-1)
 
 
