@@ -153,3 +153,11 @@ def test_gait_labels_split_a_locomotion_take():
     assert L.refine_locomotion(m, [(0, m.num_frames, "wave right hand")]) == [(0, m.num_frames, "wave right hand")]
     m = _path_motion([(3, 2.5, 0, 0), (3, 0.8, 0, 0)])
     assert [t for *_, t in L.refine_locomotion(m, [(0, m.num_frames, "run")])] == ["run", "walk"]
+
+
+def test_a_curving_walk_is_not_labelled_sideways():
+    # per frame the lateral speed beats the forward one, but the heading swings 115 deg: a turning walk
+    m = _path_motion([(2, 0.3, 0.5, 1.0)])
+    assert [t for *_, t in L.refine_locomotion(m, [(0, m.num_frames, "walk")])] == ["walk"]
+    m = _path_motion([(2, 0.3, 0.5, 1.0), (2, 1.0, 0.0, 0.0), (2, 0.0, 0.5, 0.0)])  # curve, walk, true side steps
+    assert [t for *_, t in L.refine_locomotion(m, [(0, m.num_frames, "walk")])] == ["walk", "walk sideways to the left"]

@@ -19,7 +19,9 @@ stops, turns, backward and sideways steps too. Inside such spans each frame is c
 velocity in the heading frame (0.25 s smoothing): turning in place ("turn left/right"), backward ("walk
 backwards"), sideways ("walk sideways to the left/right", Bandai's phrases), slow forward ("walk slowly"),
 walking pace inside a run take ("walk"), else the take's own text; runs of a class shorter than 1 s join a
-neighbour. Without this the generator learns "walk" as a 0.4 m/s average of everything the take contains.
+neighbour; a sideways or backward span that on average does not move that way, or turns faster than
+0.4 rad/s, becomes the take's text. Without this the generator learns "walk" as a 0.4 m/s average of
+everything the take contains.
 """
 
 from __future__ import annotations
@@ -274,6 +276,7 @@ class GaitConfig:
     slow: float = 0.4  # m/s: forward walking under this is "walk slowly"
     run_walk: float = 1.2  # m/s: inside a run take, forward speed under this is walking
     min_duration: float = 1.0  # s
+    max_turn_rate: float = 0.4  # rad/s: a sideways or backward span turning faster is a curve (_goes_as_named)
 
 
 def heading_velocity(motion, smooth_s: float = 0.25) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -311,7 +314,37 @@ def gait_labels(motion, s: int, e: int, text: str, cfg: GaitConfig | None = None
         lo, hi = min(i, j), max(i, j)
         runs[lo : hi + 1] = [(runs[lo][0], runs[hi][1], runs[j][2])]
         runs = _merge_equal(runs)
+    checked = []
+    for a, b, t in runs:
+        ok = _goes_as_named(motion, s + a, s + b, t, cfg)
+        checked.append((a, b, t if ok else _plain(motion, s + a, s + b, text, cfg)))
+    runs = _merge_equal(checked)
     return [(s + a, s + b, t) for a, b, t in runs]
+
+
+DIRECTED = {"walk sideways to the left": (0.0, 1.0), "walk sideways to the right": (0.0, -1.0),
+            "walk backwards": (-1.0, 0.0)}  # fmt: skip
+
+
+def _goes_as_named(motion, s: int, e: int, text: str, cfg: GaitConfig) -> bool:
+    """A directed span (sideways, backwards) must, on average over its frames, move that way in the body's
+    heading frame and turn slower than ``max_turn_rate``: per-frame classes merged over a curving walk
+    (lateral velocity while the heading swings) made "walk sideways" spans that turned 100 deg in 1.5 s."""
+    if text not in DIRECTED:
+        return True
+    fwd, left, _ = (x[s:e] for x in heading_velocity(motion, cfg.smooth_s))
+    v = np.array([fwd.mean(), left.mean()])
+    along, across = float(np.dot(DIRECTED[text], v)), abs(float(np.cross(DIRECTED[text], v)))
+    yaw = np.unwrap(quat_to_euler(motion.root_quat[s:e])[2])
+    return along > across and abs(yaw[-1] - yaw[0]) / max((e - s) / motion.fps, 1e-9) < cfg.max_turn_rate
+
+
+def _plain(motion, s: int, e: int, take: str, cfg: GaitConfig) -> str:
+    """What a span that fails its direction is instead: the take's text, walking pace inside a run take."""
+    if take != "run":
+        return take
+    speed = np.linalg.norm(motion.root_pos[e - 1, :2] - motion.root_pos[s, :2]) / max((e - s) / motion.fps, 1e-9)
+    return "walk" if speed < cfg.run_walk else take
 
 
 def _class_runs(classes: np.ndarray) -> list[tuple[int, int, str]]:
