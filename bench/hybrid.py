@@ -30,13 +30,13 @@ def seeds(text: str) -> list[int]:
     return [int(s) for s in text.split(",")]
 
 
-def run_once(script: str, seed: int, config, kick: float, folder: Path) -> dict:
+def run_once(script: str, seed: int, config, kick: float, folder: Path, model: str | None = None) -> dict:
     from textop.runtime.app import RunOptions, Session
     from textop.runtime.hybrid import HybridController
     from textop.runtime.replay import command_table
 
     session = Session(RunOptions(script=script, realtime=False, headless=True, seed=seed, controller="hybrid",
-                                 record=str(folder)))  # fmt: skip
+                                 record=str(folder), model=model))  # fmt: skip
     session.controller = session.loop.controller = HybridController(config)
     rng = np.random.default_rng(1000 + seed)
     errors = []
@@ -113,6 +113,7 @@ def main() -> None:
     ap.add_argument("--kick", nargs="+", type=float, default=[0.0])
     ap.add_argument("--script", default=SCRIPT)
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a HybridConfig field")
+    ap.add_argument("--model", default=None, help="generator model.pt (default: the bundled one)")
     ap.add_argument("--speed-ceiling", action="store_true", help="walking speed behind fast straight references")
     args = ap.parse_args()
     logging.basicConfig(level=logging.ERROR)
@@ -128,7 +129,7 @@ def main() -> None:
             falls, errs, walks = 0, [], []
             for seed in seeds(args.seeds):
                 with tempfile.TemporaryDirectory() as tmp:
-                    r = run_once(args.script, seed, cfg, kick, Path(tmp) / "run")
+                    r = run_once(args.script, seed, cfg, kick, Path(tmp) / "run", args.model)
                 falls += bool(r["fell_at"])
                 errs.append(r["path_err"])
                 walks += r["walk"]
