@@ -61,7 +61,9 @@ class LossWeights:
     swing: float = 0.0
     # Beyond the paper: on the frames where the data's foot does not swing, L1 error of the foot's height and of
     # its per-frame horizontal displacement. L1, not Huber: a foot hovering 1 cm up or skating 1 cm a frame is
-    # pushed as hard as a large error (Huber on metres hardly sees either).
+    # pushed as hard as a large error (Huber on metres hardly sees either). Measured (session 9, generator card):
+    # 10 for 2500 steps ended the hover (both feet up 30 -> 2.5 % of walking frames) but "wave right hand"
+    # then raised the left hand (0/6) and the validation loss rose; 2 half did both. Off unless asked for.
     stance: float = 0.0
 
 

@@ -2,9 +2,9 @@
 
 Geometric terms decode predicted and ground-truth windows (same history, same canonical start pose)
 to root pose + joints, run the differentiable G1 FK and compare body positions, body rotations,
-joint angles, joint velocities (rad/s) and foot positions on frames where the ground truth has contact; beyond the paper,
-optional ``swing`` (foot height while the data's foot swings) and ``stance`` (foot height and slide while it
-does not) terms.
+joint angles, joint velocities (rad/s) and foot positions on frames where the ground truth has contact;
+beyond the paper, optional ``swing`` (foot height while the data's foot swings) and ``stance`` (foot height
+and slide while it does not) terms.
 
 Per representation (``textop.motion.representations``), through its torch decode:
 - ``ours``, ``humanml3d``: every term, contacts from the features' contact flags.
