@@ -153,6 +153,8 @@ def test_gait_labels_split_a_locomotion_take():
     assert L.refine_locomotion(m, [(0, m.num_frames, "wave right hand")]) == [(0, m.num_frames, "wave right hand")]
     m = _path_motion([(3, 2.5, 0, 0), (3, 0.8, 0, 0)])
     assert [t for *_, t in L.refine_locomotion(m, [(0, m.num_frames, "run")])] == ["run", "walk"]
+    # a sprint take too: LAFAN1's "sprint" takes walk back between dashes
+    assert [t for *_, t in L.refine_locomotion(m, [(0, m.num_frames, "sprint")])] == ["sprint", "walk"]
 
 
 def test_a_curving_walk_is_not_labelled_sideways():

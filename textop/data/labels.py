@@ -14,11 +14,11 @@ every joint moves slower than 0.6 rad/s (after 0.1 s smoothing). Runs of >= 1 s 
 pelvis above 0.55 m are labelled "stand" (lower ones keep the clip label: lying still is not standing);
 a clip with less than 1 s of active frames is a held pose and keeps its label throughout.
 
-Gait spans: a take-level locomotion label ("walk", "run": LAFAN1 names whole 3-minute takes so) covers
+Gait spans: a take-level locomotion label ("walk", "run", "sprint": LAFAN1 names whole 3-minute takes so) covers
 stops, turns, backward and sideways steps too. Inside such spans each frame is classified by its root
 velocity in the heading frame (0.25 s smoothing): turning in place ("turn left/right"), backward ("walk
 backwards"), sideways ("walk sideways to the left/right", Bandai's phrases), slow forward ("walk slowly"),
-walking pace inside a run take ("walk"), else the take's own text; runs of a class shorter than 1 s join a
+walking pace inside a run or sprint take ("walk"), else the take's own text; runs of a class shorter than 1 s join a
 neighbour; a sideways or backward span that on average does not move that way, or turns faster than
 0.4 rad/s, becomes the take's text. Without this the generator learns "walk" as a 0.4 m/s average of
 everything the take contains.
@@ -263,7 +263,8 @@ def label_clip(motion, text: str, cfg: StillConfig | None = None, stand: str = S
 
 
 # ---------------------------------------------------------------- gait spans inside locomotion takes
-LOCOMOTION = ("walk", "run")
+LOCOMOTION = ("walk", "run", "sprint")
+FAST = ("run", "sprint")  # takes whose walking-pace stretches are "walk"
 
 
 @dataclass
@@ -297,7 +298,7 @@ def gait_labels(motion, s: int, e: int, text: str, cfg: GaitConfig | None = None
     fwd, left, rate = (x[s:e] for x in heading_velocity(motion, cfg.smooth_s))
     speed = np.hypot(fwd, left)
     classes = np.full(e - s, text, dtype=object)
-    if text == "run":
+    if text in FAST:
         classes[fwd < cfg.run_walk] = "walk"
     classes[(fwd < cfg.slow) & (fwd >= 0) & (classes == "walk")] = "walk slowly"
     classes[(left > cfg.sideways) & (left > np.abs(fwd))] = "walk sideways to the left"
@@ -340,8 +341,8 @@ def _goes_as_named(motion, s: int, e: int, text: str, cfg: GaitConfig) -> bool:
 
 
 def _plain(motion, s: int, e: int, take: str, cfg: GaitConfig) -> str:
-    """What a span that fails its direction is instead: the take's text, walking pace inside a run take."""
-    if take != "run":
+    """What a span that fails its direction is instead: the take's text, walking pace inside a run or sprint take."""
+    if take not in FAST:
         return take
     speed = np.linalg.norm(motion.root_pos[e - 1, :2] - motion.root_pos[s, :2]) / max((e - s) / motion.fps, 1e-9)
     return "walk" if speed < cfg.run_walk else take
