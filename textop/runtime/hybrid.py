@@ -38,7 +38,9 @@ LEG_WAIST = ~ARM_JOINTS  # joints the prior drives
 class HybridConfig:
     prior: str = "ppo"  # ppo | fastsac (textop.runtime.loco.PRIORS); ppo: more robust to pushes, see the card
     window: int = 5  # reference frames observed (the velocity is taken over them)
-    smooth_s: float = 0.5  # time constant of the low-pass on the reference's velocity
+    # Time constant of the low-pass on the reference's velocity. 0.3 (was 0.5): the 6-command script's walks start
+    # sooner and cover >= 0.71 of the reference's distance on seeds 0-5 (0.64 at 0.5), same falls under kicks.
+    smooth_s: float = 0.3
     # Standing starts walking when a command component reaches the deadband (m/s, rad/s) and stops once all
     # fall below half of it: a command flickering around one threshold made the robot start and stop steps.
     deadband: float = 0.08
