@@ -17,6 +17,10 @@ import sys
 import time
 from pathlib import Path
 
+# The command box, found by its pre-filled value (React keeps the attribute); not viser's own server-address box
+# (ws://...), which comes first on the page.
+COMMAND_BOX = "//input[@type='text' and @value and not(starts-with(@value, 'ws'))]"
+
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -53,8 +57,8 @@ def main() -> None:
             except Exception:  # the demo is still starting
                 time.sleep(1)
         box = None
-        for _ in range(120):  # the text box, found by its pre-filled value (React keeps the attribute)
-            found = driver.find_elements(By.XPATH, "//input[@type='text' and @value]")
+        for _ in range(300):
+            found = driver.find_elements(By.XPATH, COMMAND_BOX)
             if found:
                 box = found[0]
                 break
