@@ -83,6 +83,16 @@ MEMORY_FIELDS = (("last_action", 29), ("phase", 2), ("standing", 1), ("velocity"
 MEMORY_DIM = sum(w for _, w in MEMORY_FIELDS)
 
 
+def window_velocity(dyaw, ref_root_pos, ref_root_quat, dt: float):
+    """(N, 3): the reference window's planar velocity (turned by ``dyaw`` into the robot's world frame) and
+    yaw rate, first frame to last."""
+    xp = array_namespace(dyaw)
+    span = (ref_root_pos.shape[1] - 1) * dt
+    travel = rotate_z(dyaw, ref_root_pos[:, -1] - ref_root_pos[:, 0])[:, :2]
+    turn = wrap_angle(quat_yaw(ref_root_quat[:, -1]) - quat_yaw(ref_root_quat[:, 0]))[:, None]
+    return xp.concat([travel, turn], axis=-1) / span
+
+
 def initial_memory(base_quat, root_pos, ref_root_pos, ref_root_quat, dt: float = 0.02):
     """(N, MEMORY_DIM): no last action, standing, the reference window's velocity, and the transform that maps
     the reference's frame onto the robot's (heading offset and, where the position is known, planar offset).
@@ -93,12 +103,9 @@ def initial_memory(base_quat, root_pos, ref_root_pos, ref_root_quat, dt: float =
     n = base_quat.shape[0]
     dyaw = wrap_angle(quat_yaw(base_quat) - quat_yaw(ref_root_quat[:, 0]))
     shift = root_pos - rotate_z(dyaw, ref_root_pos[:, 0])
-    span = (ref_root_pos.shape[1] - 1) * dt
-    travel = rotate_z(dyaw, ref_root_pos[:, -1] - ref_root_pos[:, 0])[:, :2]
-    turn = wrap_angle(quat_yaw(ref_root_quat[:, -1]) - quat_yaw(ref_root_quat[:, 0]))[:, None]
     zeros = base_quat[:, :1] * 0.0
     parts = [xp.zeros((n, 29), dtype=base_quat.dtype), zeros + math.pi, zeros + math.pi, zeros + 1.0,
-             travel / span, turn / span, dyaw[:, None], shift[:, :2]]  # fmt: skip
+             window_velocity(dyaw, ref_root_pos, ref_root_quat, dt), dyaw[:, None], shift[:, :2]]  # fmt: skip
     return xp.concat(parts, axis=-1)
 
 
@@ -123,9 +130,7 @@ def hybrid_step(cfg: HybridConfig, policy, dof_pos, dof_vel, base_quat, base_ang
     # The reference in the robot's world frame.
     ref_xy = rotate_z(dyaw[:, None], ref_root_pos)[..., :2] + shift[:, None, :]
     ref_yaw = quat_yaw(ref_root_quat) + dyaw[:, None]
-    span = (k - 1) * cfg.dt
-    vel_w = xp.concat([(ref_xy[:, -1] - ref_xy[:, 0]) / span,
-                       wrap_angle(ref_yaw[:, -1] - ref_yaw[:, 0])[:, None] / span], axis=-1)  # fmt: skip
+    vel_w = window_velocity(dyaw, ref_root_pos, ref_root_quat, cfg.dt)
     alpha = cfg.dt / (cfg.smooth_s + cfg.dt)
     velocity = m["velocity"] + alpha * (vel_w - m["velocity"])
     # Into the robot's heading frame, plus the P-correction toward the reference's root pose.
@@ -195,7 +200,7 @@ class HybridController:
     def reset(self, state: RobotState, ref: ReferenceWindow) -> None:
         root = state.root_pos if state.root_pos is not None else ref.root_pos[0]
         self.memory = initial_memory(state.base_quat[None], np.asarray(root)[None], ref.root_pos[None],
-                                     ref.root_quat[None])  # fmt: skip
+                                     ref.root_quat[None], self.config.dt)  # fmt: skip
         self._lag_logged.clear()
 
     def act(self, state: RobotState, ref: ReferenceWindow) -> JointCommand:

@@ -62,7 +62,7 @@ class HybridGraph(nn.Module):
     def forward(self, dof_pos, dof_vel, base_quat, base_ang_vel, root_pos, pos_known, ref_root_pos, ref_root_quat,
                 ref_dof_pos, memory, reset):  # fmt: skip
         fresh = initial_memory(base_quat, root_pos * pos_known + ref_root_pos[:, 0] * (1 - pos_known), ref_root_pos,
-                               ref_root_quat)  # fmt: skip
+                               ref_root_quat, self.config.dt)  # fmt: skip
         memory = torch.where(reset > 0.5, fresh, memory)
         return hybrid_step(self.config, self.prior, dof_pos, dof_vel, base_quat, base_ang_vel, root_pos, pos_known,
                            ref_root_pos, ref_root_quat, ref_dof_pos, memory, self.low, self.high)  # fmt: skip

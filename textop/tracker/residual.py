@@ -59,7 +59,7 @@ class HybridBase:
         """Fresh memory for robots ``ids`` (after the env placed them): standing, aligned with the reference."""
         q = env.sim.qpos[ids]
         ref_pos, ref_quat, _ = self._reference(env, ids)
-        self.memory[ids] = initial_memory(q[:, 3:7], q[:, :3], ref_pos, ref_quat)
+        self.memory[ids] = initial_memory(q[:, 3:7], q[:, :3], ref_pos, ref_quat, self.config.dt)
 
     def targets(self, env) -> np.ndarray:
         q, v = env.sim.qpos, env.sim.qvel
