@@ -315,9 +315,10 @@ def gait_labels(motion, s: int, e: int, text: str, cfg: GaitConfig | None = None
         lo, hi = min(i, j), max(i, j)
         runs[lo : hi + 1] = [(runs[lo][0], runs[hi][1], runs[j][2])]
         runs = _merge_equal(runs)
+    yaw = np.unwrap(quat_to_euler(motion.root_quat[s:e])[2])
     checked = []
     for a, b, t in runs:
-        ok = _goes_as_named(motion, s + a, s + b, t, cfg)
+        ok = _goes_as_named(fwd[a:b], left[a:b], yaw[a:b], motion.fps, t, cfg)
         checked.append((a, b, t if ok else _plain(motion, s + a, s + b, text, cfg)))
     runs = _merge_equal(checked)
     return [(s + a, s + b, t) for a, b, t in runs]
@@ -327,17 +328,16 @@ DIRECTED = {"walk sideways to the left": (0.0, 1.0), "walk sideways to the right
             "walk backwards": (-1.0, 0.0)}  # fmt: skip
 
 
-def _goes_as_named(motion, s: int, e: int, text: str, cfg: GaitConfig) -> bool:
-    """A directed span (sideways, backwards) must, on average over its frames, move that way in the body's
-    heading frame and turn slower than ``max_turn_rate``: per-frame classes merged over a curving walk
-    (lateral velocity while the heading swings) made "walk sideways" spans that turned 100 deg in 1.5 s."""
+def _goes_as_named(fwd, left, yaw, fps: float, text: str, cfg: GaitConfig) -> bool:
+    """A directed span (sideways, backwards; its heading-frame velocity and unwrapped yaw per frame) must, on
+    average over its frames, move that way and turn slower than ``max_turn_rate``: per-frame classes merged over a
+    curving walk (lateral velocity while the heading swings) made "walk sideways" spans that turned 100 deg in
+    1.5 s."""
     if text not in DIRECTED:
         return True
-    fwd, left, _ = (x[s:e] for x in heading_velocity(motion, cfg.smooth_s))
     v = np.array([fwd.mean(), left.mean()])
     along, across = float(np.dot(DIRECTED[text], v)), abs(float(np.cross(DIRECTED[text], v)))
-    yaw = np.unwrap(quat_to_euler(motion.root_quat[s:e])[2])
-    return along > across and abs(yaw[-1] - yaw[0]) / max((e - s) / motion.fps, 1e-9) < cfg.max_turn_rate
+    return along > across and abs(yaw[-1] - yaw[0]) / max(len(yaw) / fps, 1e-9) < cfg.max_turn_rate
 
 
 def _plain(motion, s: int, e: int, take: str, cfg: GaitConfig) -> str:
