@@ -20,15 +20,22 @@ def _gliding(speed: float, frames: int = 12) -> torch.Tensor:
     return torch.from_numpy(f).float()[None]
 
 
+def _shifted(speed: float, dz: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """(prediction, data): the gliding data at ``speed`` and the same with the whole body, feet included, ``dz``
+    m higher."""
+    gt = _gliding(speed)
+    moved = gt.clone()
+    moved[..., 10] += dz
+    return moved, gt
+
+
 def test_the_swing_term_sees_a_low_foot_only_where_the_data_swings():
     cfg = get_preset("cpu").loss
     assert cfg.swing == 0.0 and "swing" not in GeometricLoss(cfg)(_gliding(1.0), _gliding(1.0), 2)  # the paper
     cfg.swing = 100.0
     geo = GeometricLoss(cfg)
     for speed, swings in ((0.1, False), (1.0, True)):
-        gt = _gliding(speed)
-        low = gt.clone()
-        low[..., 10] -= 0.03  # the whole body, feet included, 3 cm lower
+        low, gt = _shifted(speed, -0.03)
         assert float(geo(gt, gt, 2)["swing"]) == 0.0
         assert (float(geo(low, gt, 2)["swing"]) > 1e-4) is swings
     terms = geo(low, gt, 2)
@@ -41,10 +48,8 @@ def test_the_stance_term_sees_a_hovering_or_skating_foot_only_where_the_data_sta
     cfg.stance = 10.0
     geo = GeometricLoss(cfg)
     for speed, stands in ((0.1, True), (1.0, False)):
-        gt = _gliding(speed)
+        hover, gt = _shifted(speed, 0.01)
         assert float(geo(gt, gt, 2)["stance"]) == 0.0
-        hover = gt.clone()
-        hover[..., 10] += 0.01  # the whole body, feet included, 1 cm higher
         assert (float(geo(hover, gt, 2)["stance"]) > 0.005) is stands  # L1: a 1-cm hover costs ~1 cm
     skate = _gliding(0.4)  # the feet slide 0.3 m/s faster than the standing data's
     assert float(geo(skate, _gliding(0.1), 2)["stance"]) > 0.005

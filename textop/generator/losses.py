@@ -108,17 +108,21 @@ class GeometricLoss:
         per = F.smooth_l1_loss(feet_p, feet_g, reduction="none").mean(-1)  # (B, F, 2)
         out["contact"] = (per * contact).sum() / contact.sum().clamp(min=1.0)
         if self.w.swing or self.w.stance:
-            step_g = gp[:, history - 1 :][:, 1:, self.feet, :2] - gp[:, history - 1 :][:, :-1, self.feet, :2]
+            step_g = self._foot_steps(gp, history)
             swing = torch.linalg.vector_norm(step_g, dim=-1) * self.fps > SWING_SPEED  # (B, F, 2)
         if self.w.swing:
             height = F.smooth_l1_loss(feet_p[..., 2], feet_g[..., 2], reduction="none")  # (B, F, 2)
             out["swing"] = (height * swing).sum() / swing.sum().clamp(min=1.0)
         if self.w.stance:
-            step_p = pp[:, history - 1 :][:, 1:, self.feet, :2] - pp[:, history - 1 :][:, :-1, self.feet, :2]
-            err = (feet_p[..., 2] - feet_g[..., 2]).abs() + (step_p - step_g).abs().sum(-1)
+            err = (feet_p[..., 2] - feet_g[..., 2]).abs() + (self._foot_steps(pp, history) - step_g).abs().sum(-1)
             stance = ~swing
             out["stance"] = (err * stance).sum() / stance.sum().clamp(min=1.0)
         return out
+
+    def _foot_steps(self, body_pos, history: int) -> torch.Tensor:
+        """(B, F, 2, 2): each foot's horizontal move into every predicted frame (from the last history frame on)."""
+        feet = body_pos[:, history - 1 :, self.feet, :2]
+        return feet[:, 1:] - feet[:, :-1]
 
     def total(self, terms: dict[str, torch.Tensor]) -> torch.Tensor:
         w = self.w
