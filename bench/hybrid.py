@@ -4,7 +4,7 @@ command, wrist heights while waving. The figures of textop/assets/controllers/HY
 
 Run: .venv/bin/python bench/hybrid.py [--prior ppo fastsac] [--seeds 0-5] [--kick 0 0.5 1.0]
          [--script "stand:2, walk forward:4, turn left:3, wave right hand:4, walk forward:3, stand:2"]
-         [--set arm_observation=reference ...]
+         [--set arm_observation=reference ...] [--model runs/x/model.pt] [--max-speed 0]
      .venv/bin/python bench/hybrid.py --speed-ceiling [--prior ppo fastsac]
 A kick adds a horizontal pelvis velocity of that size (random direction) every 3 s of simulated time.
 --speed-ceiling: how fast the hybrid walks behind straight references of 0.6 / 0.9 / 1.2 m/s (the TrackingEnv,
@@ -30,13 +30,16 @@ def seeds(text: str) -> list[int]:
     return [int(s) for s in text.split(",")]
 
 
-def run_once(script: str, seed: int, config, kick: float, folder: Path, model: str | None = None) -> dict:
+def run_once(script: str, seed: int, config, kick: float, folder: Path, model: str | None = None,
+             max_speed: float | None = None) -> dict:  # fmt: skip
+    from textop.runtime import loco
     from textop.runtime.app import RunOptions, Session
     from textop.runtime.hybrid import HybridController
     from textop.runtime.replay import command_table
 
+    max_speed = loco.TOP_SPEED[config.prior] if max_speed is None else max_speed  # what the runtime would use
     session = Session(RunOptions(script=script, realtime=False, headless=True, seed=seed, controller="hybrid",
-                                 record=str(folder), model=model))  # fmt: skip
+                                 record=str(folder), model=model, max_speed=max_speed))  # fmt: skip
     session.controller = session.loop.controller = HybridController(config)
     rng = np.random.default_rng(1000 + seed)
     errors = []
@@ -114,6 +117,9 @@ def main() -> None:
     ap.add_argument("--script", default=SCRIPT)
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a HybridConfig field")
     ap.add_argument("--model", default=None, help="generator model.pt (default: the bundled one)")
+    ap.add_argument("--max-speed", type=float, default=None,
+                    help="the runtime's reference speed cap, m/s (default: the prior's top speed, as `textop run`; "
+                         "0: off)")  # fmt: skip
     ap.add_argument("--speed-ceiling", action="store_true", help="walking speed behind fast straight references")
     args = ap.parse_args()
     logging.basicConfig(level=logging.ERROR)
@@ -129,7 +135,7 @@ def main() -> None:
             falls, errs, walks = 0, [], []
             for seed in seeds(args.seeds):
                 with tempfile.TemporaryDirectory() as tmp:
-                    r = run_once(args.script, seed, cfg, kick, Path(tmp) / "run", args.model)
+                    r = run_once(args.script, seed, cfg, kick, Path(tmp) / "run", args.model, args.max_speed)
                 falls += bool(r["fell_at"])
                 errs.append(r["path_err"])
                 walks += r["walk"]

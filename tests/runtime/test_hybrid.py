@@ -245,6 +245,7 @@ def test_the_default_run_walks_and_waves_with_the_hybrid(tmp_path):
     assert "hybrid controller" in text and "0 fall(s)" in text and f"{summary['robot_travel_m']:.2f} m" in text
     _, walk, wave = command_table(tmp_path / "run")
     assert walk["robot_travel_m"] > 0.6 * walk["ref_travel_m"] and walk["robot_travel_m"] > 0.4
+    assert summary["max_speed"] == 0.55 and walk["ref_travel_m"] <= 0.55 * 4 * 1.02  # the reference is capped
     left, right = wave["robot_wrist_z"]
     assert right > left + 0.15
 

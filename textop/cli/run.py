@@ -15,6 +15,9 @@ def _common(p) -> None:
     p.add_argument("--controller", default="auto", choices=["auto", "tracker", "hybrid"],
                    help="who turns the reference into joint targets: the tracker, the loco-prior hybrid, or auto (the "
                         "best-ranked installed one; default)")  # fmt: skip
+    p.add_argument("--max-speed", type=float, default=None,
+                   help="m/s cap on the reference's walking speed (default: the controller's top speed, the hybrid's "
+                        "0.55; 0: no cap)")  # fmt: skip
     p.add_argument("--generator", default=None, help="tcp://HOST:PORT of a `textop serve generator`")
     p.add_argument("--token", default=None, help="token for the remote generator / API beyond loopback")
     p.add_argument("--seed", type=int, default=0)
@@ -82,6 +85,7 @@ def _options(args, **extra):
 
     return RunOptions(
         model=args.model, policy=args.policy, controller=args.controller, loco_prior=args.loco_prior,
+        max_speed=args.max_speed,
         generator=args.generator, token=args.token, seed=args.seed,
         cfg_scale=args.cfg, backend=args.gen_backend, robot=args.robot, physics=args.physics, net=args.net,
         record=args.record,

@@ -33,6 +33,9 @@ class RunOptions:
     policy: str | None = None  # tracker ONNX; default: the bundled one
     controller: str = "auto"  # auto | tracker | hybrid (textop.runtime.controller)
     loco_prior: str = "ppo"  # the hybrid's walking policy: ppo | fastsac
+    # m/s cap on the reference's planar speed (textop.runtime.governor). None: the controller's own top walking
+    # speed (the hybrid's prior: 0.55 m/s; the tracker: no cap); 0: no cap.
+    max_speed: float | None = None
     robot: str = "sim"  # sim | g1
     physics: str = "auto"  # on | off (kinematic preview) | auto: on when a tracker policy is available
     net: str | None = None  # network interface of the G1
@@ -193,7 +196,15 @@ class Session:
         vocab = getattr(self.generator, "vocabulary", None)  # a local generator knows its training texts
         if opts.understand and vocab is not None:
             self.board.interpreter = lambda text: vocab.understand(text, opts.understand_threshold)
-        self.worker = GeneratorWorker(self.generator, self.buffer, self.board, seed=opts.seed)
+        self.max_speed = getattr(self.controller, "max_speed", None) if opts.max_speed is None else opts.max_speed
+        governor = None
+        if self.max_speed:
+            from textop.runtime.governor import SpeedGovernor
+
+            governor = SpeedGovernor(self.max_speed)
+            log.info("reference speed limited to %.2f m/s (%s; --max-speed 0 lifts it)", self.max_speed,
+                     "the controller's top walking speed" if opts.max_speed is None else "--max-speed")  # fmt: skip
+        self.worker = GeneratorWorker(self.generator, self.buffer, self.board, seed=opts.seed, governor=governor)
         self.loop = ControlLoop(self.worker, self.controller, self.robot,
                                 LoopConfig(realtime=opts.realtime, seed=opts.seed), advance=advance)  # fmt: skip
         self.schedule = _schedule(opts.script)
@@ -218,7 +229,7 @@ class Session:
         if opts.respawn_s > 0 and self.sim is not None:
             self.robot.on_trip(self._fell)
             self.loop.hooks.append(self._maybe_respawn)
-        self.event("controller", name=self.controller_name, requested=opts.controller)
+        self.event("controller", name=self.controller_name, requested=opts.controller, max_speed=self.max_speed or None)
         self.event("command", seq=0, text=opts.initial_text, source="initial")
 
     # ------------------------------------------------------------------ events and hooks
@@ -410,6 +421,10 @@ class Session:
         wall = getattr(self, "wall_s", float("nan"))
         out = {
             "controller": self.controller_name,
+            "max_speed": self.max_speed or None,
+            "speed_limited_s": self.worker.governor.limited_frames / self.loop.config.fps
+            if self.worker.governor is not None
+            else 0.0,
             "wall_s": round(wall, 2),  # wall clock; every other time here is robot (simulation) time
             "realtime_factor": round(stats.ticks / self.loop.config.fps / max(wall, 1e-9), 3)
             if self.opts.realtime

@@ -33,6 +33,7 @@ class TrackerController:
     base is then taken to be where the reference says (zero position error), with zero linear velocity."""
 
     name = "tracker"
+    max_speed = None  # it follows the reference's own speed
 
     def __init__(self, policy: str | Path | None = None, threads: int = 1):
         from textop.tracker.policy import TrackerPolicy

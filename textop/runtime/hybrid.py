@@ -191,6 +191,7 @@ class HybridController:
         self.config = cfg = config or HybridConfig()
         self.policy = loco.LocoPolicy(cfg.prior, threads=threads)
         self.window = cfg.window
+        self.max_speed = loco.TOP_SPEED[cfg.prior]  # m/s: the runtime limits the reference to it
         self.kp, self.kd = STIFFNESS.copy(), DAMPING.copy()
         self.memory = None
         self.command = np.zeros(3)
@@ -243,6 +244,11 @@ def _open_export(path, threads: int, fmt: str, what: str):
     return sess, meta
 
 
+def _top_speed(meta: dict) -> float | None:
+    """The embedded prior's top walking speed (m/s); None for an export written before it was recorded."""
+    return float(meta["top_speed"]) if "top_speed" in meta else None
+
+
 class ExportedHybridController:
     """The hybrid controller from its single-file export (``textop track export --controller hybrid``): the
     same Controller interface, onnxruntime only."""
@@ -252,6 +258,7 @@ class ExportedHybridController:
     def __init__(self, path, threads: int = 1):
         self.session, meta = _open_export(path, threads, "textop-hybrid-1", "hybrid controller")
         self.window = int(meta["window"])
+        self.max_speed = _top_speed(meta)
         self.kp = np.array([float(v) for v in meta["joint_stiffness"].split(",")])
         self.kd = np.array([float(v) for v in meta["joint_damping"].split(",")])
         self.memory = np.zeros((1, int(meta["memory_dim"])))
@@ -284,6 +291,7 @@ class ExportedResidualController:
     def __init__(self, path, threads: int = 1):
         self.session, meta = _open_export(path, threads, "textop-residual-1", "residual tracker")
         self.window = int(meta["window"])
+        self.max_speed = _top_speed(meta)
         if int(meta["future_steps"]) != self.window:
             raise ValueError(f"{path}: observation window {meta['future_steps']} != the hybrid's {self.window}")
         csv = lambda key: np.array([float(v) for v in meta[key].split(",")])  # noqa: E731

@@ -114,6 +114,7 @@ def hybrid_metadata(cfg: HybridConfig) -> dict[str, str]:
         "window": str(cfg.window),
         "memory_dim": str(MEMORY_DIM),
         "policy_dt": f"{cfg.dt:g}",
+        "top_speed": f"{loco.TOP_SPEED[cfg.prior]:g}",
         "embedded_prior": f"{loco.PRIORS[cfg.prior]} from {loco.PACKAGE}",
         "embedded_prior_license": loco.LICENSE,
     }

@@ -20,6 +20,7 @@ from textop.robot.state import JointCommand, ReferenceWindow, RobotState
 from textop.runtime.backend import RobotBackend
 from textop.runtime.buffer import MotionBuffer
 from textop.runtime.commands import CommandBoard
+from textop.runtime.governor import SpeedGovernor
 
 log = logging.getLogger(__name__)
 
@@ -50,8 +51,10 @@ class GeneratorWorker:
     """Keeps the buffer ``lead_frames`` ahead under the current command; restarts on text or tail change."""
 
     def __init__(self, generator: Generator, buffer: MotionBuffer, board: CommandBoard, lead_frames: int = 16,
-                 seed: int = 0):  # fmt: skip
+                 seed: int = 0, governor: SpeedGovernor | None = None):  # fmt: skip
+        """``governor`` limits the reference's speed to what the controller can walk (None: as generated)."""
         self.generator, self.buffer, self.board = generator, buffer, board
+        self.governor = governor
         self.lead_frames = lead_frames
         self.seed = seed
         self._seq = board.current().seq
@@ -73,7 +76,10 @@ class GeneratorWorker:
         try:
             if self._epoch != self.buffer.epoch:
                 epoch = self.buffer.epoch
-                self.generator.reset(self.buffer.tail(3), seed=self.seed + epoch)
+                tail = self.buffer.tail(3)
+                self.generator.reset(tail, seed=self.seed + epoch)
+                if self.governor is not None:
+                    self.governor.reset(tail)
                 self._epoch = epoch
             t0 = time.perf_counter()
             prim = self.generator.step(cmd.text)
@@ -84,7 +90,8 @@ class GeneratorWorker:
             if self.errors == 1 or self.errors % 50 == 0:
                 log.error("generator failed (%s: %s); holding/standing until it recovers", type(e).__name__, e)
             return False
-        if not self.buffer.append(prim.motion, cmd.text, self._epoch, seq=cmd.seq):
+        motion = prim.motion if self.governor is None else self.governor(prim.motion)
+        if not self.buffer.append(motion, cmd.text, self._epoch, seq=cmd.seq):
             self._epoch = None  # the tail changed meanwhile (text change/underrun): regenerate
             return False
         if self.errors:
