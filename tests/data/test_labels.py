@@ -19,6 +19,9 @@ def test_bandai_phrases():
         L.bandai_text("moonwalk", "normal")
     with pytest.raises(L.LabelError):
         L.parse_bandai_name("walk.bvh")
+    assert L.unstyled("walk forward and to the left like an old person") == "walk forward and to the left"
+    assert L.unstyled(L.bandai_text("bow", "elderly")) == "bow" and L.unstyled("bow") is None
+    assert L.unstyled("walk backwards") is None
 
 
 def test_bandai_table_covers_real_manifest(shared_data):

@@ -214,6 +214,28 @@ def test_paraphrases_are_embedded_and_swapped_in(tiny_config, labelled_clips, tm
     assert "walk forward" not in TextTable.wanted([t.train_ds], False)  # untrained texts are not listed
 
 
+def test_styled_labels_are_also_trained_as_their_content_label(tiny_config, labelled_clips, tmp_path):
+    """train.style_drop: 'walk sadly' is drawn as 'walk' (a known label then, even with no unstyled clip);
+    unstyled texts never change."""
+    import copy
+
+    clips = copy.deepcopy(labelled_clips)
+    for m in clips:
+        m.labels = [(0, 500, "walk sadly"), (500, 800, "stand")]
+    tiny_config.train.style_drop = 0.5
+    t = Trainer(tiny_config, None, tmp_path / "s", motions=clips)
+    table = t.table
+    assert {"walk", "walk sadly", "stand"} <= set(t.labels)
+    sad, stand = table.index["walk sadly"], table.index["stand"]
+    tidx = torch.tensor([[sad, stand]] * 2000)
+    g = torch.Generator().manual_seed(0)
+    assert torch.equal(table.drop_style(tidx, 0.0, g), tidx)
+    out = table.drop_style(tidx, 1.0, g)
+    assert (out[:, 0] == table.index["walk"]).all() and (out[:, 1] == stand).all()
+    assert 0.4 < (table.drop_style(tidx, 0.5, g)[:, 0] != sad).float().mean() < 0.6
+    t.run(progress=False)  # and it trains
+
+
 def test_init_continues_a_trained_model_in_its_ldm_stage(tiny_config, labelled_clips, tmp_path):
     """`textop gen train --init MODEL.pt`: a new run starting from the model's weights, at the LDM stage."""
     a = Trainer(tiny_config, None, tmp_path / "a", motions=labelled_clips)

@@ -63,6 +63,15 @@ def bandai_text(content: str, style: str) -> str:
     return " ".join(p for p in (table["content"][content], table["style"][style]) if p)
 
 
+def unstyled(text: str) -> str | None:
+    """'bow sadly' -> 'bow': a label without its Bandai style (the content names the motion; the 15 styles each
+    give it only a few seconds of data under its own text); None for a text with no style."""
+    for style in sorted((s for s in _table("bandai_labels")["style"].values() if s), key=len, reverse=True):
+        if text.endswith(" " + style):
+            return text[: -len(style) - 1]
+    return None
+
+
 def parse_bandai_name(name: str) -> tuple[str, str]:
     """'dataset-1_walk-back_not-confident_001.bvh.gz' -> ('walk-back', 'not-confident')."""
     stem = Path(name).name.split(".")[0]

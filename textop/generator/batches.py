@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from textop.data.labels import unstyled
 from textop.motion.mirror import needs_mirror
 from textop.text.paraphrase import paraphrases
 
@@ -24,19 +25,23 @@ class TextTable:
         self.alts = torch.zeros(len(alts), max(1, int(self.n_alts.max())), dtype=torch.long)
         for i, a in enumerate(alts):
             self.alts[i, : len(a)] = torch.tensor(a, dtype=torch.long)
+        self.content = torch.tensor([self.index.get(unstyled(t) or t, i) for i, t in enumerate(self.texts)])
 
     @staticmethod
-    def wanted(datasets, with_paraphrases: bool) -> list[str]:
+    def wanted(datasets, with_paraphrases: bool, with_unstyled: bool = False) -> list[str]:
         texts = {t for ds in datasets for ts in ds.texts for t in ts if t}
+        if with_unstyled:  # content labels trained from every style of their motion
+            texts |= {u for t in texts if (u := unstyled(t))}
         if with_paraphrases:  # only then are they trained, and so listed in the model's texts
             texts |= {p for t in texts for p in paraphrases(t)}
         return [""] + sorted(texts)
 
     @classmethod
-    def build(cls, datasets, encoder_name: str, with_paraphrases: bool = False) -> TextTable:
+    def build(cls, datasets, encoder_name: str, with_paraphrases: bool = False,
+              with_unstyled: bool = False) -> TextTable:  # fmt: skip
         from textop.text import get_encoder
 
-        texts = cls.wanted(datasets, with_paraphrases)
+        texts = cls.wanted(datasets, with_paraphrases, with_unstyled)
         return cls(texts, get_encoder(encoder_name).encode(texts))
 
     def extended(self, texts, encoder_name: str) -> TextTable:
@@ -51,6 +56,11 @@ class TextTable:
 
     def lookup(self, texts) -> np.ndarray:
         return np.array([[self.index[t] for t in ts] for ts in texts], dtype=np.int64)
+
+    def drop_style(self, tidx: torch.Tensor, prob: float, gen: torch.Generator) -> torch.Tensor:
+        """Each styled text index swapped, with probability ``prob``, for its content label's."""
+        swap = torch.rand(tidx.shape, generator=gen) < prob
+        return torch.where(swap, self.content[tidx], tidx)
 
     def paraphrase(self, tidx: torch.Tensor, prob: float, gen: torch.Generator) -> torch.Tensor:
         """Each text index swapped, with probability ``prob``, for a uniformly drawn paraphrase (if any)."""

@@ -104,6 +104,9 @@ class TrainConfig:
     # Probability that a primitive's label is swapped for one of its paraphrases (textop.text.paraphrase)
     # in the LDM stage, so "walk forward" means `walk`; 0 = off (the paper trains on its labels as they are).
     paraphrase: float = 0.0
+    # Probability that a styled label ("bow sadly") is trained as its content label ("bow"), LDM stage: the
+    # content labels then mean every style of the motion (Bandai's "bow" alone is 3 s of data; its 15 styles 60 s).
+    style_drop: float = 0.0
     vae: StageConfig = field(default_factory=lambda: StageConfig(100_000, 15_000, 25_000, 1.0))
     ldm: StageConfig = field(default_factory=lambda: StageConfig(300_000, 50_000, 50_000, 0.8))
     log_every: int = 50

@@ -115,14 +115,15 @@ class Trainer:
         self.data = str(data) if data is not None else None
         train_ds, val_ds, stats = build_datasets(motions if motions is not None else data, cfg.data)
         self.train_ds, self.val_ds = train_ds, val_ds
+        with_paraphrases, with_unstyled = cfg.train.paraphrase > 0, cfg.train.style_drop > 0
         if resume:
-            wanted = TextTable.wanted([train_ds, val_ds], cfg.train.paraphrase > 0)
+            wanted = TextTable.wanted([train_ds, val_ds], with_paraphrases, with_unstyled)
             self.table = TextTable(ck["texts"], ck["text_emb"]).extended(wanted, cfg.text_encoder)
         else:
-            self.table = TextTable.build([train_ds, val_ds], cfg.text_encoder, cfg.train.paraphrase > 0)
+            self.table = TextTable.build([train_ds, val_ds], cfg.text_encoder, with_paraphrases, with_unstyled)
         # The model's texts are its data's labels; the paraphrases it also learnt are known by their label
         # (textop.text.understand), so a command in other words is understood as the label it means.
-        self.labels = TextTable.wanted([train_ds, val_ds], False)[1:]
+        self.labels = TextTable.wanted([train_ds, val_ds], False, with_unstyled)[1:]
         self.train_b = Batcher(train_ds, self.table, cfg.train.text_balance)
         self.val_b = Batcher(val_ds, self.table) if len(val_ds) else None
 
@@ -268,6 +269,8 @@ class Trainer:
         if self.stage == "vae":
             eps = torch.randn(b, n, cfg.vae.latent_tokens, cfg.vae.latent_dim, generator=self.gen)
             return (windows, rollout, eps), p
+        if cfg.train.style_drop > 0:
+            tidx = self.table.drop_style(tidx, cfg.train.style_drop, self.gen)
         if cfg.train.paraphrase > 0:
             tidx = self.table.paraphrase(tidx, cfg.train.paraphrase, self.gen)
         text = self.table.emb[tidx]
