@@ -215,24 +215,26 @@ def test_paraphrases_are_embedded_and_swapped_in(tiny_config, labelled_clips, tm
 
 
 def test_styled_labels_are_also_trained_as_their_content_label(tiny_config, labelled_clips, tmp_path):
-    """train.style_drop: 'walk sadly' is drawn as 'walk' (a known label then, even with no unstyled clip);
-    unstyled texts never change."""
+    """train.style_drop: 'bow sadly' is drawn as 'bow' (a known label then, though no clip is labelled so), but
+    'walk sadly' stays itself where 'walk' has at least as much data of its own; unstyled texts never change."""
     import copy
 
     clips = copy.deepcopy(labelled_clips)
-    for m in clips:
-        m.labels = [(0, 500, "walk sadly"), (500, 800, "stand")]
+    clips[0].labels = [(0, 250, "walk sadly"), (250, 500, "walk"), (500, 800, "stand")]
+    for m in clips[1:]:
+        m.labels = [(0, 500, "walk"), (500, 800, "bow sadly")]
     tiny_config.train.style_drop = 0.5
+    tiny_config.data.val_fraction = 0.0  # every clip's windows count
     t = Trainer(tiny_config, None, tmp_path / "s", motions=clips)
     table = t.table
-    assert {"walk", "walk sadly", "stand"} <= set(t.labels)
-    sad, stand = table.index["walk sadly"], table.index["stand"]
-    tidx = torch.tensor([[sad, stand]] * 2000)
+    assert {"walk", "bow", "bow sadly", "stand"} <= set(t.labels)
+    idx = table.index
+    tidx = torch.tensor([[idx["bow sadly"], idx["walk sadly"], idx["stand"]]] * 2000)
     g = torch.Generator().manual_seed(0)
     assert torch.equal(table.drop_style(tidx, 0.0, g), tidx)
     out = table.drop_style(tidx, 1.0, g)
-    assert (out[:, 0] == table.index["walk"]).all() and (out[:, 1] == stand).all()
-    assert 0.4 < (table.drop_style(tidx, 0.5, g)[:, 0] != sad).float().mean() < 0.6
+    assert (out[:, 0] == idx["bow"]).all() and torch.equal(out[:, 1:], tidx[:, 1:])
+    assert 0.4 < (table.drop_style(tidx, 0.5, g)[:, 0] != idx["bow sadly"]).float().mean() < 0.6
     t.run(progress=False)  # and it trains
 
 

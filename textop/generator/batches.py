@@ -57,6 +57,16 @@ class TextTable:
     def lookup(self, texts) -> np.ndarray:
         return np.array([[self.index[t] for t in ts] for ts in texts], dtype=np.int64)
 
+    def keep_well_covered_styles(self, counts: np.ndarray) -> None:
+        """Drop styles only into content labels that the styled data outweighs: Bandai's 15 styled walks
+        (tired, old, timid...) made `walk`, 785 s of its own data, a slow walk (3 s walks >= 1 m: 6/6 -> 3/6);
+        `bow` (3 s own, 47 s styled) is what the swap is for. ``counts``: windows per text index."""
+        content = self.content.numpy()
+        styled = np.bincount(content, weights=np.where(content != np.arange(len(content)), counts, 0),
+                             minlength=len(content))  # fmt: skip
+        rich = counts[content] >= styled[content]
+        self.content = torch.where(torch.from_numpy(rich), torch.arange(len(content)), self.content)
+
     def drop_style(self, tidx: torch.Tensor, prob: float, gen: torch.Generator) -> torch.Tensor:
         """Each styled text index swapped, with probability ``prob``, for its content label's."""
         swap = torch.rand(tidx.shape, generator=gen) < prob

@@ -125,6 +125,11 @@ class Trainer:
         # (textop.text.understand), so a command in other words is understood as the label it means.
         self.labels = TextTable.wanted([train_ds, val_ds], False, with_unstyled)[1:]
         self.train_b = Batcher(train_ds, self.table, cfg.train.text_balance)
+        if with_unstyled:
+            counts = np.bincount(self.train_b.text_idx.ravel(), minlength=len(self.table.texts))
+            self.table.keep_well_covered_styles(counts)
+            takers = sorted({self.table.texts[c] for i, c in enumerate(self.table.content.tolist()) if c != i})
+            log.info("style_drop: %d labels also learn from their styled clips: %s", len(takers), ", ".join(takers))
         self.val_b = Batcher(val_ds, self.table) if len(val_ds) else None
 
         torch.manual_seed(cfg.train.seed)
