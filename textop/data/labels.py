@@ -344,8 +344,8 @@ def _goes_as_named(fwd, left, yaw, fps: float, text: str, cfg: GaitConfig) -> bo
     1.5 s."""
     if text not in DIRECTED:
         return True
-    v = np.array([fwd.mean(), left.mean()])
-    along, across = float(np.dot(DIRECTED[text], v)), abs(float(np.cross(DIRECTED[text], v)))
+    d, v = DIRECTED[text], np.array([fwd.mean(), left.mean()])
+    along, across = float(d @ v), abs(float(d[0] * v[1] - d[1] * v[0]))
     return along > across and abs(yaw[-1] - yaw[0]) / max(len(yaw) / fps, 1e-9) < cfg.max_turn_rate
 
 
