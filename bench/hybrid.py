@@ -32,14 +32,14 @@ def seeds(text: str) -> list[int]:
 
 def run_once(script: str, seed: int, config, kick: float, folder: Path, model: str | None = None,
              max_speed: float | None = None) -> dict:  # fmt: skip
-    from textop.runtime import loco
     from textop.runtime.app import RunOptions, Session
     from textop.runtime.hybrid import HybridController
     from textop.runtime.replay import command_table
 
-    max_speed = loco.TOP_SPEED[config.prior] if max_speed is None else max_speed  # what the runtime would use
+    # The session builds its hybrid with the same prior, so its speed cap is the one `textop run` would use.
     session = Session(RunOptions(script=script, realtime=False, headless=True, seed=seed, controller="hybrid",
-                                 record=str(folder), model=model, max_speed=max_speed))  # fmt: skip
+                                 loco_prior=config.prior, record=str(folder), model=model,
+                                 max_speed=max_speed))  # fmt: skip
     session.controller = session.loop.controller = HybridController(config)
     rng = np.random.default_rng(1000 + seed)
     errors = []

@@ -63,7 +63,7 @@ class StraightWalker:
         return SimpleNamespace(motion=Motion(50.0, pos, quat, dof))
 
 
-def _buffered(governor, restart_at=None):
+def _buffered(governor):
     buf = MotionBuffer()
     buf.reset(default_pose_motion(3))
     worker = GeneratorWorker(StraightWalker(), buf, CommandBoard(), lead_frames=48, governor=governor)

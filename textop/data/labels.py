@@ -63,10 +63,16 @@ def bandai_text(content: str, style: str) -> str:
     return " ".join(p for p in (table["content"][content], table["style"][style]) if p)
 
 
+@cache
+def _styles() -> tuple[str, ...]:
+    """Bandai's style phrases, longest first (so 'like an old person' is not cut as 'old person')."""
+    return tuple(sorted((s for s in _table("bandai_labels")["style"].values() if s), key=len, reverse=True))
+
+
 def unstyled(text: str) -> str | None:
     """'bow sadly' -> 'bow': a label without its Bandai style (the content names the motion; the 15 styles each
     give it only a few seconds of data under its own text); None for a text with no style."""
-    for style in sorted((s for s in _table("bandai_labels")["style"].values() if s), key=len, reverse=True):
+    for style in _styles():
         if text.endswith(" " + style):
             return text[: -len(style) - 1]
     return None

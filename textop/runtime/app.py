@@ -196,7 +196,8 @@ class Session:
         vocab = getattr(self.generator, "vocabulary", None)  # a local generator knows its training texts
         if opts.understand and vocab is not None:
             self.board.interpreter = lambda text: vocab.understand(text, opts.understand_threshold)
-        self.max_speed = getattr(self.controller, "max_speed", None) if opts.max_speed is None else opts.max_speed
+        limit = getattr(self.controller, "max_speed", None) if opts.max_speed is None else opts.max_speed
+        self.max_speed = limit or None  # None: no cap (the tracker, `--max-speed 0`)
         governor = None
         if self.max_speed:
             from textop.runtime.governor import SpeedGovernor
@@ -229,7 +230,7 @@ class Session:
         if opts.respawn_s > 0 and self.sim is not None:
             self.robot.on_trip(self._fell)
             self.loop.hooks.append(self._maybe_respawn)
-        self.event("controller", name=self.controller_name, requested=opts.controller, max_speed=self.max_speed or None)
+        self.event("controller", name=self.controller_name, requested=opts.controller, max_speed=self.max_speed)
         self.event("command", seq=0, text=opts.initial_text, source="initial")
 
     # ------------------------------------------------------------------ events and hooks
@@ -421,7 +422,7 @@ class Session:
         wall = getattr(self, "wall_s", float("nan"))
         out = {
             "controller": self.controller_name,
-            "max_speed": self.max_speed or None,
+            "max_speed": self.max_speed,
             "speed_limited_s": self.worker.governor.limited_frames / self.loop.config.fps
             if self.worker.governor is not None
             else 0.0,

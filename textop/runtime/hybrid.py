@@ -127,9 +127,9 @@ def hybrid_step(cfg: HybridConfig, policy, dof_pos, dof_vel, base_quat, base_ang
     m = split_memory(memory)
     dyaw, shift = m["frame"][:, 0], m["frame"][:, 1:3]
     k = ref_root_pos.shape[1]
-    # The reference in the robot's world frame.
-    ref_xy = rotate_z(dyaw[:, None], ref_root_pos)[..., :2] + shift[:, None, :]
-    ref_yaw = quat_yaw(ref_root_quat) + dyaw[:, None]
+    # The reference's current frame in the robot's world frame.
+    ref_xy = rotate_z(dyaw, ref_root_pos[:, 0])[:, :2] + shift
+    ref_yaw = quat_yaw(ref_root_quat[:, 0]) + dyaw
     vel_w = window_velocity(dyaw, ref_root_pos, ref_root_quat, cfg.dt)
     alpha = cfg.dt / (cfg.smooth_s + cfg.dt)
     velocity = m["velocity"] + alpha * (vel_w - m["velocity"])
@@ -137,13 +137,13 @@ def hybrid_step(cfg: HybridConfig, policy, dof_pos, dof_vel, base_quat, base_ang
     yaw = quat_yaw(base_quat)
     zeros = velocity[:, :1] * 0.0
     v_b = cfg.speed_gain * rotate_z(-yaw, xp.concat([velocity[:, :2], zeros], axis=-1))[:, :2]
-    err_b = rotate_z(-yaw, xp.concat([ref_xy[:, 0] - root_pos[:, :2], zeros], axis=-1))[:, :2] * pos_known
+    err_b = rotate_z(-yaw, xp.concat([ref_xy - root_pos[:, :2], zeros], axis=-1))[:, :2] * pos_known
     still = loco.all_last(xp, xp.abs(velocity) < 0.05)
     zero = velocity[:, :1] * 0.0
     pos_tol = xp.where(still, zero + cfg.stand_pos_tolerance, zero + cfg.pos_tolerance)
     yaw_tol = xp.where(still, zero + cfg.stand_yaw_tolerance, zero + cfg.yaw_tolerance)
     err_b = _dead_zone(xp, err_b, pos_tol)
-    err_yaw = _dead_zone(xp, wrap_angle(ref_yaw[:, 0] - yaw)[:, None], yaw_tol)
+    err_yaw = _dead_zone(xp, wrap_angle(ref_yaw - yaw)[:, None], yaw_tol)
     correction = xp.clip(xp.concat([cfg.pos_gain * err_b, cfg.yaw_gain * err_yaw], axis=-1),
                          -cfg.max_correction, cfg.max_correction)  # fmt: skip
     command = xp.concat([v_b, velocity[:, 2:3]], axis=-1) + correction
