@@ -118,12 +118,16 @@ def vocabulary(model_path, path, seeds: int = 3, show_failures: int = 3) -> dict
     vocab = model_vocabulary(model)
     similarity = {p: vocab.understand(p).similarity for _, p in rows}
     results: dict[str, list[tuple[str, int, bool]]] = {}
+    motions: dict[tuple, tuple] = {}  # phrasings understood alike give the same motion: generate it once
     t0 = time.perf_counter()
     for i, (behaviour, phrase) in enumerate(rows):
         for seed in range(seeds):
             gen = StreamingGenerator(model, seed=seed)
-            m, _ = generate_schedule(gen, [("stand", 1.0), (phrase, 4.0)])
-            start = m.labels[1][0]
+            key = (gen.acted_text(phrase), gen.is_stationary(phrase), seed)
+            if key not in motions:
+                m, _ = generate_schedule(gen, [("stand", 1.0), (phrase, 4.0)])
+                motions[key] = (m, m.labels[1][0])
+            m, start = motions[key]
             results.setdefault(behaviour, []).append((phrase, seed, judge(behaviour, m, start)))
         if (i + 1) % 20 == 0:
             print(f"  {i + 1}/{len(rows)} phrases ({time.perf_counter() - t0:.0f} s)", flush=True)

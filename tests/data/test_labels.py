@@ -113,6 +113,29 @@ def test_held_pose_keeps_label():
     assert L.label_clip(m, "hold a horse stance") == [(0, m.num_frames, "hold a horse stance")]
 
 
+def test_still_but_not_standing_keeps_the_action():
+    from textop.robot import JOINT_NAMES
+
+    # 1.5 s stand, bow down in 0.5 s, hold 2 s at 40 deg, come up in 0.5 s, stand 1.5 s
+    m = _motion([(5.99, 0.0)])
+    lean = np.interp(np.arange(m.num_frames), [0, 75, 100, 200, 225, 300], np.radians([0, 0, 40, 40, 0, 0]))
+    m.dof_pos[:, JOINT_NAMES.index("waist_pitch_joint")] = lean
+    labels = L.label_clip(m, "bow")
+    assert [t for *_, t in labels] == ["stand", "bow", "stand"]  # the held bow is part of the bow
+    assert labels[1][0] <= 90 and labels[1][1] >= 210
+    # a right hand held up 2 s: the raise, not a stand
+    m = _motion([(5.99, 0.0)])
+    m.dof_pos[:, JOINT_NAMES.index("right_shoulder_pitch_joint")] = np.interp(
+        np.arange(m.num_frames), [0, 75, 100, 200, 225, 300], [0, 0, -2.8, -2.8, 0, 0]
+    )
+    assert [t for *_, t in L.label_clip(m, "raise up right hand")] == ["stand", "raise up right hand", "stand"]
+    # inside a locomotion take, a bent-over rest is neither "stand" nor the take: no label
+    m = _motion([(2.0, 1.0), (2.0, 0.0), (2.0, 1.0)])
+    m.dof_pos[100:200, JOINT_NAMES.index("waist_pitch_joint")] = np.radians(50)
+    labels = L.label_clip(m, "sprint")
+    assert [t for *_, t in labels] == ["sprint", "sprint"] and labels[0][1] <= 110 and labels[1][0] >= 190
+
+
 def test_joint_motion_is_not_still():
     m = _motion([(3.0, 0.0)])
     t = np.arange(m.num_frames) / m.fps
@@ -166,3 +189,23 @@ def test_a_curving_walk_is_not_labelled_sideways():
     assert [t for *_, t in L.refine_locomotion(m, [(0, m.num_frames, "walk")])] == ["walk"]
     m = _path_motion([(2, 0.3, 0.5, 1.0), (2, 1.0, 0.0, 0.0), (2, 0.0, 0.5, 0.0)])  # curve, walk, true side steps
     assert [t for *_, t in L.refine_locomotion(m, [(0, m.num_frames, "walk")])] == ["walk", "walk sideways to the left"]
+
+
+def test_straighten_takes_the_turn_out_of_a_side_step():
+    from textop.eval.behaviour import judge
+    from textop.motion.features import encode
+
+    # stand, 4 s of left side steps turning right 30 deg/s (as the generator learnt it) with a gait sway, stand
+    phases = [(1, 0, 0, 0)] + [(0.5, 0, 0.5, np.radians(-30) + a) for a in (0.4, -0.4) * 4] + [(1, 0, 0, 0)]
+    m = _path_motion(phases)
+    m.labels = [(0, 50, "stand"), (50, 250, "walk sideways to the left"), (250, 300, "stand")]
+    assert not judge("sideways_left", m, 50, 250)  # it turned 120 deg: more forward than left of where it started
+    s = L.straighten(m)
+    assert judge("sideways_left", s, 50, 250)
+    yaw = np.unwrap(L.quat_to_euler(s.root_quat)[2])
+    assert abs(yaw[249] - yaw[50]) < np.radians(5) and np.ptp(yaw[50:250]) > np.radians(3)  # the sway stays
+    f, g = (encode(x.root_pos, x.root_quat, x.dof_pos, np.zeros((x.num_frames, 2))) for x in (m, s))
+    dyaw = slice(4, 5)
+    assert np.allclose(np.delete(f, dyaw, axis=1), np.delete(g, dyaw, axis=1), atol=1e-9)  # steps keep their body frame
+    assert np.allclose(f[:50], g[:50]) and np.allclose(f[250:], g[250:])  # outside the span: only rigidly moved
+    assert L.straighten(m, texts=("walk backwards",)) is m

@@ -39,8 +39,9 @@ def test_pairs_are_label_spans_in_chunks():
 
 
 def test_contrastive_loss_masks_duplicate_texts():
-    m = torch.nn.functional.normalize(torch.randn(4, 8), dim=-1)
-    e = torch.eye(4)[[0, 0, 1, 2]]  # pairs 0 and 1 share a text
+    m = torch.nn.functional.normalize(torch.randn(4, 8, generator=torch.Generator().manual_seed(0)), dim=-1)
+    m[1] = m[0]  # pairs 0 and 1 share a text and look alike: unmasked, each is the other's hardest negative
+    e = torch.eye(4)[[0, 0, 1, 2]]
     masked = contrastive_loss(m, m, e, 0.1, 0.8)
     unmasked = contrastive_loss(m, m, torch.eye(4), 0.1, 0.8)
     assert masked < unmasked

@@ -26,7 +26,9 @@ from textop.motion.motion import Motion, MotionError, atomic_write, load_motion,
 
 log = logging.getLogger(__name__)
 
-CORPUS_VERSION = 3  # bump when outputs change for the same inputs and config (3: sprint takes split by gait)
+# bump when outputs change for the same inputs and config (3: sprint takes split by gait; 4: "stand" needs a
+# standing posture)
+CORPUS_VERSION = 4
 
 LICENSES = {
     "bandai": "CC BY-NC 4.0 (c) 2022 Bandai Namco Research Inc.",

@@ -10,9 +10,11 @@ Readers follow the released schemas exactly:
   "caption#tokens#start#end" (start = end = 0 means the whole clip).
 
 Still spans: the whole body counts as still where root speed < 0.15 m/s, root angular speed < 0.5 rad/s and
-every joint moves slower than 0.6 rad/s (after 0.1 s smoothing). Runs of >= 1 s of still frames with the
-pelvis above 0.55 m are labelled "stand" (lower ones keep the clip label: lying still is not standing);
-a clip with less than 1 s of active frames is a held pose and keeps its label throughout.
+every joint moves slower than 0.6 rad/s (after 0.1 s smoothing). Runs of >= 1 s of still frames in a standing
+posture (pelvis above 0.55 m, torso within 15 deg of upright, both wrists less than 15 cm above the pelvis) are
+labelled "stand"; other still runs keep the clip label (lying still is not standing, the held moment of a bow is
+the bow) or, inside a locomotion take, no label; a clip with less than 1 s of active frames is a held pose and
+keeps its label throughout.
 
 Gait spans: a take-level locomotion label ("walk", "run", "sprint": LAFAN1 names whole 3-minute takes so) covers
 stops, turns, backward and sideways steps too. Inside such spans each frame is classified by its root
@@ -29,7 +31,7 @@ from __future__ import annotations
 import csv
 import json
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cache
 from pathlib import Path
 
@@ -37,7 +39,7 @@ import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
 from textop.errors import TextopError
-from textop.geometry import quat_conj, quat_mul, quat_to_axis_angle, quat_to_euler
+from textop.geometry import quat_conj, quat_mul, quat_to_axis_angle, quat_to_euler, rotate_z, yaw_quat
 
 TABLE_DIR = Path(__file__).resolve().parent / "tables"
 STAND = "stand"
@@ -229,6 +231,8 @@ class StillConfig:
     joint_speed: float = 0.6  # rad/s, max over joints
     min_duration: float = 1.0  # s
     min_height: float = 0.55  # m, pelvis; below this a still body is not standing
+    max_lean: float = 0.26  # rad (15 deg) of torso pitch (root + waist) or root roll; beyond: a held bow
+    max_wrist: float = 0.15  # m of either wrist above the pelvis; beyond: a held raised hand
     smooth_s: float = 0.1
 
 
@@ -252,25 +256,52 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(np.flatnonzero(d == 1).tolist(), np.flatnonzero(d == -1).tolist(), strict=True))
 
 
-def stand_spans(motion, cfg: StillConfig | None = None) -> list[tuple[int, int]]:
-    """Frame runs [s, e) still for >= min_duration with the pelvis high enough to be standing."""
+def upright_mask(motion, cfg: StillConfig | None = None) -> np.ndarray:
+    """(T,) bool: frames in a plain standing posture - pelvis high, torso upright, both hands low."""
+    from textop.robot import JOINT_NAMES, wrist_heights
+
     cfg = cfg or StillConfig()
-    mask = still_mask(motion, cfg) & (motion.root_pos[:, 2] >= cfg.min_height)
-    min_frames = int(np.ceil(cfg.min_duration * motion.fps))
+    roll, pitch, _ = quat_to_euler(motion.root_quat)
+    lean = pitch + motion.dof_pos[:, JOINT_NAMES.index("waist_pitch_joint")]
+    wrists = wrist_heights(motion.root_pos, motion.root_quat, motion.dof_pos).max(axis=1)
+    return (
+        (motion.root_pos[:, 2] >= cfg.min_height)
+        & (np.abs(lean) < cfg.max_lean)
+        & (np.abs(roll) < cfg.max_lean)
+        & (wrists < cfg.max_wrist)
+    )
+
+
+def _still_runs(mask: np.ndarray, fps: float, cfg: StillConfig) -> list[tuple[int, int]]:
+    min_frames = int(np.ceil(cfg.min_duration * fps))
     return [(s, e) for s, e in _runs(mask) if e - s >= min_frames]
 
 
+def stand_spans(motion, cfg: StillConfig | None = None) -> list[tuple[int, int]]:
+    """Frame runs [s, e) still for >= min_duration in a standing posture (``upright_mask``)."""
+    cfg = cfg or StillConfig()
+    return _still_runs(still_mask(motion, cfg) & upright_mask(motion, cfg), motion.fps, cfg)
+
+
 def label_clip(motion, text: str, cfg: StillConfig | None = None, stand: str = STAND) -> list[tuple[int, int, str]]:
-    """Clip-level ``text`` on the active frames, ``stand`` on still spans (>= 1 s); returns sorted labels."""
-    stills = stand_spans(motion, cfg)
-    active = motion.num_frames - sum(e - s for s, e in stills)
-    if active < (cfg or StillConfig()).min_duration * motion.fps:
+    """Clip-level ``text`` on the active frames, ``stand`` on still spans (>= 1 s); returns sorted labels.
+
+    A still span in another posture belongs to the clip's action (the held moment of a bow, a raised hand),
+    except in a locomotion take (LOCOMOTION), where it is left unlabelled: LAFAN1's sprint takes hold the
+    actor bent over catching breath for seconds, which is neither "stand" nor "walk"."""
+    cfg = cfg or StillConfig()
+    still = still_mask(motion, cfg)
+    stands = _still_runs(still & upright_mask(motion, cfg), motion.fps, cfg)
+    holds = _still_runs(still & ~upright_mask(motion, cfg), motion.fps, cfg) if text in LOCOMOTION else []
+    active = motion.num_frames - sum(e - s for s, e in stands + holds)
+    if active < cfg.min_duration * motion.fps:
         return [(0, motion.num_frames, text)]  # a held pose: the whole clip is what the label describes
     labels, cursor = [], 0
-    for s, e in stills:
+    for s, e, t in sorted([(s, e, stand) for s, e in stands] + [(s, e, None) for s, e in holds]):
         if s > cursor:
             labels.append((cursor, s, text))
-        labels.append((s, e, stand))
+        if t is not None:
+            labels.append((s, e, t))
         cursor = e
     if cursor < motion.num_frames:
         labels.append((cursor, motion.num_frames, text))
@@ -353,6 +384,27 @@ def _goes_as_named(fwd, left, yaw, fps: float, text: str, cfg: GaitConfig) -> bo
     d, v = DIRECTED[text], np.array([fwd.mean(), left.mean()])
     along, across = float(d @ v), abs(float(d[0] * v[1] - d[1] * v[0]))
     return along > across and abs(yaw[-1] - yaw[0]) / max(len(yaw) / fps, 1e-9) < cfg.max_turn_rate
+
+
+def straighten(motion, texts=tuple(DIRECTED), smooth_s: float = 0.5):
+    """The motion with the turning taken out of every span labelled one of ``texts``, for training: LAFAN1's
+    actors step sideways and backwards while turning 10-20 deg/s, and a generator trained on that turns as it
+    side-steps, so after a few seconds it faces away and has walked forward. The span's heading keeps only its
+    sway faster than ``smooth_s`` (the gait's); heading-frame velocities, poses, heights and contacts are kept
+    (each step keeps its direction relative to the body), and the rest of the clip follows rigidly."""
+    yaw = np.unwrap(quat_to_euler(motion.root_quat)[2])
+    ramp = np.zeros(motion.num_frames)
+    for s, e, t in motion.labels:
+        if t in texts and e - s > 1:
+            rate = gaussian_filter1d(np.diff(yaw[s:e]), smooth_s * motion.fps, mode="nearest")
+            ramp[s + 1 : e] += np.cumsum(rate)
+            ramp[e:] += rate.sum()
+    if not ramp.any():
+        return motion
+    pos = motion.root_pos.copy()
+    steps = rotate_z(-ramp[:-1], np.diff(motion.root_pos, axis=0))
+    pos[1:, :2] = pos[0, :2] + np.cumsum(steps[:, :2], axis=0)
+    return replace(motion, root_pos=pos, root_quat=quat_mul(yaw_quat(-ramp), motion.root_quat))
 
 
 def _plain(motion, s: int, e: int, take: str, cfg: GaitConfig) -> str:
