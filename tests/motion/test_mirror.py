@@ -83,13 +83,3 @@ def test_every_phrasing_of_a_side_is_mirrored_to_its_canonical_right():
         assert flipped and "right" in canon.lower() and "left" not in canon.lower(), text
     assert canonical_side("wave both hands") == ("wave both hands", False)
     assert canonical_side("turn left and then right")[1] is False  # both sides named: no mirror
-
-
-def test_canonical_side_for_limbs_only():
-    from textop.motion.mirror import canonical_side
-
-    assert canonical_side("wave left hand", directions=False) == ("wave right hand", True)
-    assert canonical_side("raise up left arm", directions=False) == ("raise up right arm", True)
-    for text in ("turn left", "walk sideways to the left", "walk forward and to the left"):
-        assert canonical_side(text, directions=False) == (text, False)
-        assert canonical_side(text)[1] is True

@@ -45,11 +45,6 @@ class PrimitiveConfig:
     # the two exact mirror images instead. The windows stay: dropping them (as first done) also dropped the
     # sideless primitives next to left-side ones, so 'stand' learnt the lead-in of right waves only.
     canonical_side: bool = False
-    # With canonical_side, whether texts that name a direction rather than a limb ('turn left', 'walk sideways to
-    # the left') are learnt on one side too. Then the text-conditioned model sees right turns under many texts and
-    # left turns under none, and learns a right-turn bias that guidance amplifies (the session-10 model turned
-    # 'walk backwards' 30-55 deg/s to the right); False learns them on both sides.
-    canonical_directions: bool = True
     # Spread out the net turn of spans whose text names a straight direction (sideways, backwards) before
     # encoding: see ``textop.data.labels.straighten``.
     straighten: bool = False

@@ -19,17 +19,13 @@ class TextTable:
         self.texts = list(texts)
         self.index = {t: i for i, t in enumerate(self.texts)}
         self.emb = torch.as_tensor(embeddings, dtype=torch.float32)
-        self.canonical_directions(True)
+        self.left_only = torch.tensor([needs_mirror(t) for t in self.texts], dtype=torch.bool)
         alts = [[self.index[p] for p in paraphrases(t) if p in self.index] for t in self.texts]
         self.n_alts = torch.tensor([len(a) for a in alts])
         self.alts = torch.zeros(len(alts), max(1, int(self.n_alts.max())), dtype=torch.long)
         for i, a in enumerate(alts):
             self.alts[i, : len(a)] = torch.tensor(a, dtype=torch.long)
         self.content = torch.tensor([self.index.get(unstyled(t) or t, i) for i, t in enumerate(self.texts)])
-
-    def canonical_directions(self, directions: bool) -> None:
-        """Which texts are left-side (learnt from their mirror copies): see ``PrimitiveConfig.canonical_directions``."""
-        self.left_only = torch.tensor([needs_mirror(t, directions) for t in self.texts], dtype=torch.bool)
 
     @staticmethod
     def wanted(datasets, with_paraphrases: bool, with_unstyled: bool = False) -> list[str]:

@@ -226,9 +226,8 @@ class StreamingGenerator(PrimitiveSampler):
         else:
             self._hold_k = 0
             model_text, flip = self.acted_text(text), False
-            data = self.model.config.data
-            if data.canonical_side and self.rep.name == _OURS:  # a left-side text: sample its mirror, mirror back
-                model_text, flip = canonical_side(model_text, data.canonical_directions)
+            if self.model.config.data.canonical_side and self.rep.name == _OURS:
+                model_text, flip = canonical_side(model_text)  # a left-side text: sample its mirror, mirror back
             emb = self.text_encoder.encode([model_text])[0]
             hist = mirror_features(self.history) if flip else self.history
             fut = self.sample_features(hist, emb, self.noises()).astype(np.float64)

@@ -88,9 +88,8 @@ class Trainer:
 
                 saved = GeneratorConfig.from_dict(ck["config"])
                 apply_overrides(config, overrides)
-                # these change which primitives get a loss or how clips are prepared, so a run may switch them
-                keep = ("canonical_side", "canonical_directions", "straighten")
-                layout = dataclasses.replace(config.data, **{k: getattr(saved.data, k) for k in keep})
+                # canonical_side only changes which primitives get a loss, so a run may switch it on
+                layout = dataclasses.replace(config.data, canonical_side=saved.data.canonical_side)
                 if (config.vae, config.denoiser, layout) != (saved.vae, saved.denoiser, saved.data):
                     raise TrainError("--resume can change training settings only, not the model or data layout")
                 log.info("resuming with overrides %s", list(overrides))
@@ -122,7 +121,6 @@ class Trainer:
             self.table = TextTable(ck["texts"], ck["text_emb"]).extended(wanted, cfg.text_encoder)
         else:
             self.table = TextTable.build([train_ds, val_ds], cfg.text_encoder, with_paraphrases, with_unstyled)
-        self.table.canonical_directions(cfg.data.canonical_directions)
         # The model's texts are its data's labels; the paraphrases it also learnt are known by their label
         # (textop.text.understand), so a command in other words is understood as the label it means.
         self.labels = TextTable.wanted([train_ds, val_ds], False, with_unstyled)[1:]

@@ -46,17 +46,13 @@ def mirror_text(text: str) -> str:
     return _PATTERN.sub(lambda m: _match_case(m.group(0), _SWAP[m.group(0).lower()]), text)
 
 
-_LIMB = re.compile(r"\b(hands?|arms?|legs?|feet|foot|wrists?|elbows?|knees?|shoulders?)\b", re.IGNORECASE)
-
-
-def needs_mirror(text: str, directions: bool = True) -> bool:
+def needs_mirror(text: str) -> bool:
     """True for a text that names only the left side (or counterclockwise): its canonical form is the
-    mirrored text, which names the right side ('wave left hand' -> 'wave right hand'). ``directions=False``:
-    only where the side is a limb's ('raise up left hand', not 'turn left')."""
+    mirrored text, which names the right side ('wave left hand' -> 'wave right hand')."""
     sides = {w.lower() for w in _PATTERN.findall(text)}
-    return bool(sides) and sides <= {"left", "counterclockwise"} and (directions or bool(_LIMB.search(text)))
+    return bool(sides) and sides <= {"left", "counterclockwise"}
 
 
-def canonical_side(text: str, directions: bool = True) -> tuple[str, bool]:
-    """(canonical text, mirrored?): left-only texts (``needs_mirror``) become their mirror image, the rest stay."""
-    return (mirror_text(text), True) if needs_mirror(text, directions) else (text, False)
+def canonical_side(text: str) -> tuple[str, bool]:
+    """(canonical text, mirrored?): left-only texts become their mirror image, the rest stay."""
+    return (mirror_text(text), True) if needs_mirror(text) else (text, False)
