@@ -189,23 +189,3 @@ def test_a_curving_walk_is_not_labelled_sideways():
     assert [t for *_, t in L.refine_locomotion(m, [(0, m.num_frames, "walk")])] == ["walk"]
     m = _path_motion([(2, 0.3, 0.5, 1.0), (2, 1.0, 0.0, 0.0), (2, 0.0, 0.5, 0.0)])  # curve, walk, true side steps
     assert [t for *_, t in L.refine_locomotion(m, [(0, m.num_frames, "walk")])] == ["walk", "walk sideways to the left"]
-
-
-def test_straighten_takes_the_turn_out_of_a_side_step():
-    from textop.eval.behaviour import judge
-    from textop.motion.features import encode
-
-    # stand, 4 s of left side steps turning right 30 deg/s (as the generator learnt it) with a gait sway, stand
-    phases = [(1, 0, 0, 0)] + [(0.5, 0, 0.5, np.radians(-30) + a) for a in (0.4, -0.4) * 4] + [(1, 0, 0, 0)]
-    m = _path_motion(phases)
-    m.labels = [(0, 50, "stand"), (50, 250, "walk sideways to the left"), (250, 300, "stand")]
-    assert not judge("sideways_left", m, 50, 250)  # it turned 120 deg: more forward than left of where it started
-    s = L.straighten(m)
-    assert judge("sideways_left", s, 50, 250)
-    yaw = np.unwrap(L.quat_to_euler(s.root_quat)[2])
-    assert abs(yaw[249] - yaw[50]) < np.radians(5) and np.ptp(yaw[50:250]) > np.radians(3)  # the sway stays
-    f, g = (encode(x.root_pos, x.root_quat, x.dof_pos, np.zeros((x.num_frames, 2))) for x in (m, s))
-    dyaw = slice(4, 5)
-    assert np.allclose(np.delete(f, dyaw, axis=1), np.delete(g, dyaw, axis=1), atol=1e-9)  # steps keep their body frame
-    assert np.allclose(f[:50], g[:50]) and np.allclose(f[250:], g[250:])  # outside the span: only rigidly moved
-    assert L.straighten(m, texts=("walk backwards",)) is m

@@ -31,7 +31,7 @@ from __future__ import annotations
 import csv
 import json
 import re
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
 
@@ -39,7 +39,7 @@ import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
 from textop.errors import TextopError
-from textop.geometry import quat_conj, quat_mul, quat_to_axis_angle, quat_to_euler, rotate_z, yaw_quat
+from textop.geometry import quat_conj, quat_mul, quat_to_axis_angle, quat_to_euler
 
 TABLE_DIR = Path(__file__).resolve().parent / "tables"
 STAND = "stand"
@@ -384,27 +384,6 @@ def _goes_as_named(fwd, left, yaw, fps: float, text: str, cfg: GaitConfig) -> bo
     d, v = DIRECTED[text], np.array([fwd.mean(), left.mean()])
     along, across = float(d @ v), abs(float(d[0] * v[1] - d[1] * v[0]))
     return along > across and abs(yaw[-1] - yaw[0]) / max(len(yaw) / fps, 1e-9) < cfg.max_turn_rate
-
-
-def straighten(motion, texts=tuple(DIRECTED), smooth_s: float = 0.5):
-    """The motion with the turning taken out of every span labelled one of ``texts``, for training: LAFAN1's
-    actors step sideways and backwards while turning 10-20 deg/s, and a generator trained on that turns as it
-    side-steps, so after a few seconds it faces away and has walked forward. The span's heading keeps only its
-    sway faster than ``smooth_s`` (the gait's); heading-frame velocities, poses, heights and contacts are kept
-    (each step keeps its direction relative to the body), and the rest of the clip follows rigidly."""
-    yaw = np.unwrap(quat_to_euler(motion.root_quat)[2])
-    ramp = np.zeros(motion.num_frames)
-    for s, e, t in motion.labels:
-        if t in texts and e - s > 1:
-            rate = gaussian_filter1d(np.diff(yaw[s:e]), smooth_s * motion.fps, mode="nearest")
-            ramp[s + 1 : e] += np.cumsum(rate)
-            ramp[e:] += rate.sum()
-    if not ramp.any():
-        return motion
-    pos = motion.root_pos.copy()
-    steps = rotate_z(-ramp[:-1], np.diff(motion.root_pos, axis=0))
-    pos[1:, :2] = pos[0, :2] + np.cumsum(steps[:, :2], axis=0)
-    return replace(motion, root_pos=pos, root_quat=quat_mul(yaw_quat(-ramp), motion.root_quat))
 
 
 def _plain(motion, s: int, e: int, take: str, cfg: GaitConfig) -> str:

@@ -19,7 +19,6 @@ from pathlib import Path
 
 import numpy as np
 
-from textop.data.labels import straighten
 from textop.motion.features import FeatureStats
 from textop.motion.io import files_below
 from textop.motion.mirror import mirror_motion
@@ -45,9 +44,6 @@ class PrimitiveConfig:
     # the two exact mirror images instead. The windows stay: dropping them (as first done) also dropped the
     # sideless primitives next to left-side ones, so 'stand' learnt the lead-in of right waves only.
     canonical_side: bool = False
-    # Spread out the net turn of spans whose text names a straight direction (sideways, backwards) before
-    # encoding: see ``textop.data.labels.straighten``.
-    straighten: bool = False
 
     @property
     def window(self) -> int:
@@ -95,9 +91,9 @@ class PrimitiveDataset:
         self.representation = rep = get_representation(cfg.representation)
         if cfg.canonical_side and not cfg.mirror:
             raise ValueError("canonical_side needs mirror=True (the left-side windows come from the mirror copies)")
-        clips = [straighten(m) for m in motions] if cfg.straighten else list(motions)
+        clips = list(motions)
         if cfg.mirror:
-            clips += [mirror_motion(m) for m in clips]
+            clips += [mirror_motion(m) for m in motions]
         self.clip_features: list[np.ndarray] = []
         self.clip_sources: list[str] = []
         self.clip_labels: list[list] = []
