@@ -153,17 +153,6 @@ def test_canonical_side_left_side_primitives_get_no_loss(tiny_config, labelled_c
     assert all(p.grad is None or not p.grad.any() for p in t.model.denoiser.parameters())
     loss, _ = t.objective(windows, text, k, noise, rollout, learn)
     assert loss.item() > 0.0
-    # train.mask_left_null: a left-side primitive whose text was dropped gets no loss either
-    t.config.train.mask_left_null, t.config.train.text_dropout = True, 0.5
-    torch.manual_seed(0)
-    t.gen.manual_seed(3)
-    _, text, *_, masked = t._draw()[0]
-    t.config.train.mask_left_null = False
-    torch.manual_seed(0)
-    t.gen.manual_seed(3)
-    *_, default = t._draw()[0]
-    dropped_left = default & ~masked
-    assert dropped_left.any() and (masked <= default).all() and (text[dropped_left] == 0).all()
 
 
 def test_ema_weights_are_saved_and_survive_a_resume(tiny_config, labelled_clips, tmp_path):

@@ -107,11 +107,6 @@ class TrainConfig:
     # Probability that a styled label ("bow sadly") is trained as its content label ("bow"), LDM stage: the
     # content labels then mean every style of the motion (Bandai's "bow" alone is 3 s of data; its 15 styles 60 s).
     style_drop: float = 0.0
-    # With data.canonical_side: also give no loss to left-side primitives whose text was dropped. Learnt as the
-    # null condition, they leave the texts' distribution turning right (-0.14 deg per primitive over the corpus)
-    # and the null's not; guidance then amplifies the difference (session 11: 'walk backwards' turned -6.7 deg
-    # per primitive at guidance 5 from the default pose).
-    mask_left_null: bool = False
     vae: StageConfig = field(default_factory=lambda: StageConfig(100_000, 15_000, 25_000, 1.0))
     ldm: StageConfig = field(default_factory=lambda: StageConfig(300_000, 50_000, 50_000, 0.8))
     log_every: int = 50

@@ -285,8 +285,7 @@ class Trainer:
         noise = torch.randn(b, n, cfg.vae.latent_tokens, cfg.vae.latent_dim, generator=self.gen)
         if not cfg.data.canonical_side:
             return (windows, text, k, noise, rollout), p
-        left = self.table.left_only[tidx]
-        learn = ~left if cfg.train.mask_left_null else ~(left & keep)  # else a dropped text is learnt as the null
+        learn = ~(self.table.left_only[tidx] & keep)  # a dropped text is the null condition: learnt
         return (windows, text, k, noise, rollout, learn), p
 
     def train_step(self) -> dict:
