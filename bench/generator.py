@@ -119,11 +119,14 @@ def vocabulary(model_path, path, seeds: int = 3, show_failures: int = 3) -> dict
     similarity = {p: vocab.understand(p).similarity for _, p in rows}
     results: dict[str, list[tuple[str, int, bool]]] = {}
     motions: dict[tuple, tuple] = {}  # phrasings understood alike give the same motion: generate it once
+    acted: dict[str, dict[str, list[str]]] = {}  # behaviour -> text acted on -> its phrasings
     t0 = time.perf_counter()
     for i, (behaviour, phrase) in enumerate(rows):
         for seed in range(seeds):
             gen = StreamingGenerator(model, seed=seed)
             key = (gen.acted_text(phrase), gen.is_stationary(phrase), seed)
+            if seed == 0:
+                acted.setdefault(behaviour, {}).setdefault(key[0], []).append(phrase)
             if key not in motions:
                 m, _ = generate_schedule(gen, [("stand", 1.0), (phrase, 4.0)])
                 motions[key] = (m, m.labels[1][0])
@@ -139,6 +142,11 @@ def vocabulary(model_path, path, seeds: int = 3, show_failures: int = 3) -> dict
         print(f"  {behaviour:14s} {share:6.1%}  ({RULES[behaviour]})"
               + (f"\n      failing: {'; '.join(failed[:show_failures])}{' ...' if len(failed) > show_failures else ''}"
                  if failed else ""))  # fmt: skip
+        # What the share rests on: each text acted on, its phrasings, and pass (+) or fail (-) per seed.
+        passed = {(p, seed): ok for p, seed, ok in r}
+        print("      acted as: " + ", ".join(
+            f"{text!r} x{len(ps)} " + "".join("+" if passed[ps[0], s] else "-" for s in range(seeds))
+            for text, ps in sorted(acted[behaviour].items(), key=lambda kv: -len(kv[1]))))  # fmt: skip
     print(f"  {'all':14s} {np.mean(total):6.1%}")
     from textop.text.paraphrase import GRAMMAR, paraphrases
 
