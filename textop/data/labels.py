@@ -290,9 +290,9 @@ def label_clip(motion, text: str, cfg: StillConfig | None = None, stand: str = S
     except in a locomotion take (LOCOMOTION), where it is left unlabelled: LAFAN1's sprint takes hold the
     actor bent over catching breath for seconds, which is neither "stand" nor "walk"."""
     cfg = cfg or StillConfig()
-    still = still_mask(motion, cfg)
-    stands = _still_runs(still & upright_mask(motion, cfg), motion.fps, cfg)
-    holds = _still_runs(still & ~upright_mask(motion, cfg), motion.fps, cfg) if text in LOCOMOTION else []
+    still, upright = still_mask(motion, cfg), upright_mask(motion, cfg)
+    stands = _still_runs(still & upright, motion.fps, cfg)
+    holds = _still_runs(still & ~upright, motion.fps, cfg) if text in LOCOMOTION else []
     active = motion.num_frames - sum(e - s for s, e in stands + holds)
     if active < cfg.min_duration * motion.fps:
         return [(0, motion.num_frames, text)]  # a held pose: the whole clip is what the label describes
