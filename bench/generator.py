@@ -119,14 +119,14 @@ def vocabulary(model_path, path, seeds: int = 3, show_failures: int = 3) -> dict
     similarity = {p: vocab.understand(p).similarity for _, p in rows}
     results: dict[str, list[tuple[str, int, bool]]] = {}
     motions: dict[tuple, tuple] = {}  # phrasings understood alike give the same motion: generate it once
-    acted: dict[str, dict[str, list[str]]] = {}  # behaviour -> text acted on -> its phrasings
+    acted: dict[str, dict[tuple, list[str]]] = {}  # behaviour -> (text acted on, held still?) -> its phrasings
     t0 = time.perf_counter()
     for i, (behaviour, phrase) in enumerate(rows):
         for seed in range(seeds):
             gen = StreamingGenerator(model, seed=seed)
             key = (gen.acted_text(phrase), gen.is_stationary(phrase), seed)
             if seed == 0:
-                acted.setdefault(behaviour, {}).setdefault(key[0], []).append(phrase)
+                acted.setdefault(behaviour, {}).setdefault(key[:2], []).append(phrase)  # one motion per seed
             if key not in motions:
                 m, _ = generate_schedule(gen, [("stand", 1.0), (phrase, 4.0)])
                 motions[key] = (m, m.labels[1][0])
@@ -146,7 +146,7 @@ def vocabulary(model_path, path, seeds: int = 3, show_failures: int = 3) -> dict
         passed = {(p, seed): ok for p, seed, ok in r}
         print("      acted as: " + ", ".join(
             f"{text!r} x{len(ps)} " + "".join("+" if passed[ps[0], s] else "-" for s in range(seeds))
-            for text, ps in sorted(acted[behaviour].items(), key=lambda kv: -len(kv[1]))))  # fmt: skip
+            for (text, _), ps in sorted(acted[behaviour].items(), key=lambda kv: -len(kv[1]))))  # fmt: skip
     print(f"  {'all':14s} {np.mean(total):6.1%}")
     from textop.text.paraphrase import GRAMMAR, paraphrases
 

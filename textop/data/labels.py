@@ -258,11 +258,11 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
 
 def upright_mask(motion, cfg: StillConfig | None = None) -> np.ndarray:
     """(T,) bool: frames in a plain standing posture - pelvis high, torso upright, both hands low."""
-    from textop.robot import JOINT_NAMES, wrist_heights
+    from textop.robot import torso_lean, wrist_heights
 
     cfg = cfg or StillConfig()
-    roll, pitch, _ = quat_to_euler(motion.root_quat)
-    lean = pitch + motion.dof_pos[:, JOINT_NAMES.index("waist_pitch_joint")]
+    roll = quat_to_euler(motion.root_quat)[0]
+    lean = torso_lean(motion.root_quat, motion.dof_pos)
     wrists = wrist_heights(motion.root_pos, motion.root_quat, motion.dof_pos).max(axis=1)
     return (
         (motion.root_pos[:, 2] >= cfg.min_height)
@@ -297,7 +297,7 @@ def label_clip(motion, text: str, cfg: StillConfig | None = None, stand: str = S
     if active < cfg.min_duration * motion.fps:
         return [(0, motion.num_frames, text)]  # a held pose: the whole clip is what the label describes
     labels, cursor = [], 0
-    for s, e, t in sorted([(s, e, stand) for s, e in stands] + [(s, e, None) for s, e in holds]):
+    for s, e, t in sorted([(s, e, stand) for s, e in stands] + [(s, e, None) for s, e in holds], key=lambda r: r[0]):
         if s > cursor:
             labels.append((cursor, s, text))
         if t is not None:

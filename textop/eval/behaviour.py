@@ -32,20 +32,18 @@ class Span:
 
     @classmethod
     def of(cls, motion: Motion, start: int = 0, end: int | None = None) -> Span:
-        from textop.robot import JOINT_NAMES, wrist_heights
+        from textop.robot import torso_lean, wrist_heights
 
         m = motion.slice(start, end or motion.num_frames)
-        roll, pitch, yaw = quat_to_euler(m.root_quat)
-        yaw = np.unwrap(yaw)
+        yaw = np.unwrap(quat_to_euler(m.root_quat)[2])
         d = m.root_pos[-1, :2] - m.root_pos[0, :2]
         c, s = np.cos(yaw[0]), np.sin(yaw[0])
         steps = np.linalg.norm(np.diff(m.root_pos[:, :2], axis=0), axis=1)
         seconds = (m.num_frames - 1) / m.fps
-        waist = m.dof_pos[:, JOINT_NAMES.index("waist_pitch_joint")]
         z = m.root_pos[:, 2]
         return cls(seconds=seconds, forward=float(c * d[0] + s * d[1]), left=float(-s * d[0] + c * d[1]),
                    yaw=float(yaw[-1] - yaw[0]), speed=float(steps.sum() / max(seconds, 1e-9)),
-                   pelvis_rise=float(z.max() - np.median(z)), lean=float((pitch + waist).max()),
+                   pelvis_rise=float(z.max() - np.median(z)), lean=float(torso_lean(m.root_quat, m.dof_pos).max()),
                    wrists=wrist_heights(m.root_pos, m.root_quat, m.dof_pos))  # fmt: skip
 
 

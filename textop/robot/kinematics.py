@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from textop.geometry import quat_normalize, quat_positive_w
-from textop.robot.g1 import BODY_NAMES, NUM_DOF, load_model
+from textop.geometry import quat_normalize, quat_positive_w, quat_to_euler
+from textop.robot.g1 import BODY_NAMES, JOINT_NAMES, NUM_DOF, load_model
 
 
 def fk_mujoco(root_pos: np.ndarray, root_quat: np.ndarray, dof_pos: np.ndarray):
@@ -32,6 +32,12 @@ def fk_mujoco(root_pos: np.ndarray, root_quat: np.ndarray, dof_pos: np.ndarray):
 
 
 _WRISTS = [BODY_NAMES.index("left_wrist_yaw_link"), BODY_NAMES.index("right_wrist_yaw_link")]
+_WAIST_PITCH = JOINT_NAMES.index("waist_pitch_joint")
+
+
+def torso_lean(root_quat: np.ndarray, dof_pos: np.ndarray) -> np.ndarray:
+    """(T,) forward lean of the torso in rad: the pelvis pitch plus the waist pitch (a bow, a bent-over rest)."""
+    return quat_to_euler(root_quat)[1] + np.atleast_2d(dof_pos)[:, _WAIST_PITCH]
 
 
 def wrist_heights(root_pos: np.ndarray, root_quat: np.ndarray, dof_pos: np.ndarray) -> np.ndarray:
