@@ -50,7 +50,7 @@ def load(preset: str, model_path):
     return MotionGenerator(get_preset(preset)).eval(), "random weights"
 
 
-def behaviour(model_path, data=None, seeds: int = 3) -> None:
+def behaviour(model_path, data=None, seeds: int = 3, symmetric: bool = False) -> None:
     """The issue's acceptance checks on a trained model (default: the bundled one), printed."""
     from textop.generator.model import MotionGenerator, bundled_model_path
     from textop.generator.schedule import generate_schedule, parse_schedule
@@ -59,7 +59,10 @@ def behaviour(model_path, data=None, seeds: int = 3) -> None:
 
     torch.set_num_threads(1)
     model = MotionGenerator.load(model_path or bundled_model_path())
-    run = lambda spec, seed: generate_schedule(StreamingGenerator(model, seed=seed), parse_schedule(spec))[0]  # noqa: E731
+
+    def run(spec, seed):
+        return generate_schedule(StreamingGenerator(model, seed=seed, symmetric=symmetric), parse_schedule(spec))[0]
+
     travel = lambda m: float(np.linalg.norm(m.root_pos[-1, :2] - m.root_pos[0, :2]))  # noqa: E731
     wrists = lambda m: wrist_heights(m.root_pos, m.root_quat, m.dof_pos)  # noqa: E731
     n = seeds
@@ -104,7 +107,7 @@ def behaviour(model_path, data=None, seeds: int = 3) -> None:
         print(" (no --data folder to compare with)")
 
 
-def vocabulary(model_path, path, seeds: int = 3, show_failures: int = 3) -> dict:
+def vocabulary(model_path, path, seeds: int = 3, show_failures: int = 3, symmetric: bool = False) -> dict:
     """Share of phrasings whose generated motion passes its behaviour's kinematic rule (textop.eval.behaviour),
     per behaviour and overall, each phrase after 1 s of "stand" for 4 s, on seeds 0..N-1."""
     from textop.eval.behaviour import RULES, judge, read_vocabulary
@@ -123,7 +126,7 @@ def vocabulary(model_path, path, seeds: int = 3, show_failures: int = 3) -> dict
     t0 = time.perf_counter()
     for i, (behaviour, phrase) in enumerate(rows):
         for seed in range(seeds):
-            gen = StreamingGenerator(model, seed=seed)
+            gen = StreamingGenerator(model, seed=seed, symmetric=symmetric)
             key = (gen.acted_text(phrase), gen.is_stationary(phrase), seed)
             if seed == 0:
                 acted.setdefault(behaviour, {}).setdefault(key[:2], []).append(phrase)  # one motion per seed
@@ -135,7 +138,8 @@ def vocabulary(model_path, path, seeds: int = 3, show_failures: int = 3) -> dict
         if (i + 1) % 20 == 0:
             print(f"  {i + 1}/{len(rows)} phrases ({time.perf_counter() - t0:.0f} s)", flush=True)
     total = [ok for r in results.values() for *_, ok in r]
-    print(f"{model_path or 'bundled model'}: {len(rows)} phrasings x {seeds} seeds from {path}")
+    print(f"{model_path or 'bundled model'}{' (symmetric)' if symmetric else ''}: {len(rows)} phrasings x {seeds} "
+          f"seeds from {path}")  # fmt: skip
     for behaviour, r in results.items():
         share = np.mean([ok for *_, ok in r])
         failed = sorted({p for p, _, ok in r if not ok})
@@ -178,12 +182,14 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=3, help="--behaviour/--vocabulary: seeds 0..N-1 per check")
     ap.add_argument("--vocabulary", default=None, metavar="FILE",
                     help="behaviour<TAB>phrase file (bench/vocabulary.tsv): pass share per behaviour")  # fmt: skip
+    ap.add_argument("--symmetric", action="store_true",
+                    help="--behaviour/--vocabulary: texts naming no side sampled mirror-symmetrically")  # fmt: skip
     args = ap.parse_args()
     if args.vocabulary:
-        vocabulary(args.model, args.vocabulary, seeds=args.seeds)
+        vocabulary(args.model, args.vocabulary, seeds=args.seeds, symmetric=args.symmetric)
         return
     if args.behaviour:
-        behaviour(args.model, args.data, seeds=args.seeds)
+        behaviour(args.model, args.data, seeds=args.seeds, symmetric=args.symmetric)
         return
 
     import onnxruntime as ort

@@ -1,10 +1,11 @@
-"""What a typed command is understood as: side words respected, known phrasings used, the generator acts on it."""
+"""What a typed command is understood as: side words respected, known phrasings used, typos read, the generator acts
+on it."""
 
 from __future__ import annotations
 
 import pytest
 
-from textop.text.understand import Vocabulary, side_of
+from textop.text.understand import Vocabulary, edit_distance, side_of
 
 
 @pytest.fixture(scope="module")
@@ -37,6 +38,23 @@ def test_known_phrasings_carry_their_label(encoder):
     u = vocab.understand("please take some steps forward")
     assert u.known == "walk" and u.via == "take a few steps forward" and "via" in u.describe()
     assert not vocab.understand("recite a poem").understood
+
+
+def test_edit_distance_counts_swaps_as_one_edit():
+    assert edit_distance("rnu", "run") == 1 and edit_distance("bakwards", "backwards") == 1
+    assert edit_distance("walk", "walk") == 0 and edit_distance("walk", "talks") == 2 and edit_distance("", "ab") == 2
+
+
+def test_typos_are_read_as_the_known_words_they_miss(encoder):
+    vocab = Vocabulary(encoder, ["run", "bow", "walk backwards", "stand still", "jump forward"], 0.6)
+    for typed, known in (("rnu", "run"), ("bwo", "bow"), ("walk bakwards", "walk backwards"),
+                         ("standstill", "stand still"), ("Walk Bakwards", "walk backwards")):  # fmt: skip
+        u = vocab.understand(typed)
+        assert (u.known, u.similarity, u.understood) == (known, 1.0, True), typed
+    # English words are left alone even one letter from a known word, and an unknown word with no near one stays
+    assert vocab.corrected("hop and bot") == "hop and bot" and vocab.corrected("zzqxv run") == "zzqxv run"
+    # Without the fix the typos are far from what they mean
+    assert vocab._match("rnu")[0] != "run" or vocab._match("rnu")[1] < 0.9
 
 
 def test_the_generator_acts_on_what_it_understood():

@@ -73,6 +73,11 @@ def register(sub) -> None:
     g.add_argument("--out", required=True, help="output .npz")
     g.add_argument("--seed", type=int, default=0)
     g.add_argument("--cfg", type=float, default=None, help="guidance scale (default: the model's, 5)")
+    g.add_argument(
+        "--symmetric",
+        action="store_true",
+        help="sample texts naming no side mirror-symmetrically (textop.generator.symmetry)",
+    )
     g.add_argument("--model", default=None, help="model.pt (default: the bundled model)")
     g.add_argument(
         "--backend",
@@ -141,7 +146,6 @@ CORPUS_NOTE = (
 
 
 def cmd_bundle(args) -> int:
-    import shutil
     from pathlib import Path
 
     from textop.generator.card import write_card
@@ -164,11 +168,12 @@ def cmd_bundle(args) -> int:
         from textop.generator.stream import rest_history
 
         train_ds = build_datasets(args.data, model.config.data)[0]
-        model.save(out / "model.pt", meta={"rest_history": rest_history(train_ds)})
-    elif args.checkpoint:
-        model.save(out / "model.pt")
-    else:
-        shutil.copyfile(run / "model.pt", out / "model.pt")
+        model.meta["rest_history"] = rest_history(train_ds)
+    if model.representation.name == "ours":  # what `--symmetric` sampling needs
+        from textop.generator.symmetry import add_latent_mirror
+
+        add_latent_mirror(model, progress=True)
+    model.save(out / "model.pt")
     card = write_card(run, out, args.data_note or CORPUS_NOTE)
     log.info("bundled %s (%.1f MB) with %s", out / "model.pt", (out / "model.pt").stat().st_size / 1e6, card)
     return 0
@@ -258,7 +263,12 @@ def cmd_generate(args) -> int:
     model = _load_model(args.model)
     if model is None:
         return 1
-    gen = StreamingGenerator(model, seed=args.seed, cfg_scale=args.cfg, backend=args.backend)
+    try:
+        gen = StreamingGenerator(model, seed=args.seed, cfg_scale=args.cfg, backend=args.backend,
+                                 symmetric=args.symmetric)  # fmt: skip
+    except ValueError as e:
+        log.error("%s", e)
+        return 2
     vocab = gen.vocabulary
     for text in dict.fromkeys(t for t, _ in schedule) if vocab else ():
         u = vocab.understand(text)

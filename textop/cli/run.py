@@ -22,6 +22,11 @@ def _common(p) -> None:
     p.add_argument("--token", default=None, help="token for the remote generator / API beyond loopback")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--cfg", type=float, default=None, help="classifier-free guidance scale (default 5)")
+    p.add_argument(
+        "--symmetric",
+        action="store_true",
+        help="sample texts naming no side mirror-symmetrically (textop.generator.symmetry)",
+    )
     p.add_argument("--gen-backend", default="onnx", choices=["torch", "onnx"], help="generator inference")
     p.add_argument("--robot", default="sim", choices=["sim", "g1"], help="simulated G1 or the real one (DDS)")
     physics_help = "on: physics + tracker; off: kinematic preview of the reference; auto: on if a policy exists"
@@ -66,6 +71,11 @@ def register(sub) -> None:
     gen.add_argument("--model", default=None)
     gen.add_argument("--seed", type=int, default=0)
     gen.add_argument("--cfg", type=float, default=None)
+    gen.add_argument(
+        "--symmetric",
+        action="store_true",
+        help="sample texts naming no side mirror-symmetrically (textop.generator.symmetry)",
+    )
     gen.add_argument("--gen-backend", default="onnx", choices=["torch", "onnx"])
     gen.set_defaults(func=cmd_serve_generator)
 
@@ -87,7 +97,8 @@ def _options(args, **extra):
         model=args.model, policy=args.policy, controller=args.controller, loco_prior=args.loco_prior,
         max_speed=args.max_speed,
         generator=args.generator, token=args.token, seed=args.seed,
-        cfg_scale=args.cfg, backend=args.gen_backend, robot=args.robot, physics=args.physics, net=args.net,
+        cfg_scale=args.cfg, symmetric=args.symmetric, backend=args.gen_backend, robot=args.robot,
+        physics=args.physics, net=args.net,
         record=args.record,
         api_port=args.api_port, host=args.host, respawn_s=args.respawn_s or 0.0, **extra,
     )  # fmt: skip
@@ -135,7 +146,11 @@ def cmd_serve_generator(args) -> int:
     from textop.runtime.app import RunOptions, load_generator
     from textop.runtime.remote import GeneratorServer
 
-    gen = load_generator(RunOptions(model=args.model, seed=args.seed, cfg_scale=args.cfg, backend=args.gen_backend))
+    gen = load_generator(
+        RunOptions(
+            model=args.model, seed=args.seed, cfg_scale=args.cfg, backend=args.gen_backend, symmetric=args.symmetric
+        )
+    )
     server = GeneratorServer(gen, args.bind, token=args.token)
     try:
         server.serve_forever()

@@ -20,32 +20,36 @@ from torch import nn
 
 from textop.bundled import cache_dir
 from textop.generator.model import MotionGenerator
+from textop.generator.symmetry import META_KEY, latent_mirror
 
 log = logging.getLogger(__name__)
 
 
 class SamplerGraph(nn.Module):
-    """(history_n (1,H,D), text (1,T), noises (K,1,L,Z), cfg (1,)) -> future_n (1,F,D); D = the representation's
-    width (69 for ours)."""
+    """(history_n (1,H,D), text (1,T), noises (K,1,L,Z), cfg (1,)[, mirror (1,)]) -> future_n (1,F,D); D = the
+    representation's width (69 for ours). The ``mirror`` input (0 or 1, see ``sample_future``) is exported on
+    request only: that graph computes both images at every call, twice the work."""
 
-    def __init__(self, model: MotionGenerator):
+    def __init__(self, model: MotionGenerator, mirror: bool = False):
         super().__init__()
-        self.model = model
+        if mirror and latent_mirror(model) is None:
+            raise ValueError("a mirror-symmetric sampler needs a model with a latent mirror (textop gen bundle)")
+        self.model, self.mirror = model, mirror
 
-    def forward(self, history, text, noises, cfg):
+    def forward(self, history, text, noises, cfg, mirror=None):
         from textop.generator.stream import sample_future
 
-        return sample_future(self.model, history, text, noises, cfg)
+        return sample_future(self.model, history, text, noises, cfg, mirror)
 
 
-def _dummy(model: MotionGenerator):
+def _dummy(model: MotionGenerator, mirror: bool = False):
     c = model.config
     return (
         torch.zeros(1, c.data.history, model.representation.dim),
         torch.zeros(1, c.denoiser.text_dim),
         torch.zeros(c.diffusion.steps, 1, c.vae.latent_tokens, c.vae.latent_dim),
         torch.tensor([c.diffusion.cfg_scale]),
-    )
+    ) + ((torch.ones(1),) if mirror else ())
 
 
 def _drop_weight_aliases(graph) -> None:
@@ -67,21 +71,23 @@ def _drop_weight_aliases(graph) -> None:
     graph.node.extend(keep)
 
 
-def export_sampler(model: MotionGenerator, path: str | os.PathLike) -> Path:
-    """Write the unrolled sampler as one self-contained .onnx file (atomically)."""
+def export_sampler(model: MotionGenerator, path: str | os.PathLike, mirror: bool = False) -> Path:
+    """Write the unrolled sampler as one self-contained .onnx file (atomically); ``mirror``: with the ``mirror``
+    input."""
     import onnx
 
     from textop.motion.motion import atomic_write
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    sampler = SamplerGraph(model.eval()).eval()
+    sampler = SamplerGraph(model.eval(), mirror).eval()
+    names = ["history", "text", "noises", "cfg"] + (["mirror"] if mirror else [])
 
     def write(tmp):
         buf = io.BytesIO()
         with torch.no_grad(), warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            torch.onnx.export(sampler, _dummy(model), buf, input_names=["history", "text", "noises", "cfg"],
+            torch.onnx.export(sampler, _dummy(model, mirror), buf, input_names=names,
                               output_names=["future"], opset_version=17, dynamo=False)  # fmt: skip
         proto = onnx.load_from_string(buf.getvalue())
         _drop_weight_aliases(proto.graph)
@@ -117,14 +123,17 @@ def quantize_sampler(model: MotionGenerator, fp32_path: str | os.PathLike, path:
     return Path(path)
 
 
-def cached_sampler(model: MotionGenerator) -> Path:
-    """The model's fp32 sampler graph, exported on first use and reused after (keyed by the weights, the config
-    and the torch/exporter versions); a temporary export where the cache cannot be written."""
+def cached_sampler(model: MotionGenerator, mirror: bool = False) -> Path:
+    """The model's fp32 sampler graph, exported on first use and reused after (keyed by the weights, the config,
+    the latent mirror if the graph has one and the torch/exporter versions); a temporary export where the cache
+    cannot be written."""
     import hashlib
 
     h = hashlib.sha256()
     h.update(json.dumps(model.config.to_dict(), sort_keys=True).encode())
     h.update(torch.__version__.encode())
+    if mirror:
+        h.update(json.dumps(model.meta.get(META_KEY)).encode())
     for k, v in model.state_dict().items():
         h.update(k.encode())
         h.update(v.detach().cpu().numpy().tobytes())
@@ -132,25 +141,32 @@ def cached_sampler(model: MotionGenerator) -> Path:
     if path.is_file():
         return path
     try:
-        return export_sampler(model, path)
+        return export_sampler(model, path, mirror)
     except OSError as e:  # read-only home: a per-process export
         log.info("sampler cache %s not writable (%s); exporting to a temporary file", path.parent, e)
         tmp = Path(tempfile.mkdtemp(prefix="textop_onnx_"))
-        return export_sampler(model, tmp / "sampler.onnx")
+        return export_sampler(model, tmp / "sampler.onnx", mirror)
 
 
 class OnnxSampler:
-    """ONNX Runtime session of the sampler (with no path: the model's cached export, made on first use)."""
+    """ONNX Runtime session of the sampler (with no path: the model's cached export, made on first use, with the
+    ``mirror`` input if asked for)."""
 
-    def __init__(self, model: MotionGenerator, path=None, threads: int | None = None):
+    def __init__(self, model: MotionGenerator, path=None, threads: int | None = None, mirror: bool = False):
         from textop.onnx_io import session
 
         if path is None:
-            path = cached_sampler(model)
+            path = cached_sampler(model, mirror)
         self.session = session(path, threads or 1, optimize=True)
+        self.mirror = "mirror" in {i.name for i in self.session.get_inputs()}
         self.path = Path(path)
 
-    def run(self, history_n: np.ndarray, text: np.ndarray, noises: np.ndarray, cfg: float) -> np.ndarray:
+    def run(self, history_n: np.ndarray, text: np.ndarray, noises: np.ndarray, cfg: float,
+            mirror: float = 0.0) -> np.ndarray:  # fmt: skip
         feeds = {"history": history_n.astype(np.float32), "text": text.astype(np.float32),
                  "noises": noises.astype(np.float32), "cfg": np.array([cfg], dtype=np.float32)}  # fmt: skip
+        if self.mirror:
+            feeds["mirror"] = np.array([mirror], dtype=np.float32)
+        elif mirror:
+            raise ValueError(f"{self.path} was exported without the mirror input (export_sampler(..., mirror=True))")
         return self.session.run(None, feeds)[0]

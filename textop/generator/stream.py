@@ -23,6 +23,7 @@ import torch
 
 from textop.generator.diffusion import sample
 from textop.generator.model import MotionGenerator
+from textop.generator.symmetry import feature_mirror, latent_mirror
 from textop.geometry import quat_to_euler, rotate_z
 from textop.motion.features import (
     CONTACTS,
@@ -36,7 +37,7 @@ from textop.motion.features import (
     mirror_features,
     motion_to_features,
 )
-from textop.motion.mirror import canonical_side
+from textop.motion.mirror import canonical_side, mirror_text
 from textop.motion.motion import Motion, MotionError
 from textop.robot import DEFAULT_DOF_POS, DEFAULT_ROOT_HEIGHT, joint_limits
 
@@ -95,14 +96,16 @@ class PrimitiveSampler:
         return torch.randn((self._sched.steps, *self._noise_shape), generator=self.gen)
 
     @torch.inference_mode()
-    def sample_features(self, history_raw: np.ndarray, text_emb: np.ndarray, noises: torch.Tensor) -> np.ndarray:
-        """Normalised model call: raw history (H, D) + embedding (E,) -> raw future (F, D)."""
+    def sample_features(self, history_raw: np.ndarray, text_emb: np.ndarray, noises: torch.Tensor,
+                        mirror: float = 0.0) -> np.ndarray:  # fmt: skip
+        """Normalised model call: raw history (H, D) + embedding (E,) -> raw future (F, D); ``mirror`` 1: averaged
+        with its mirror image (see ``sample_future``)."""
         m = self.model
         hist = m.normalize(torch.from_numpy(history_raw)[None])
         if self._session is not None:
-            fut = self._session.run(hist.numpy(), text_emb[None], noises.numpy(), self.cfg_scale)
+            fut = self._session.run(hist.numpy(), text_emb[None], noises.numpy(), self.cfg_scale, mirror)
             return m.denormalize(torch.from_numpy(fut))[0].numpy()
-        fut = sample_future(m, hist, torch.from_numpy(text_emb)[None], noises, self.cfg_scale)
+        fut = sample_future(m, hist, torch.from_numpy(text_emb)[None], noises, self.cfg_scale, mirror)
         return m.denormalize(fut)[0].numpy()
 
 
@@ -133,14 +136,18 @@ class StreamingGenerator(PrimitiveSampler):
     def __init__(self, model: MotionGenerator, seed: int = 0, cfg_scale: float | None = None,
                  backend: str = "torch", text_encoder=None, onnx_path=None, threads: int | None = None,
                  seam_frames: int = 4, start: str = "default", hold_after_s: float | None = HOLD_AFTER_S,
-                 understand: bool = True):  # fmt: skip
+                 understand: bool = True, symmetric: bool = False):  # fmt: skip
         """``hold_after_s``: once a stationary command ("stand", "stop", "stay still"...) has run this long, the
         stream eases into the model's still standing pose and holds it instead of sampling (None: never).
         ``understand``: generate each text as the training text it was understood as (textop.text.understand),
-        when it was understood; False: embed the text as typed."""
+        when it was understood; False: embed the text as typed. ``symmetric``: sample a text that names no side
+        mirror-symmetrically (textop.generator.symmetry; the model needs a latent mirror)."""
         super().__init__(model, seed, cfg_scale, text_encoder)
+        if symmetric and latent_mirror(model) is None:
+            raise ValueError("symmetric sampling needs a model with a latent mirror (textop gen bundle fits one)")
         self.hold_after_s = hold_after_s
         self.understand = understand
+        self.symmetric = symmetric
         self._known: dict[str, str | None] = {}
         self._still_frames = self._hold_k = 0
         if start not in ("default", "rest"):
@@ -152,7 +159,7 @@ class StreamingGenerator(PrimitiveSampler):
         if backend == "onnx":
             from textop.generator.export import OnnxSampler
 
-            self._session = OnnxSampler(model, onnx_path, threads=threads)
+            self._session = OnnxSampler(model, onnx_path, threads=threads, mirror=self.symmetric)
         elif backend != "torch":
             raise ValueError(f"backend must be 'torch' or 'onnx', got {backend!r}")
         self.reset()
@@ -230,7 +237,8 @@ class StreamingGenerator(PrimitiveSampler):
                 model_text, flip = canonical_side(model_text)  # a left-side text: sample its mirror, mirror back
             emb = self.text_encoder.encode([model_text])[0]
             hist = mirror_features(self.history) if flip else self.history
-            fut = self.sample_features(hist, emb, self.noises()).astype(np.float64)
+            sideless = self.symmetric and mirror_text(model_text) == model_text
+            fut = self.sample_features(hist, emb, self.noises(), float(sideless)).astype(np.float64)
             if flip:
                 fut = mirror_features(fut)
         if self.rep.name == _OURS:
@@ -314,20 +322,48 @@ def blend_seam(history: np.ndarray, fut: np.ndarray, frames: int) -> np.ndarray:
     return out
 
 
-def sample_future(model: MotionGenerator, hist_n, text, noises, cfg_scale: float):
-    """Torch path: K-step CFG sampling of z0 then VAE decode; all tensors normalised, batch 1."""
+def sample_future(model: MotionGenerator, hist_n, text, noises, cfg_scale: float, mirror=None):
+    """Torch path: K-step CFG sampling of z0 then VAE decode; all tensors normalised, batch 1. ``mirror``, a
+    weight of 0 or 1 (a tensor in the ONNX graph), averages the denoiser's and the decoder's predictions with
+    their mirror images (textop.generator.symmetry); it needs the model's latent mirror and is ignored without."""
     den, vae = model.denoiser, model.vae
     text = text.to(hist_n.dtype)
     null = torch.zeros_like(text)
     b = hist_n.shape[0]
+    lm = None if mirror is None or (isinstance(mirror, (int, float)) and mirror == 0) else latent_mirror(model)
+    if lm is None:
+
+        def pred(z, k, txt):
+            n = z.shape[0]
+            h = hist_n if n == b else hist_n.expand(n, -1, -1)
+            return den(z, torch.full((n,), k, dtype=torch.long), h, txt)
+
+        z0 = sample(model.schedule, pred, noises.shape[1:], text, null, cfg_scale, noises=noises)
+        return vae.decode(hist_n, z0 * vae.latent_std)
+
+    fa, fb = feature_mirror(model)
+    hist_m = hist_n @ fa + fb
+    mat = torch.from_numpy(lm.matrix).float()
+    center = torch.from_numpy(lm.center).float()
+    sqrt_abar = model.schedule.alpha_bars.sqrt().float()
+    w = torch.as_tensor(mirror, dtype=hist_n.dtype) * 0.5
+
+    def reflect(z, scale):  # z_k = s z0 + noise: the centre scales with z0, the noise maps to noise
+        flat = z.reshape(z.shape[0], -1)
+        return ((flat - scale * center) @ mat + scale * center).reshape(z.shape)
 
     def pred(z, k, txt):
         n = z.shape[0]
-        h = hist_n if n == b else hist_n.expand(n, -1, -1)
-        return den(z, torch.full((n,), k, dtype=torch.long), h, txt)
+        h = torch.cat([hist_n.expand(n, -1, -1), hist_m.expand(n, -1, -1)])
+        out = den(torch.cat([z, reflect(z, sqrt_abar[k - 1])]), torch.full((2 * n,), k, dtype=torch.long), h,
+                  torch.cat([txt, txt]))  # fmt: skip
+        own, other = out[:n], reflect(out[n:], 1.0)
+        return own + w * (other - own)
 
     z0 = sample(model.schedule, pred, noises.shape[1:], text, null, cfg_scale, noises=noises)
-    return vae.decode(hist_n, z0 * vae.latent_std)
+    own = vae.decode(hist_n, z0 * vae.latent_std)
+    other = vae.decode(hist_m, reflect(z0, 1.0) * vae.latent_std) @ fa + fb
+    return own + w * (other - own)
 
 
 def rest_history(dataset, text: str = "stand", history: int = 2, context: int = 25) -> list | None:

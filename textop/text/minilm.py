@@ -8,6 +8,8 @@ cache folder (about 4x faster on this CPU) and checked against torch.
 
 from __future__ import annotations
 
+import functools
+
 import json
 import logging
 import math
@@ -132,6 +134,11 @@ class MiniLMEncoder(TextEncoder):
         self._tok.enable_padding(pad_id=0, pad_token="[PAD]")
         self._torch = None
         self._ort = None
+
+    @functools.cached_property
+    def words(self) -> frozenset[str]:
+        """The whole English words of its tokenizer (~22k): what a spelling fix must leave alone."""
+        return frozenset(w for w in self._tok.get_vocab() if w.isalpha() and w.isascii())
 
     def tokenize(self, texts: list[str]) -> tuple[np.ndarray, np.ndarray]:
         enc = self._tok.encode_batch(texts)

@@ -2,10 +2,12 @@
 encoder's space among the model's training texts and their known phrasings, and whether that is close enough to
 act on. The generator then acts on that training text, so what the user is shown is what the robot does.
 
-Two things MiniLM alone gets wrong, fixed here: it places texts by wording, so "lift your left hand" is nearest
+Three things MiniLM alone gets wrong, fixed here: it places texts by wording, so "lift your left hand" is nearest
 "raise up right hand" (cosine 0.97) — a command that names one side is never matched to a text that names only
-the other; and a phrasing far from every label in wording may be close to a known paraphrase of one
-(``textop.text.paraphrase``), whose label it then gets.
+the other; a phrasing far from every label in wording may be close to a known paraphrase of one
+(``textop.text.paraphrase``), whose label it then gets; and a typo moves a short command anywhere ("rnu", "bwo"),
+so a word that is neither in a known phrasing nor an English word is read as the nearest known word, when that
+makes the command closer to what the vocabulary knows.
 
 Below ``threshold`` a command is refused ("not understood; closest known: ...") and the robot keeps doing what
 it did, instead of acting on a text the model never learnt. The default threshold comes from the vocabulary
@@ -18,6 +20,7 @@ from __future__ import annotations
 import hashlib
 import logging
 import re
+from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,6 +29,7 @@ log = logging.getLogger(__name__)
 
 DEFAULT_THRESHOLD = 0.6
 _SIDE = re.compile(r"\b(left|right)", re.IGNORECASE)
+_WORD = re.compile(r"[a-z]+")
 
 
 def side_of(text: str) -> str | None:
@@ -66,6 +70,8 @@ class Vocabulary:
         self.encoder, self.threshold = encoder, float(threshold)
         self._emb = self._unit(_cached_encode(encoder, self.phrases))
         self._side = np.array([side_of(p) or "" for p in self.phrases])
+        self._words = Counter(w for p in self.phrases for w in _WORD.findall(p.lower()))
+        self._lexicon = set(self._words) | set(getattr(encoder, "words", ()))
 
     @staticmethod
     def _unit(x: np.ndarray) -> np.ndarray:
@@ -81,16 +87,58 @@ class Vocabulary:
             sims = np.where(self._side == {"left": "right", "right": "left"}[side], -1.0, sims)
         return sims
 
+    def corrected(self, text: str) -> str:
+        """``text`` with each unknown word (in no known phrasing, and not an English word where the encoder has a
+        lexicon) replaced by the nearest word of the known phrasings: one edit away (a letter wrong, missing,
+        extra, or two letters swapped) for words of up to 5 letters, two for longer ones, or split into two known
+        words ("standstill" -> "stand still"); words with no such neighbour stay."""
+
+        def fix(m: re.Match) -> str:
+            word = m.group(0)
+            if len(word) < 3 or word in self._lexicon:
+                return word
+            splits = [f"{word[:i]} {word[i:]}" for i in range(2, len(word) - 1)
+                      if word[:i] in self._words and word[i:] in self._words]  # fmt: skip
+            best = min(((edit_distance(word, w), -n, w) for w in self._words for n in [self._words[w]]),
+                       default=(99, 0, word))  # fmt: skip
+            if best[0] <= (1 if len(word) <= 5 else 2):
+                return best[2]
+            return splits[0] if splits else word
+
+        return _WORD.sub(fix, text.lower())
+
     def understand(self, text: str, threshold: float | None = None) -> Understanding:
-        """What ``text`` means; ``threshold`` (default: the vocabulary's) decides ``understood``."""
+        """What ``text`` means; ``threshold`` (default: the vocabulary's) decides ``understood``. A spelling fix
+        (``corrected``) is used when it matches a known phrasing more closely than the text as typed."""
+        tau = self.threshold if threshold is None else threshold
+        known, sim, via = self._match(text)
+        fixed = self.corrected(text)
+        if fixed != text.lower():
+            k2, s2, v2 = self._match(fixed)
+            if s2 > sim:
+                known, sim, via = k2, s2, v2 or fixed
+        return Understanding(text, known, sim, sim >= tau, "" if via == known else via)
+
+    def _match(self, text: str) -> tuple[str, float, str]:
+        """(training text, similarity, the phrasing that matched)."""
         if text in self.target:
-            return Understanding(text, self.target[text], 1.0, True, "" if self.target[text] == text else text)
+            return self.target[text], 1.0, text
         sims = self.similarities(text)
         i = int(np.argmax(sims))
-        phrase, sim = self.phrases[i], float(sims[i])
-        known = self.target[phrase]
-        return Understanding(text, known, sim, sim >= (self.threshold if threshold is None else threshold),
-                             "" if phrase == known else phrase)  # fmt: skip
+        return self.target[self.phrases[i]], float(sims[i]), self.phrases[i]
+
+
+def edit_distance(a: str, b: str) -> int:
+    """Optimal-string-alignment distance: insertions, deletions, substitutions and swaps of adjacent letters."""
+    prev2, prev = None, list(range(len(b) + 1))
+    for i in range(1, len(a) + 1):
+        cur = [i] + [0] * len(b)
+        for j in range(1, len(b) + 1):
+            cur[j] = min(prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] != b[j - 1]))
+            if i > 1 and j > 1 and a[i - 1] == b[j - 2] and a[i - 2] == b[j - 1]:
+                cur[j] = min(cur[j], prev2[j - 2] + 1)
+        prev2, prev = prev, cur
+    return prev[-1]
 
 
 def _cached_encode(encoder, phrases: list[str]) -> np.ndarray:
