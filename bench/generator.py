@@ -1,6 +1,7 @@
 """Milliseconds per generated primitive (5 denoiser steps with batched CFG + VAE decode).
 
-Rows: preset x backend (torch, ONNX Runtime fp32, ONNX int8 dynamic quantisation) x threads (1, 2).
+Rows: preset x backend (torch, ONNX Runtime fp32, ONNX int8 dynamic quantisation, and for a model with a latent
+mirror the ``--symmetric`` graph) x threads (1, 2).
 ``model`` = the sampling graph alone; ``step`` = StreamingGenerator.step (adds text-cache lookup,
 feature decoding and Motion validation). Medians over --reps primitives after warm-up. The int8 rows
 also state the output error vs fp32 on the same inputs (normalised features and joint angles).
@@ -196,6 +197,7 @@ def main() -> None:
 
     from textop.generator.export import OnnxSampler, export_sampler, quantize_sampler
     from textop.generator.stream import StreamingGenerator, sample_future
+    from textop.generator.symmetry import latent_mirror
     from textop.text.base import TextEncoder
 
     class FixedText(TextEncoder):
@@ -215,6 +217,7 @@ def main() -> None:
         n_params = sum(p.numel() for p in model.parameters()) / 1e6
         fp32 = export_sampler(model, tmp / f"{preset}.onnx")
         int8 = quantize_sampler(model, fp32, tmp / f"{preset}.int8.onnx")
+        sym = export_sampler(model, tmp / f"{preset}.sym.onnx", mirror=True) if latent_mirror(model) else None
         rng = np.random.default_rng(0)
         hist = torch.from_numpy(rng.standard_normal((1, c.data.history, 69)).astype(np.float32)) * 0.5
         text = torch.full((1, 384), 384**-0.5)
@@ -251,6 +254,14 @@ def main() -> None:
                             f"of mean |out|), max joint err {np.max(dof_err):.4f} rad")  # fmt: skip
                 print(f"{preset:<7}{wlabel:<9}{name:<10}{threads:>7}{t_model[0]:>10.2f}{t_model[1]:>8.2f}"
                       f"{t_step[0]:>9.2f}{t_step[1]:>8.2f}  {note}")  # fmt: skip
+            if sym is not None:  # the --symmetric graph: a sideless text runs on both mirror images
+                s = OnnxSampler(model, sym, threads=threads)
+                t_model = median_ms(lambda s=s, a=(h, tx, nz): s.run(*a, 5.0, 1.0), args.reps)
+                g = StreamingGenerator(model, text_encoder=FixedText(), backend="onnx", onnx_path=sym, threads=threads,
+                                       symmetric=True)  # fmt: skip
+                t_step = median_ms(lambda g=g: g.step("walk"), args.reps)
+                print(f"{preset:<7}{wlabel:<9}{'onnx-sym':<10}{threads:>7}{t_model[0]:>10.2f}{t_model[1]:>8.2f}"
+                      f"{t_step[0]:>9.2f}{t_step[1]:>8.2f}  --symmetric (mirror input 1)")  # fmt: skip
 
 
 if __name__ == "__main__":
