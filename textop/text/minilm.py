@@ -9,7 +9,6 @@ cache folder (about 4x faster on this CPU) and checked against torch.
 from __future__ import annotations
 
 import functools
-
 import json
 import logging
 import math
