@@ -30,6 +30,14 @@ def test_a_command_naming_one_side_never_means_the_other(encoder):
     assert abs(sims[0] - sims[1]) < 0.05  # wording alone barely separates the sides
 
 
+def test_a_command_naming_both_hands_never_means_one(encoder):
+    vocab = Vocabulary(encoder, ["raise up left hand", "raise up right hand", "raise up both hands", "stand"], 0.5)
+    for typed in ("lift your hands up high", "hands up", "put both arms up", "raise your arms"):
+        assert vocab.understand(typed).known == "raise up both hands", typed
+    one_sided = Vocabulary(encoder, ["raise up right hand", "stand"], 0.5)  # no two-handed text known: no rule
+    assert one_sided.understand("hands up").known == "raise up right hand"
+
+
 def test_known_phrasings_carry_their_label(encoder):
     vocab = Vocabulary(encoder, ["walk", "stand"], 0.6, aliases={"take a few steps forward": "walk", "x": "nope"})
     u = vocab.understand("take a few steps forward")

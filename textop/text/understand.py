@@ -30,6 +30,7 @@ log = logging.getLogger(__name__)
 DEFAULT_THRESHOLD = 0.6
 _SIDE = re.compile(r"\b(left|right)", re.IGNORECASE)
 _WORD = re.compile(r"[a-z]+")
+_BOTH = re.compile(r"\b(both|hands|arms)\b", re.IGNORECASE)  # two limbs meant: never a one-sided text
 
 
 def side_of(text: str) -> str | None:
@@ -70,6 +71,7 @@ class Vocabulary:
         self.encoder, self.threshold = encoder, float(threshold)
         self._emb = self._unit(_cached_encode(encoder, self.phrases))
         self._side = np.array([side_of(p) or "" for p in self.phrases])
+        self._two_limbed = any(not side_of(p) and _BOTH.search(p) for p in self.phrases)
         self._words = Counter(w for p in self.phrases for w in _WORD.findall(p.lower()))
         self._lexicon = set(self._words) | set(getattr(encoder, "words", ()))
 
@@ -80,11 +82,14 @@ class Vocabulary:
 
     def similarities(self, text: str) -> np.ndarray:
         """Cosine similarity of ``text`` to every known phrasing (``self.phrases``); phrasings of the other side
-        than the one ``text`` names score -1."""
+        than the one ``text`` names score -1, and so do one-sided phrasings for a text that names both hands or
+        arms without a side ("lift your hands up high" is 0.8 from `raise up right hand` by wording)."""
         sims = self._emb @ self._unit(self.encoder.encode([text]))[0]
         side = side_of(text)
         if side:
             sims = np.where(self._side == {"left": "right", "right": "left"}[side], -1.0, sims)
+        elif self._two_limbed and _BOTH.search(text):
+            sims = np.where(self._side != "", -1.0, sims)
         return sims
 
     def corrected(self, text: str) -> str:
