@@ -9,15 +9,14 @@ import time
 
 def test_sigterm_closes_the_recording_and_writes_the_summary(tmp_path):
     run = tmp_path / "run"
-    cmd = [sys.executable, "-m", "textop.cli.main", "run", "--script", "stand:60", "--headless", "--physics", "off",
-           "--record", str(run)]  # fmt: skip
+    cmd = [sys.executable, "-m", "textop.cli.main", "run", "--script", "stand:0.2, wave right hand:60", "--headless",
+           "--physics", "off", "--record", str(run)]  # fmt: skip
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     t_end = time.time() + 120
-    while time.time() < t_end and proc.poll() is None:  # until the run is under way
-        if (run / "events.jsonl").is_file() and '"script"' in (run / "events.jsonl").read_text():
+    while time.time() < t_end and proc.poll() is None:  # until the robot has run (the second command is logged)
+        if (run / "events.jsonl").is_file() and (run / "events.jsonl").read_text().count('"script"') >= 2:
             break
         time.sleep(0.2)
-    time.sleep(1.0)
     proc.send_signal(signal.SIGTERM)
     out, _ = proc.communicate(timeout=60)
     assert proc.returncode == 0, out
