@@ -51,7 +51,7 @@ def load(preset: str, model_path):
     return MotionGenerator(get_preset(preset)).eval(), "random weights"
 
 
-def behaviour(model_path, data=None, seeds: int = 3, symmetric: bool = False) -> None:
+def behaviour(model_path, data=None, seeds: int = 3, symmetric: bool = False, cfg: float | None = None) -> None:
     """The issue's acceptance checks on a trained model (default: the bundled one), printed."""
     from textop.generator.model import MotionGenerator, bundled_model_path
     from textop.generator.schedule import generate_schedule, parse_schedule
@@ -62,7 +62,8 @@ def behaviour(model_path, data=None, seeds: int = 3, symmetric: bool = False) ->
     model = MotionGenerator.load(model_path or bundled_model_path())
 
     def run(spec, seed):
-        return generate_schedule(StreamingGenerator(model, seed=seed, symmetric=symmetric), parse_schedule(spec))[0]
+        gen = StreamingGenerator(model, seed=seed, symmetric=symmetric, cfg_scale=cfg)
+        return generate_schedule(gen, parse_schedule(spec))[0]
 
     travel = lambda m: float(np.linalg.norm(m.root_pos[-1, :2] - m.root_pos[0, :2]))  # noqa: E731
     wrists = lambda m: wrist_heights(m.root_pos, m.root_quat, m.dof_pos)  # noqa: E731
@@ -108,7 +109,9 @@ def behaviour(model_path, data=None, seeds: int = 3, symmetric: bool = False) ->
         print(" (no --data folder to compare with)")
 
 
-def vocabulary(model_path, path, seeds: int = 3, show_failures: int = 3, symmetric: bool = False) -> dict:
+def vocabulary(
+    model_path, path, seeds: int = 3, show_failures: int = 3, symmetric: bool = False, cfg: float | None = None
+) -> dict:
     """Share of phrasings whose generated motion passes its behaviour's kinematic rule (textop.eval.behaviour),
     per behaviour and overall, each phrase after 1 s of "stand" for 4 s, on seeds 0..N-1."""
     from textop.eval.behaviour import RULES, judge, read_vocabulary
@@ -127,7 +130,7 @@ def vocabulary(model_path, path, seeds: int = 3, show_failures: int = 3, symmetr
     t0 = time.perf_counter()
     for i, (behaviour, phrase) in enumerate(rows):
         for seed in range(seeds):
-            gen = StreamingGenerator(model, seed=seed, symmetric=symmetric)
+            gen = StreamingGenerator(model, seed=seed, symmetric=symmetric, cfg_scale=cfg)
             key = (gen.acted_text(phrase), gen.is_stationary(phrase), seed)
             if seed == 0:
                 acted.setdefault(behaviour, {}).setdefault(key[:2], []).append(phrase)  # one motion per seed
@@ -139,7 +142,8 @@ def vocabulary(model_path, path, seeds: int = 3, show_failures: int = 3, symmetr
         if (i + 1) % 20 == 0:
             print(f"  {i + 1}/{len(rows)} phrases ({time.perf_counter() - t0:.0f} s)", flush=True)
     total = [ok for r in results.values() for *_, ok in r]
-    print(f"{model_path or 'bundled model'}{' (symmetric)' if symmetric else ''}: {len(rows)} phrasings x {seeds} "
+    print(f"{model_path or 'bundled model'}{' (symmetric)' if symmetric else ''}"
+          f"{f' at guidance {cfg}' if cfg is not None else ''}: {len(rows)} phrasings x {seeds} "
           f"seeds from {path}")  # fmt: skip
     for behaviour, r in results.items():
         share = np.mean([ok for *_, ok in r])
@@ -183,14 +187,17 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=3, help="--behaviour/--vocabulary: seeds 0..N-1 per check")
     ap.add_argument("--vocabulary", default=None, metavar="FILE",
                     help="behaviour<TAB>phrase file (bench/vocabulary.tsv): pass share per behaviour")  # fmt: skip
+    ap.add_argument(
+        "--cfg", type=float, default=None, help="--behaviour/--vocabulary: guidance scale (default: the model's, 5)"
+    )
     ap.add_argument("--symmetric", action="store_true",
                     help="--behaviour/--vocabulary: texts naming no side sampled mirror-symmetrically")  # fmt: skip
     args = ap.parse_args()
     if args.vocabulary:
-        vocabulary(args.model, args.vocabulary, seeds=args.seeds, symmetric=args.symmetric)
+        vocabulary(args.model, args.vocabulary, seeds=args.seeds, symmetric=args.symmetric, cfg=args.cfg)
         return
     if args.behaviour:
-        behaviour(args.model, args.data, seeds=args.seeds, symmetric=args.symmetric)
+        behaviour(args.model, args.data, seeds=args.seeds, symmetric=args.symmetric, cfg=args.cfg)
         return
 
     import onnxruntime as ort
