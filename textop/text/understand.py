@@ -102,13 +102,12 @@ class Vocabulary:
             word = m.group(0)
             if len(word) < 3 or word in self._lexicon:
                 return word
-            splits = [f"{word[:i]} {word[i:]}" for i in range(2, len(word) - 1)
-                      if word[:i] in self._words and word[i:] in self._words]  # fmt: skip
-            best = min(((edit_distance(word, w), -n, w) for w in self._words for n in [self._words[w]]),
-                       default=(99, 0, word))  # fmt: skip
-            if best[0] <= (1 if len(word) <= 5 else 2):
-                return best[2]
-            return splits[0] if splits else word
+            near = min(self._words, key=lambda w: (edit_distance(word, w), -self._words[w], w), default=None)
+            if near is not None and edit_distance(word, near) <= (1 if len(word) <= 5 else 2):
+                return near
+            splits = (f"{word[:i]} {word[i:]}" for i in range(2, len(word) - 1)
+                      if word[:i] in self._words and word[i:] in self._words)  # fmt: skip
+            return next(splits, word)
 
         return _WORD.sub(fix, text.lower())
 
@@ -121,7 +120,7 @@ class Vocabulary:
         if fixed != text.lower():
             k2, s2, v2 = self._match(fixed)
             if s2 > sim:
-                known, sim, via = k2, s2, v2 or fixed
+                known, sim, via = k2, s2, v2
         return Understanding(text, known, sim, sim >= tau, "" if via == known else via)
 
     def _match(self, text: str) -> tuple[str, float, str]:
