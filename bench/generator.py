@@ -51,7 +51,8 @@ def load(preset: str, model_path):
     return MotionGenerator(get_preset(preset)).eval(), "random weights"
 
 
-def behaviour(model_path, data=None, seeds: int = 3, symmetric: bool = False, cfg: float | None = None) -> None:
+def behaviour(model_path, data=None, seeds: int = 3, symmetric: bool = False, cfg: float | None = None,
+              raw_heading: bool = False) -> None:  # fmt: skip
     """The issue's acceptance checks on a trained model (default: the bundled one), printed."""
     from textop.generator.model import MotionGenerator, bundled_model_path
     from textop.generator.schedule import generate_schedule, parse_schedule
@@ -62,7 +63,8 @@ def behaviour(model_path, data=None, seeds: int = 3, symmetric: bool = False, cf
     model = MotionGenerator.load(model_path or bundled_model_path())
 
     def run(spec, seed):
-        gen = StreamingGenerator(model, seed=seed, symmetric=symmetric, cfg_scale=cfg)
+        gen = StreamingGenerator(model, seed=seed, symmetric=symmetric, cfg_scale=cfg,
+                                 heading_calibration=not raw_heading)  # fmt: skip
         return generate_schedule(gen, parse_schedule(spec))[0]
 
     travel = lambda m: float(np.linalg.norm(m.root_pos[-1, :2] - m.root_pos[0, :2]))  # noqa: E731
@@ -109,9 +111,8 @@ def behaviour(model_path, data=None, seeds: int = 3, symmetric: bool = False, cf
         print(" (no --data folder to compare with)")
 
 
-def vocabulary(
-    model_path, path, seeds: int = 3, show_failures: int = 3, symmetric: bool = False, cfg: float | None = None
-) -> dict:
+def vocabulary(model_path, path, seeds: int = 3, show_failures: int = 3, symmetric: bool = False,
+               cfg: float | None = None, raw_heading: bool = False) -> dict:  # fmt: skip
     """Share of phrasings whose generated motion passes its behaviour's kinematic rule (textop.eval.behaviour),
     per behaviour and overall, each phrase after 1 s of "stand" for 4 s, on seeds 0..N-1."""
     from textop.eval.behaviour import RULES, judge, read_vocabulary
@@ -130,7 +131,8 @@ def vocabulary(
     t0 = time.perf_counter()
     for i, (behaviour, phrase) in enumerate(rows):
         for seed in range(seeds):
-            gen = StreamingGenerator(model, seed=seed, symmetric=symmetric, cfg_scale=cfg)
+            gen = StreamingGenerator(model, seed=seed, symmetric=symmetric, cfg_scale=cfg,
+                                     heading_calibration=not raw_heading)  # fmt: skip
             key = (gen.acted_text(phrase), gen.is_stationary(phrase), seed)
             if seed == 0:
                 acted.setdefault(behaviour, {}).setdefault(key[:2], []).append(phrase)  # one motion per seed
@@ -143,7 +145,8 @@ def vocabulary(
             print(f"  {i + 1}/{len(rows)} phrases ({time.perf_counter() - t0:.0f} s)", flush=True)
     total = [ok for r in results.values() for *_, ok in r]
     print(f"{model_path or 'bundled model'}{' (symmetric)' if symmetric else ''}"
-          f"{f' at guidance {cfg}' if cfg is not None else ''}: {len(rows)} phrasings x {seeds} "
+          f"{' (raw heading)' if raw_heading else ''}{f' at guidance {cfg}' if cfg is not None else ''}: "
+          f"{len(rows)} phrasings x {seeds} "
           f"seeds from {path}")  # fmt: skip
     for behaviour, r in results.items():
         share = np.mean([ok for *_, ok in r])
@@ -192,12 +195,15 @@ def main() -> None:
     )
     ap.add_argument("--symmetric", action="store_true",
                     help="--behaviour/--vocabulary: texts naming no side sampled mirror-symmetrically")  # fmt: skip
+    ap.add_argument("--raw-heading", action="store_true",
+                    help="--behaviour/--vocabulary: leave out the model's heading calibration")  # fmt: skip
     args = ap.parse_args()
+    opts = dict(seeds=args.seeds, symmetric=args.symmetric, cfg=args.cfg, raw_heading=args.raw_heading)
     if args.vocabulary:
-        vocabulary(args.model, args.vocabulary, seeds=args.seeds, symmetric=args.symmetric, cfg=args.cfg)
+        vocabulary(args.model, args.vocabulary, **opts)
         return
     if args.behaviour:
-        behaviour(args.model, args.data, seeds=args.seeds, symmetric=args.symmetric, cfg=args.cfg)
+        behaviour(args.model, args.data, **opts)
         return
 
     import onnxruntime as ort

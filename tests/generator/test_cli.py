@@ -52,3 +52,21 @@ def test_version(capsys):
     with pytest.raises(SystemExit) as e:
         main(["--version"])
     assert e.value.code == 0 and capsys.readouterr().out.startswith("textop ")
+
+
+def test_calibrate_keeps_per_text_heading_offsets_in_the_model(tmp_path, labelled_clips):
+    from textop.generator.heading import heading_bias
+    from textop.motion.motion import save_motion
+
+    for i, m in enumerate(labelled_clips):
+        save_motion(m, tmp_path / "data" / f"clip{i}.npz")
+    torch.manual_seed(0)
+    model = MotionGenerator(cpu_config())
+    model.meta["texts"] = ["walk", "stand"]
+    model.save(tmp_path / "m.pt")
+    args = ["gen", "calibrate", "--model", str(tmp_path / "m.pt"), "--out", str(tmp_path / "c.pt"), "--data"]
+    assert main(args + [str(tmp_path / "data")]) == 0
+    offsets = heading_bias(MotionGenerator.load(tmp_path / "c.pt"))
+    assert set(offsets) == {"walk", "stand"} and np.all(np.isfinite(list(offsets.values())))
+    assert heading_bias(MotionGenerator.load(tmp_path / "m.pt")) == {}  # --out leaves the input as it was
+    assert main(args + [str(tmp_path / "no-data")]) == 1

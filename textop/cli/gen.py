@@ -49,6 +49,13 @@ def register(sub) -> None:
     bd.add_argument("--data", default=None, help="training data: (re)computes the rest pose the stream starts from")
     bd.set_defaults(func=cmd_bundle)
 
+    ca = gsub.add_parser("calibrate", help="fit a model's per-text heading calibration against its training data "
+                         "(textop.generator.heading; `bundle --data` does it too)")  # fmt: skip
+    ca.add_argument("--model", default=None, help="model.pt (default: the bundled one)")
+    ca.add_argument("--data", required=True, help="the folder of labelled .npz motions the model was trained on")
+    ca.add_argument("--out", default=None, help="write the calibrated model here (default: replace --model)")
+    ca.set_defaults(func=cmd_calibrate)
+
     st = gsub.add_parser("streams", help="generated text streams as motion files (tracker training/eval data)")
     st.add_argument("--out", required=True, help="folder for gen_NNN.npz")
     st.add_argument("--count", type=int, default=80, help="streams to generate")
@@ -78,6 +85,8 @@ def register(sub) -> None:
         action="store_true",
         help="sample texts naming no side mirror-symmetrically (textop.generator.symmetry)",
     )
+    g.add_argument("--raw-heading", action="store_true",
+                   help="leave out the model's per-text heading calibration (textop.generator.heading)")  # fmt: skip
     g.add_argument("--model", default=None, help="model.pt (default: the bundled model)")
     g.add_argument(
         "--backend",
@@ -173,9 +182,40 @@ def cmd_bundle(args) -> int:
         from textop.generator.symmetry import add_latent_mirror
 
         add_latent_mirror(model, progress=True)
+        if args.data:
+            from textop.generator.heading import add_heading_bias
+
+            add_heading_bias(model, train_ds, progress=True)
     model.save(out / "model.pt")
     card = write_card(run, out, args.data_note or CORPUS_NOTE)
     log.info("bundled %s (%.1f MB) with %s", out / "model.pt", (out / "model.pt").stat().st_size / 1e6, card)
+    return 0
+
+
+def cmd_calibrate(args) -> int:
+    from pathlib import Path
+
+    import numpy as np
+    import torch
+
+    from textop.data.primitives import build_datasets
+    from textop.errors import UsageError
+    from textop.generator.heading import add_heading_bias
+    from textop.generator.model import bundled_model_path
+
+    model = _load_model(args.model)
+    if model is None:
+        return 1
+    if model.representation.name != "ours":
+        raise UsageError(f"heading calibration needs the 69-d 'ours' representation, not {model.representation.name}")
+    torch.set_num_threads(1)
+    offsets = add_heading_bias(model, build_datasets(args.data, model.config.data)[0], progress=True)
+    out = Path(args.out or args.model or bundled_model_path())
+    model.save(out)
+    deg = {t: float(np.degrees(v) * 50) for t, v in offsets.items()}
+    worst = sorted(deg, key=lambda t: -abs(deg[t]))[:5]
+    log.info("%d texts calibrated; largest offsets (deg/s): %s; saved %s", len(deg),
+             ", ".join(f"{t} {deg[t]:+.1f}" for t in worst), out)  # fmt: skip
     return 0
 
 
@@ -265,7 +305,7 @@ def cmd_generate(args) -> int:
         return 1
     try:
         gen = StreamingGenerator(model, seed=args.seed, cfg_scale=args.cfg, backend=args.backend,
-                                 symmetric=args.symmetric)  # fmt: skip
+                                 symmetric=args.symmetric, heading_calibration=not args.raw_heading)  # fmt: skip
     except ValueError as e:
         log.error("%s", e)
         return 2

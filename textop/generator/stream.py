@@ -22,6 +22,7 @@ import numpy as np
 import torch
 
 from textop.generator.diffusion import sample
+from textop.generator.heading import heading_bias
 from textop.generator.model import MotionGenerator
 from textop.generator.symmetry import feature_mirror, latent_mirror
 from textop.geometry import quat_to_euler, rotate_z
@@ -136,18 +137,21 @@ class StreamingGenerator(PrimitiveSampler):
     def __init__(self, model: MotionGenerator, seed: int = 0, cfg_scale: float | None = None,
                  backend: str = "torch", text_encoder=None, onnx_path=None, threads: int | None = None,
                  seam_frames: int = 4, start: str = "default", hold_after_s: float | None = HOLD_AFTER_S,
-                 understand: bool = True, symmetric: bool = False):  # fmt: skip
+                 understand: bool = True, symmetric: bool = False, heading_calibration: bool = True):  # fmt: skip
         """``hold_after_s``: once a stationary command ("stand", "stop", "stay still"...) has run this long, the
         stream eases into the model's still standing pose and holds it instead of sampling (None: never).
         ``understand``: generate each text as the training text it was understood as (textop.text.understand),
         when it was understood; False: embed the text as typed. ``symmetric``: sample a text that names no side
-        mirror-symmetrically (textop.generator.symmetry; the model needs a latent mirror)."""
+        mirror-symmetrically (textop.generator.symmetry; the model needs a latent mirror). ``heading_calibration``:
+        take the model's fitted per-text heading offsets off what it samples (textop.generator.heading), if it
+        has them."""
         super().__init__(model, seed, cfg_scale, text_encoder)
         if symmetric and latent_mirror(model) is None:
             raise ValueError("symmetric sampling needs a model with a latent mirror (textop gen bundle fits one)")
         self.hold_after_s = hold_after_s
         self.understand = understand
         self.symmetric = symmetric
+        self.heading_bias = heading_bias(model) if heading_calibration and model.representation.name == _OURS else {}
         self._known: dict[str, str | None] = {}
         self._still_frames = self._hold_k = 0
         if start not in ("default", "rest"):
@@ -239,6 +243,8 @@ class StreamingGenerator(PrimitiveSampler):
             hist = mirror_features(self.history) if flip else self.history
             sideless = self.symmetric and mirror_text(model_text) == model_text
             fut = self.sample_features(hist, emb, self.noises(), float(sideless)).astype(np.float64)
+            if not sideless:  # (symmetric sampling already turns a sideless text both ways alike)
+                fut[:, DYAW] -= self.heading_bias.get(model_text, 0.0)
             if flip:
                 fut = mirror_features(fut)
         if self.rep.name == _OURS:

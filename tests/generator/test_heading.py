@@ -1,0 +1,92 @@
+"""Heading calibration: the data's heading rates, the fitted offsets, where the stream applies them."""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import torch
+
+from textop.generator.config import cpu_config
+from textop.generator.heading import META_KEY, data_heading_rates, fit_heading_bias, heading_bias
+from textop.generator.model import MotionGenerator
+from textop.generator.stream import StreamingGenerator
+from textop.motion.features import DYAW
+
+from .test_stream import HashEncoder
+
+
+@pytest.fixture(scope="module")
+def model():
+    torch.manual_seed(0)
+    cfg = cpu_config()
+    cfg.data.canonical_side = True  # as the bundled model: a left-side text is sampled as its right-side mirror
+    return MotionGenerator(cfg).eval()
+
+
+def _clip(frames, dyaw):
+    f = np.zeros((frames, 69), dtype=np.float32)
+    f[:, DYAW] = dyaw
+    return f
+
+
+def test_data_rates_are_per_canonical_text_with_left_spans_mirrored():
+    ds = SimpleNamespace(
+        clip_features=[_clip(101, 0.02), _clip(101, -0.02), _clip(51, 0.01), _clip(51, -0.01)],
+        clip_labels=[[(0, 101, "walk sideways to the left")], [(0, 101, "walk sideways to the right")],
+                     [(0, 51, "walk")], [(0, 51, "walk")]],
+    )  # fmt: skip
+    rates = data_heading_rates(ds)
+    assert set(rates) == {"walk sideways to the right", "walk"}  # the left text counts towards its right form
+    assert rates["walk sideways to the right"] == pytest.approx(-0.02)
+    assert rates["walk"] == pytest.approx(0.0, abs=1e-9)  # a clip and its mirror image turn both ways alike
+
+
+def _first_steps(model, text, **kw):  # of the first primitive (later ones continue a different history)
+    gen = StreamingGenerator(model, seed=3, text_encoder=HashEncoder(), understand=False, **kw)
+    gen.reset()
+    return gen.step(text).features[:, DYAW.start]
+
+
+def test_the_stream_takes_each_texts_offsets_off_what_it_samples(model):
+    model.meta[META_KEY] = {"texts": {"wave right hand": 0.01}}
+    try:
+        raw = _first_steps(model, "wave right hand", heading_calibration=False)
+        np.testing.assert_allclose(_first_steps(model, "wave right hand"), raw - 0.01, atol=1e-6)
+        # a left-side text is its right-side form mirrored: the offset applies there, so its sign flips here
+        left = _first_steps(model, "wave left hand", heading_calibration=False)
+        np.testing.assert_allclose(_first_steps(model, "wave left hand"), left + 0.01, atol=1e-6)
+        np.testing.assert_allclose(_first_steps(model, "walk"), _first_steps(model, "walk", heading_calibration=False))
+    finally:
+        model.meta.pop(META_KEY)
+
+
+def _mean_yaw_step(model, text, offsets, seeds):
+    """Mean yaw step of the primitives of 4 s of ``text`` after 1 s of stand."""
+    out = []
+    for seed in seeds:
+        gen = StreamingGenerator(model, seed=seed, text_encoder=HashEncoder(), understand=False, hold_after_s=None)
+        gen.heading_bias = offsets
+        gen.reset()
+        for _ in range(6):
+            gen.step("stand")
+        out += [gen.step(text).features[:, DYAW.start] for _ in range(25)]
+    return float(np.concatenate(out).mean())
+
+
+def test_fitted_offsets_bring_the_heading_rate_to_the_data(model, tmp_path):
+    targets = {"turn right": -0.01}
+    seeds = [0, 1]
+    offsets = fit_heading_bias(model, targets, texts=["walk", "turn left"], seeds=seeds, backend="torch",
+                               text_encoder=HashEncoder())  # fmt: skip
+    assert set(offsets) == {"walk", "turn right"}  # canonical texts only
+    for text in ("walk", "turn right"):
+        target = targets.get(text, 0.0)
+        before = abs(_mean_yaw_step(model, text, {}, seeds) - target)
+        after = abs(_mean_yaw_step(model, text, offsets, seeds) - target)
+        assert after < 0.25 * before, (text, before, after)
+    model.meta[META_KEY] = {"texts": offsets}
+    try:
+        model.save(tmp_path / "m.pt")
+        assert heading_bias(MotionGenerator.load(tmp_path / "m.pt")) == pytest.approx(offsets)
+    finally:
+        model.meta.pop(META_KEY)

@@ -1,0 +1,92 @@
+"""Heading calibration: each text turns, on average, as fast as its training data does.
+
+The bundled model drifts on texts whose data do not turn: from the default pose `walk backwards` turned -32 deg/s
+on average (its mirrored data: 0), `wave right hand` -10, `walk sideways to the right` +24 (data +9). Guidance
+multiplies a small asymmetry of the denoiser, and the history carries each primitive's turn into the next (the
+closed loop answers a correction by 1.2-2.4 times its size), so 4 s of `walk backwards` curve 115 deg.
+
+``fit_heading_bias`` measures, per training text, the model's mean yaw step over a few seeds (stand 1 s, then the
+text 4 s) against the data's (every span of the text and of its mirror image, on the canonical side) and solves
+for the constant per-frame yaw offset that makes the two agree: two measurements with the same noise and a secant
+step through the closed loop. ``StreamingGenerator`` subtracts the offset from the yaw steps of every primitive it
+samples for the text, before they become the next primitive's history. Only the heading rate moves: joints, feet
+and the path's speed stay the model's; the fit uses seeds the benchmarks do not.
+
+The same correction of the sideways step (zero in the data of a text that names no side) was tried and left out:
+`bow` then stayed in place but leant less (0 of 3 seeds passed its judge, 1 with the heading alone).
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Iterable
+
+import numpy as np
+
+from textop.motion.features import DYAW
+from textop.motion.mirror import canonical_side
+
+META_KEY = "heading_bias"
+FIT_SEEDS = range(1000, 1012)  # disjoint from the seeds benchmarks and tests sample (0..99)
+
+
+def data_heading_rates(dataset) -> dict[str, float]:
+    """Mean yaw step per frame (rad, + = left) of every text of a PrimitiveDataset (clips and their mirror copies),
+    keyed by canonical text: a left-side text's spans count, mirrored, towards its right-side form."""
+    total, frames = defaultdict(float), defaultdict(int)
+    for feats, labels in zip(dataset.clip_features, dataset.clip_labels, strict=True):
+        for s, e, text in labels:
+            d = feats[s : min(e - 1, len(feats)), DYAW.start]
+            canon, flip = canonical_side(text)
+            total[canon] += float(d.sum()) * (-1.0 if flip else 1.0)
+            frames[canon] += len(d)
+    return {t: total[t] / frames[t] for t in total if frames[t]}
+
+
+def heading_bias(model) -> dict[str, float]:
+    """The model's fitted per-text yaw offsets (rad per frame, canonical texts); empty without a fit."""
+    return {t: float(v) for t, v in ((model.meta.get(META_KEY) or {}).get("texts", {})).items()}
+
+
+def fit_heading_bias(model, targets: dict[str, float], texts: Iterable[str] | None = None,
+                     seeds: Iterable[int] = FIT_SEEDS, progress: bool = False, backend: str = "onnx",
+                     text_encoder=None) -> dict[str, float]:  # fmt: skip
+    """Per canonical text: the yaw offset (rad per frame) that brings the model's mean yaw step over ``seeds`` (1 s
+    of "stand", then 4 s of the text) to ``targets[text]`` (0 for a text without data). ~2.5 s per text on one core
+    with the ONNX backend."""
+    from tqdm import tqdm
+
+    from textop.generator.stream import StreamingGenerator
+
+    seeds = list(seeds)
+    canon = sorted({canonical_side(t)[0] for t in (texts if texts is not None else model.meta.get("texts") or [])})
+    offsets: dict[str, float] = {}
+    gen = StreamingGenerator(model, understand=False, hold_after_s=None, backend=backend, threads=1,
+                             text_encoder=text_encoder)  # fmt: skip
+    gen.heading_bias = offsets
+    stand, steps = round(50.0 / gen.future_len), round(4 * 50.0 / gen.future_len)
+
+    def error(text: str) -> float:  # the text's mean yaw step minus the target
+        steps_ = []
+        for seed in seeds:
+            gen.reset(seed=seed)
+            for _ in range(stand):
+                gen.step("stand")
+            steps_ += [gen.step(text).features[:, DYAW.start] for _ in range(steps)]
+        return float(np.concatenate(steps_).mean()) - targets.get(text, 0.0)
+
+    for text in tqdm(canon, desc="heading calibration", unit="text", disable=not progress):
+        offsets[text] = 0.0
+        e0 = error(text)
+        offsets[text] = e0
+        e1 = error(text)
+        slope = float(np.clip((e1 - e0) / e0, -3.0, -0.3)) if abs(e0) > 1e-12 else -1.0  # d error / d offset
+        offsets[text] = e0 - e1 / slope
+    return offsets
+
+
+def add_heading_bias(model, dataset, progress: bool = False, **kwargs) -> dict[str, float]:
+    """Fit the model's heading offsets against ``dataset`` (its training data) and keep them in ``model.meta``."""
+    offsets = fit_heading_bias(model, data_heading_rates(dataset), progress=progress, **kwargs)
+    model.meta[META_KEY] = {"texts": offsets, "seeds": len(list(kwargs.get("seeds", FIT_SEEDS)))}
+    return offsets
