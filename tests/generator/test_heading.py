@@ -56,6 +56,9 @@ def test_the_stream_takes_each_texts_offsets_off_what_it_samples(model):
         left = _first_steps(model, "wave left hand", heading_calibration=False)
         np.testing.assert_allclose(_first_steps(model, "wave left hand"), left + 0.01, atol=1e-6)
         np.testing.assert_allclose(_first_steps(model, "walk"), _first_steps(model, "walk", heading_calibration=False))
+        # fitted at the model's guidance (5): at another the drift differs, so nothing is taken off
+        at3 = _first_steps(model, "wave right hand", cfg_scale=3.0)
+        np.testing.assert_allclose(at3, _first_steps(model, "wave right hand", cfg_scale=3, heading_calibration=False))
     finally:
         model.meta.pop(META_KEY)
 

@@ -46,7 +46,9 @@ def register(sub) -> None:
                          "them) instead of the run's model.pt")  # fmt: skip
     bd.add_argument("--out", default=None, help="destination folder (default: the package's assets)")
     bd.add_argument("--data-note", default=None, help="markdown paragraph on data sources and licenses")
-    bd.add_argument("--data", default=None, help="training data: (re)computes the rest pose the stream starts from")
+    bd.add_argument("--data", default=None,
+                    help="training data: (re)computes the rest pose the stream starts from and fits the heading "
+                         "calibration")  # fmt: skip
     bd.set_defaults(func=cmd_bundle)
 
     ca = gsub.add_parser("calibrate", help="fit a model's per-text heading calibration against its training data "

@@ -18,6 +18,7 @@ The same correction of the sideways step (zero in the data of a text that names 
 
 from __future__ import annotations
 
+import logging
 from collections import defaultdict
 from collections.abc import Iterable
 
@@ -25,6 +26,8 @@ import numpy as np
 
 from textop.motion.features import DYAW
 from textop.motion.mirror import canonical_side
+
+log = logging.getLogger(__name__)
 
 META_KEY = "heading_bias"
 FIT_SEEDS = range(1000, 1012)  # disjoint from the seeds benchmarks and tests sample (0..99)
@@ -43,9 +46,15 @@ def data_heading_rates(dataset) -> dict[str, float]:
     return {t: total[t] / frames[t] for t in total if frames[t]}
 
 
-def heading_bias(model) -> dict[str, float]:
-    """The model's fitted per-text yaw offsets (rad per frame, canonical texts); empty without a fit."""
-    return {t: float(v) for t, v in ((model.meta.get(META_KEY) or {}).get("texts", {})).items()}
+def heading_bias(model, cfg_scale: float | None = None) -> dict[str, float]:
+    """The model's fitted per-text yaw offsets (rad per frame, canonical texts); empty without a fit, or for
+    sampling at a guidance scale other than the one they were fitted at (the drift grows with guidance)."""
+    fit = model.meta.get(META_KEY) or {}
+    fitted_at = float(fit.get("cfg", model.config.diffusion.cfg_scale))
+    if cfg_scale is not None and abs(float(cfg_scale) - fitted_at) > 1e-6:
+        log.info("heading calibration fitted at guidance %g, not applied at %g", fitted_at, cfg_scale)
+        return {}
+    return {t: float(v) for t, v in fit.get("texts", {}).items()}
 
 
 def fit_heading_bias(model, targets: dict[str, float], texts: Iterable[str] | None = None,
@@ -88,5 +97,6 @@ def fit_heading_bias(model, targets: dict[str, float], texts: Iterable[str] | No
 def add_heading_bias(model, dataset, progress: bool = False, **kwargs) -> dict[str, float]:
     """Fit the model's heading offsets against ``dataset`` (its training data) and keep them in ``model.meta``."""
     offsets = fit_heading_bias(model, data_heading_rates(dataset), progress=progress, **kwargs)
-    model.meta[META_KEY] = {"texts": offsets, "seeds": len(list(kwargs.get("seeds", FIT_SEEDS)))}
+    model.meta[META_KEY] = {"texts": offsets, "cfg": model.config.diffusion.cfg_scale,
+                            "seeds": len(list(kwargs.get("seeds", FIT_SEEDS)))}  # fmt: skip
     return offsets

@@ -151,7 +151,8 @@ class StreamingGenerator(PrimitiveSampler):
         self.hold_after_s = hold_after_s
         self.understand = understand
         self.symmetric = symmetric
-        self.heading_bias = heading_bias(model) if heading_calibration and model.representation.name == _OURS else {}
+        calibrated = heading_calibration and model.representation.name == _OURS
+        self.heading_bias = heading_bias(model, self.cfg_scale) if calibrated else {}
         self._known: dict[str, str | None] = {}
         self._still_frames = self._hold_k = 0
         if start not in ("default", "rest"):
