@@ -70,3 +70,19 @@ def test_calibrate_keeps_per_text_heading_offsets_in_the_model(tmp_path, labelle
     assert set(offsets) == {"walk", "stand"} and np.all(np.isfinite(list(offsets.values())))
     assert heading_bias(MotionGenerator.load(tmp_path / "m.pt")) == {}  # --out leaves the input as it was
     assert main(args + [str(tmp_path / "no-data")]) == 1
+
+
+def test_bundle_with_data_fits_the_latent_mirror_and_the_heading_calibration(tiny_config, labelled_clips, tmp_path):
+    from textop.generator.heading import heading_bias
+    from textop.generator.symmetry import latent_mirror
+    from textop.generator.train import Trainer
+    from textop.motion.motion import save_motion
+
+    Trainer(tiny_config, None, tmp_path / "run", motions=labelled_clips).run(progress=False)
+    for i, m in enumerate(labelled_clips):
+        save_motion(m, tmp_path / "data" / f"clip{i}.npz")
+    out = tmp_path / "bundle"
+    assert main(["gen", "bundle", str(tmp_path / "run"), "--out", str(out), "--data", str(tmp_path / "data")]) == 0
+    model = MotionGenerator.load(out / "model.pt")
+    assert latent_mirror(model) is not None and (out / "README.md").is_file()
+    assert set(heading_bias(model)) == {"walk", "stand"}
