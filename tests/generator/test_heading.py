@@ -79,8 +79,8 @@ def _mean_yaw_step(model, text, offsets, seeds):
 def test_fitted_offsets_bring_the_heading_rate_to_the_data(model, tmp_path):
     targets = {"turn right": -0.01}
     seeds = [0, 1]
-    offsets = fit_heading_bias(model, targets, texts=["walk", "turn left"], seeds=seeds, backend="torch",
-                               text_encoder=HashEncoder())  # fmt: skip
+    offsets = fit_heading_bias(model, targets, texts=["walk", "turn left"], seeds=seeds, seconds=4.0,
+                               backend="torch", text_encoder=HashEncoder())  # fmt: skip
     assert set(offsets) == {"walk", "turn right"}  # canonical texts only
     for text in ("walk", "turn right"):
         target = targets.get(text, 0.0)
@@ -93,3 +93,17 @@ def test_fitted_offsets_bring_the_heading_rate_to_the_data(model, tmp_path):
         assert heading_bias(MotionGenerator.load(tmp_path / "m.pt")) == pytest.approx(offsets)
     finally:
         model.meta.pop(META_KEY)
+
+
+def test_a_drift_within_the_seeds_wander_gets_no_offset(model):
+    seeds = [0, 1, 2]
+    per_seed = [_mean_yaw_step(model, "walk", {}, [s]) for s in seeds]
+    error = 0.5 * np.std(per_seed, ddof=1) / np.sqrt(len(seeds))  # half a standard error off the data's mean
+    targets = {"walk": float(np.mean(per_seed)) - error}
+    offsets = fit_heading_bias(model, targets, texts=["walk"], seeds=seeds, seconds=4.0, backend="torch",
+                               text_encoder=HashEncoder())  # fmt: skip
+    assert offsets == {"walk": 0.0}
+    targets = {"walk": float(np.mean(per_seed)) - 4 * error / 0.5}  # four standard errors off: corrected
+    offsets = fit_heading_bias(model, targets, texts=["walk"], seeds=seeds, seconds=4.0, backend="torch",
+                               text_encoder=HashEncoder())  # fmt: skip
+    assert offsets["walk"] != 0.0

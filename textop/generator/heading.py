@@ -5,12 +5,15 @@ on average (its mirrored data: 0), `wave right hand` -10, `walk sideways to the 
 multiplies a small asymmetry of the denoiser, and the history carries each primitive's turn into the next (the
 closed loop answers a correction by 1.2-2.4 times its size), so 4 s of `walk backwards` curve 115 deg.
 
-``fit_heading_bias`` measures, per training text, the model's mean yaw step over a few seeds (stand 1 s, then the
-text 4 s) against the data's (every span of the text and of its mirror image, on the canonical side) and solves
+``fit_heading_bias`` measures, per training text, the model's mean yaw step over 12 seeds (stand 1 s, then the
+text 8 s) against the data's (every span of the text and of its mirror image, on the canonical side) and solves
 for the constant per-frame yaw offset that makes the two agree: two measurements with the same noise and a secant
-step through the closed loop. ``StreamingGenerator`` subtracts the offset from the yaw steps of every primitive it
-samples for the text, before they become the next primitive's history. Only the heading rate moves: joints, feet
-and the path's speed stay the model's; the fit uses seeds the benchmarks do not.
+step through the closed loop. A text whose mean drift is within two standard errors of the seeds' wander gets no
+offset: there an estimate of noise would itself become a drift (a 4-s fit without this rule gave `run` a +4 deg/s
+offset, and a minute of `run` then turned 140-420 deg, against -35 to +244 uncalibrated). ``StreamingGenerator``
+subtracts the offset from the yaw steps of every primitive it samples for the text, before they become the next
+primitive's history. Only the heading rate moves: joints, feet and the path's speed stay the model's; the fit uses
+seeds the benchmarks do not.
 
 The same correction of the sideways step (zero in the data of a text that names no side) was tried and left out:
 `bow` then stayed in place but leant less (0 of 3 seeds passed its judge, 1 with the heading alone).
@@ -31,6 +34,8 @@ log = logging.getLogger(__name__)
 
 META_KEY = "heading_bias"
 FIT_SEEDS = range(1000, 1012)  # disjoint from the seeds benchmarks and tests sample (0..99)
+FIT_SECONDS = 8.0
+SIGNIFICANCE = 2.0  # standard errors a text's mean drift must exceed to be corrected
 
 
 def data_heading_rates(dataset) -> dict[str, float]:
@@ -58,11 +63,11 @@ def heading_bias(model, cfg_scale: float | None = None) -> dict[str, float]:
 
 
 def fit_heading_bias(model, targets: dict[str, float], texts: Iterable[str] | None = None,
-                     seeds: Iterable[int] = FIT_SEEDS, progress: bool = False, backend: str = "onnx",
-                     text_encoder=None) -> dict[str, float]:  # fmt: skip
+                     seeds: Iterable[int] = FIT_SEEDS, seconds: float = FIT_SECONDS, progress: bool = False,
+                     backend: str = "onnx", text_encoder=None) -> dict[str, float]:  # fmt: skip
     """Per canonical text: the yaw offset (rad per frame) that brings the model's mean yaw step over ``seeds`` (1 s
-    of "stand", then 4 s of the text) to ``targets[text]`` (0 for a text without data). ~2.5 s per text on one core
-    with the ONNX backend."""
+    of "stand", then ``seconds`` of the text) to ``targets[text]`` (0 for a text without data). ~2.5 s per text on
+    one core with the ONNX backend."""
     from tqdm import tqdm
 
     from textop.generator.stream import StreamingGenerator
@@ -73,23 +78,25 @@ def fit_heading_bias(model, targets: dict[str, float], texts: Iterable[str] | No
     gen = StreamingGenerator(model, understand=False, hold_after_s=None, backend=backend, threads=1,
                              text_encoder=text_encoder)  # fmt: skip
     gen.heading_bias = offsets
-    stand, steps = round(50.0 / gen.future_len), round(4 * 50.0 / gen.future_len)
+    stand, steps = round(50.0 / gen.future_len), round(seconds * 50.0 / gen.future_len)
 
-    def error(text: str) -> float:  # the text's mean yaw step minus the target
-        steps_ = []
+    def error(text: str) -> tuple[float, float]:  # the text's mean yaw step minus the target, and its std. error
+        per_seed = []
         for seed in seeds:
             gen.reset(seed=seed)
             for _ in range(stand):
                 gen.step("stand")
-            steps_ += [gen.step(text).features[:, DYAW.start] for _ in range(steps)]
-        return float(np.concatenate(steps_).mean()) - targets.get(text, 0.0)
+            per_seed.append(np.mean([gen.step(text).features[:, DYAW.start] for _ in range(steps)]))
+        return float(np.mean(per_seed)) - targets.get(text, 0.0), float(np.std(per_seed, ddof=1) / np.sqrt(len(seeds)))
 
     for text in tqdm(canon, desc="heading calibration", unit="text", disable=not progress):
         offsets[text] = 0.0
-        e0 = error(text)
+        e0, se = error(text)
+        if abs(e0) <= SIGNIFICANCE * se:  # not told from seed-to-seed wander: an offset would add drift, not remove it
+            continue
         offsets[text] = e0
-        e1 = error(text)
-        slope = float(np.clip((e1 - e0) / e0, -3.0, -0.3)) if abs(e0) > 1e-12 else -1.0  # d error / d offset
+        e1, _ = error(text)
+        slope = float(np.clip((e1 - e0) / e0, -3.0, -0.3))  # d error / d offset
         offsets[text] = e0 - e1 / slope
     return offsets
 
@@ -98,5 +105,6 @@ def add_heading_bias(model, dataset, progress: bool = False, **kwargs) -> dict[s
     """Fit the model's heading offsets against ``dataset`` (its training data) and keep them in ``model.meta``."""
     offsets = fit_heading_bias(model, data_heading_rates(dataset), progress=progress, **kwargs)
     model.meta[META_KEY] = {"texts": offsets, "cfg": model.config.diffusion.cfg_scale,
-                            "seeds": len(list(kwargs.get("seeds", FIT_SEEDS)))}  # fmt: skip
+                            "seeds": len(list(kwargs.get("seeds", FIT_SEEDS))),
+                            "seconds": kwargs.get("seconds", FIT_SECONDS)}  # fmt: skip
     return offsets
