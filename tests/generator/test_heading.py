@@ -1,5 +1,6 @@
 """Heading calibration: the data's heading rates, the fitted offsets, where the stream applies them."""
 
+import zlib
 from types import SimpleNamespace
 
 import numpy as np
@@ -11,8 +12,16 @@ from textop.generator.heading import META_KEY, data_heading_rates, fit_heading_b
 from textop.generator.model import MotionGenerator
 from textop.generator.stream import StreamingGenerator
 from textop.motion.features import DYAW
+from textop.text.base import TextEncoder
 
-from .test_stream import HashEncoder
+
+class StableEncoder(TextEncoder):
+    """Per-text random embeddings that are the same in every process (str hashes are not), so the fits are too."""
+
+    name, dim = "stable", 384
+
+    def _embed(self, texts):
+        return np.stack([np.random.default_rng(zlib.crc32(t.encode())).standard_normal(384) for t in texts])
 
 
 @pytest.fixture(scope="module")
@@ -42,7 +51,7 @@ def test_data_rates_are_per_canonical_text_with_left_spans_mirrored():
 
 
 def _first_steps(model, text, **kw):  # of the first primitive (later ones continue a different history)
-    gen = StreamingGenerator(model, seed=3, text_encoder=HashEncoder(), understand=False, **kw)
+    gen = StreamingGenerator(model, seed=3, text_encoder=StableEncoder(), understand=False, **kw)
     gen.reset()
     return gen.step(text).features[:, DYAW.start]
 
@@ -67,7 +76,7 @@ def _mean_yaw_step(model, text, offsets, seeds):
     """Mean yaw step of the primitives of 4 s of ``text`` after 1 s of stand."""
     out = []
     for seed in seeds:
-        gen = StreamingGenerator(model, seed=seed, text_encoder=HashEncoder(), understand=False, hold_after_s=None)
+        gen = StreamingGenerator(model, seed=seed, text_encoder=StableEncoder(), understand=False, hold_after_s=None)
         gen.heading_bias = offsets
         gen.reset()
         for _ in range(6):
@@ -76,14 +85,24 @@ def _mean_yaw_step(model, text, offsets, seeds):
     return float(np.concatenate(out).mean())
 
 
+def _per_seed(model, text, seeds):
+    return [_mean_yaw_step(model, text, {}, [s]) for s in seeds]
+
+
+def _std_error(per_seed):
+    return float(np.std(per_seed, ddof=1) / np.sqrt(len(per_seed)))
+
+
 def test_fitted_offsets_bring_the_heading_rate_to_the_data(model, tmp_path):
-    targets = {"turn right": -0.01}
-    seeds = [0, 1]
+    seeds = [0, 1, 2]
+    targets = {}
+    for text, side in (("walk", 1), ("turn right", -1)):  # the data turn 6 standard errors away from the model
+        per_seed = _per_seed(model, text, seeds)
+        targets[text] = float(np.mean(per_seed)) + side * 6 * _std_error(per_seed)
     offsets = fit_heading_bias(model, targets, texts=["walk", "turn left"], seeds=seeds, seconds=4.0,
-                               backend="torch", text_encoder=HashEncoder())  # fmt: skip
+                               backend="torch", text_encoder=StableEncoder())  # fmt: skip
     assert set(offsets) == {"walk", "turn right"}  # canonical texts only
-    for text in ("walk", "turn right"):
-        target = targets.get(text, 0.0)
+    for text, target in targets.items():
         before = abs(_mean_yaw_step(model, text, {}, seeds) - target)
         after = abs(_mean_yaw_step(model, text, offsets, seeds) - target)
         assert after < 0.25 * before, (text, before, after)
@@ -97,13 +116,9 @@ def test_fitted_offsets_bring_the_heading_rate_to_the_data(model, tmp_path):
 
 def test_a_drift_within_the_seeds_wander_gets_no_offset(model):
     seeds = [0, 1, 2]
-    per_seed = [_mean_yaw_step(model, "walk", {}, [s]) for s in seeds]
-    error = 0.5 * np.std(per_seed, ddof=1) / np.sqrt(len(seeds))  # half a standard error off the data's mean
-    targets = {"walk": float(np.mean(per_seed)) - error}
-    offsets = fit_heading_bias(model, targets, texts=["walk"], seeds=seeds, seconds=4.0, backend="torch",
-                               text_encoder=HashEncoder())  # fmt: skip
-    assert offsets == {"walk": 0.0}
-    targets = {"walk": float(np.mean(per_seed)) - 4 * error / 0.5}  # four standard errors off: corrected
-    offsets = fit_heading_bias(model, targets, texts=["walk"], seeds=seeds, seconds=4.0, backend="torch",
-                               text_encoder=HashEncoder())  # fmt: skip
-    assert offsets["walk"] != 0.0
+    per_seed = _per_seed(model, "walk", seeds)
+    for off, corrected in ((0.5, False), (4.0, True)):  # the data's mean this many standard errors away
+        targets = {"walk": float(np.mean(per_seed)) - off * _std_error(per_seed)}
+        offsets = fit_heading_bias(model, targets, texts=["walk"], seeds=seeds, seconds=4.0, backend="torch",
+                                   text_encoder=StableEncoder())  # fmt: skip
+        assert (offsets["walk"] != 0.0) == corrected, off

@@ -56,7 +56,7 @@ def heading_bias(model, cfg_scale: float | None = None) -> dict[str, float]:
     sampling at a guidance scale other than the one they were fitted at (the drift grows with guidance)."""
     fit = model.meta.get(META_KEY) or {}
     fitted_at = float(fit.get("cfg", model.config.diffusion.cfg_scale))
-    if cfg_scale is not None and abs(float(cfg_scale) - fitted_at) > 1e-6:
+    if fit.get("texts") and cfg_scale is not None and abs(float(cfg_scale) - fitted_at) > 1e-6:
         log.info("heading calibration fitted at guidance %g, not applied at %g", fitted_at, cfg_scale)
         return {}
     return {t: float(v) for t, v in fit.get("texts", {}).items()}
@@ -66,8 +66,8 @@ def fit_heading_bias(model, targets: dict[str, float], texts: Iterable[str] | No
                      seeds: Iterable[int] = FIT_SEEDS, seconds: float = FIT_SECONDS, progress: bool = False,
                      backend: str = "onnx", text_encoder=None) -> dict[str, float]:  # fmt: skip
     """Per canonical text: the yaw offset (rad per frame) that brings the model's mean yaw step over ``seeds`` (1 s
-    of "stand", then ``seconds`` of the text) to ``targets[text]`` (0 for a text without data). ~2.5 s per text on
-    one core with the ONNX backend."""
+    of "stand", then ``seconds`` of the text) to ``targets[text]`` (0 for a text without data). ~3 s per text on one
+    core with the ONNX backend."""
     from tqdm import tqdm
 
     from textop.generator.stream import StreamingGenerator
