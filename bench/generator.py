@@ -109,14 +109,13 @@ def behaviour(model_path, data=None, seeds: int = 3, symmetric: bool = False, cf
         print(f" (largest in {data}: {ref:.3f} rad)")
     else:
         print(" (no --data folder to compare with)")
-    from textop.geometry import quat_to_euler
+    from textop.eval.behaviour import Span
 
     for text in ("walk", "walk backwards", "wave right hand"):  # a command held for a minute: does it circle?
         turns = []
         for seed in range(n):
             m = run(f"stand:1, {text}:60", seed)
-            yaw = np.unwrap(quat_to_euler(m.root_quat[m.labels[1][0] :])[2])
-            turns.append(np.degrees(yaw[-1] - yaw[0]))
+            turns.append(np.degrees(Span.of(m, m.labels[1][0]).yaw))
         print(f"60 s of {text!r}: heading change median |{np.median(np.abs(turns)):.0f}| deg (per seed "
               f"{' '.join(f'{t:+.0f}' for t in turns)})")  # fmt: skip
 

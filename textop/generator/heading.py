@@ -73,7 +73,9 @@ def fit_heading_bias(model, targets: dict[str, float], texts: Iterable[str] | No
     from textop.generator.stream import StreamingGenerator
 
     seeds = list(seeds)
-    canon = sorted({canonical_side(t)[0] for t in (texts if texts is not None else model.meta.get("texts") or [])})
+    canon = {canonical_side(t)[0] for t in (texts if texts is not None else model.meta.get("texts") or [])}
+    # "stand" first: every other text is measured after 1 s of it, which should already turn as it will at run time
+    canon = sorted(canon, key=lambda t: (t != "stand", t))
     offsets: dict[str, float] = {}
     gen = StreamingGenerator(model, understand=False, hold_after_s=None, backend=backend, threads=1,
                              text_encoder=text_encoder)  # fmt: skip
@@ -103,8 +105,8 @@ def fit_heading_bias(model, targets: dict[str, float], texts: Iterable[str] | No
 
 def add_heading_bias(model, dataset, progress: bool = False, **kwargs) -> dict[str, float]:
     """Fit the model's heading offsets against ``dataset`` (its training data) and keep them in ``model.meta``."""
-    offsets = fit_heading_bias(model, data_heading_rates(dataset), progress=progress, **kwargs)
-    model.meta[META_KEY] = {"texts": offsets, "cfg": model.config.diffusion.cfg_scale,
-                            "seeds": len(list(kwargs.get("seeds", FIT_SEEDS))),
+    seeds = list(kwargs.pop("seeds", FIT_SEEDS))  # a list: it is both used and counted
+    offsets = fit_heading_bias(model, data_heading_rates(dataset), seeds=seeds, progress=progress, **kwargs)
+    model.meta[META_KEY] = {"texts": offsets, "cfg": model.config.diffusion.cfg_scale, "seeds": len(seeds),
                             "seconds": kwargs.get("seconds", FIT_SECONDS)}  # fmt: skip
     return offsets
