@@ -122,3 +122,12 @@ def test_a_drift_within_the_seeds_wander_gets_no_offset(model):
         offsets = fit_heading_bias(model, targets, texts=["walk"], seeds=seeds, seconds=4.0, backend="torch",
                                    text_encoder=StableEncoder())  # fmt: skip
         assert (offsets["walk"] != 0.0) == corrected, off
+
+
+def test_a_model_of_another_representation_is_refused():
+    from textop.generator.heading import HeadingCalibrationError
+
+    cfg = cpu_config()
+    cfg.data.representation = "humanml3d"
+    with pytest.raises(HeadingCalibrationError, match="'ours' representation, not humanml3d"):
+        fit_heading_bias(MotionGenerator(cfg), {})

@@ -201,15 +201,13 @@ def cmd_calibrate(args) -> int:
     import torch
 
     from textop.data.primitives import build_datasets
-    from textop.errors import UsageError
-    from textop.generator.heading import add_heading_bias
+    from textop.generator.heading import add_heading_bias, require_calibratable
     from textop.generator.model import bundled_model_path
 
     model = _load_model(args.model)
     if model is None:
         return 1
-    if model.representation.name != "ours":
-        raise UsageError(f"heading calibration needs the 69-d 'ours' representation, not {model.representation.name}")
+    require_calibratable(model)  # before the data are read
     torch.set_num_threads(1)
     offsets = add_heading_bias(model, build_datasets(args.data, model.config.data)[0], progress=True)
     out = Path(args.out or args.model or bundled_model_path())

@@ -16,7 +16,8 @@ primitive's history. Only the heading rate moves: joints, feet and the path's sp
 seeds the benchmarks do not.
 
 The same correction of the sideways step (zero in the data of a text that names no side) was tried and left out:
-`bow` then stayed in place but leant less (0 of 3 seeds passed its judge, 1 with the heading alone).
+`bow` then travelled less but leant half as far (median lean 28 -> 14 deg on 18 seeds; its judge passed on 1 seed
+instead of 3): in this model a bow's lean and its sideways drift are one mode.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
+from textop.errors import TextopError
 from textop.motion.features import DYAW
 from textop.motion.mirror import canonical_side
 
@@ -36,6 +38,20 @@ META_KEY = "heading_bias"
 FIT_SEEDS = range(1000, 1012)  # disjoint from the seeds benchmarks and tests sample (0..99)
 FIT_SECONDS = 8.0
 SIGNIFICANCE = 2.0  # standard errors a text's mean drift must exceed to be corrected
+
+
+class HeadingCalibrationError(TextopError, ValueError):
+    """A model the calibration cannot be fitted to."""
+
+    exit_code = 2
+
+
+def require_calibratable(model) -> None:
+    """The offset is a step of the 69-d feature's yaw channel: other representations have none."""
+    if model.representation.name != "ours":
+        raise HeadingCalibrationError(
+            f"heading calibration needs the 69-d 'ours' representation, not {model.representation.name}"
+        )
 
 
 def data_heading_rates(dataset) -> dict[str, float]:
@@ -72,6 +88,7 @@ def fit_heading_bias(model, targets: dict[str, float], texts: Iterable[str] | No
 
     from textop.generator.stream import StreamingGenerator
 
+    require_calibratable(model)
     seeds = list(seeds)
     canon = {canonical_side(t)[0] for t in (texts if texts is not None else model.meta.get("texts") or [])}
     # "stand" first: every other text is measured after 1 s of it, which should already turn as it will at run time
