@@ -205,7 +205,8 @@ def main() -> None:
     ap.add_argument("--symmetric", action="store_true",
                     help="--behaviour/--vocabulary: texts naming no side sampled mirror-symmetrically")  # fmt: skip
     ap.add_argument("--raw-heading", action="store_true",
-                    help="--behaviour/--vocabulary: leave out the model's heading calibration")  # fmt: skip
+                    help="--behaviour/--vocabulary: leave out the model's heading calibration and in-place "
+                         "texts")  # fmt: skip
     args = ap.parse_args()
     opts = dict(seeds=args.seeds, symmetric=args.symmetric, cfg=args.cfg, raw_heading=args.raw_heading)
     if args.vocabulary:
@@ -223,10 +224,14 @@ def main() -> None:
     from textop.text.base import TextEncoder
 
     class FixedText(TextEncoder):
-        name, dim = "fixed", 384
+        name = "fixed"
+
+        def __init__(self, dim: int):
+            super().__init__()
+            self.dim = dim
 
         def _embed(self, texts):
-            return np.ones((len(texts), 384)) / np.sqrt(384)
+            return np.ones((len(texts), self.dim)) / np.sqrt(self.dim)
 
     tmp = Path(tempfile.mkdtemp(prefix="bench_gen_"))
     print(f"machine: {os.cpu_count()} cpus, load average {os.getloadavg()[0]:.2f}, torch {torch.__version__}, "
@@ -242,7 +247,8 @@ def main() -> None:
         sym = export_sampler(model, tmp / f"{preset}.sym.onnx", mirror=True) if latent_mirror(model) else None
         rng = np.random.default_rng(0)
         hist = torch.from_numpy(rng.standard_normal((1, c.data.history, 69)).astype(np.float32)) * 0.5
-        text = torch.full((1, 384), 384**-0.5)
+        text = torch.full((1, c.denoiser.text_dim), c.denoiser.text_dim**-0.5)
+        fixed = FixedText(c.denoiser.text_dim)
         noises = torch.randn(c.diffusion.steps, 1, c.vae.latent_tokens, c.vae.latent_dim)
         wlabel = "trained" if source != "random weights" else "random"
         print(f"# {preset}: {n_params:.1f} M params, weights: {source}", flush=True)
@@ -250,7 +256,7 @@ def main() -> None:
             torch.set_num_threads(threads)
             with torch.inference_mode():
                 t_model = median_ms(lambda a=(model, hist, text, noises): sample_future(*a, 5.0), args.reps)
-            g = StreamingGenerator(model, text_encoder=FixedText())
+            g = StreamingGenerator(model, text_encoder=fixed)
             t_step = median_ms(lambda g=g: g.step("walk"), args.reps)
             print(f"{preset:<7}{wlabel:<9}{'torch':<10}{threads:>7}{t_model[0]:>10.2f}{t_model[1]:>8.2f}"
                   f"{t_step[0]:>9.2f}{t_step[1]:>8.2f}  {n_params:.1f} M params")  # fmt: skip
@@ -258,7 +264,7 @@ def main() -> None:
                 s = OnnxSampler(model, path, threads=threads)
                 h, tx, nz = hist.numpy(), text.numpy(), noises.numpy()
                 t_model = median_ms(lambda s=s, a=(h, tx, nz): s.run(*a, 5.0), args.reps)
-                g = StreamingGenerator(model, text_encoder=FixedText(), backend="onnx", onnx_path=path, threads=threads)
+                g = StreamingGenerator(model, text_encoder=fixed, backend="onnx", onnx_path=path, threads=threads)
                 t_step = median_ms(lambda g=g: g.step("walk"), args.reps)
                 note = ""
                 if name == "onnx-int8":
@@ -279,7 +285,7 @@ def main() -> None:
             if sym is not None:  # the --symmetric graph: a sideless text runs on both mirror images
                 s = OnnxSampler(model, sym, threads=threads)
                 t_model = median_ms(lambda s=s, a=(h, tx, nz): s.run(*a, 5.0, 1.0), args.reps)
-                g = StreamingGenerator(model, text_encoder=FixedText(), backend="onnx", onnx_path=sym, threads=threads,
+                g = StreamingGenerator(model, text_encoder=fixed, backend="onnx", onnx_path=sym, threads=threads,
                                        symmetric=True)  # fmt: skip
                 t_step = median_ms(lambda g=g: g.step("walk"), args.reps)
                 print(f"{preset:<7}{wlabel:<9}{'onnx-sym':<10}{threads:>7}{t_model[0]:>10.2f}{t_model[1]:>8.2f}"

@@ -8,10 +8,10 @@ import pytest
 import torch
 
 from textop.generator.config import cpu_config
-from textop.generator.heading import META_KEY, data_heading_rates, fit_heading_bias, heading_bias
+from textop.generator.heading import META_KEY, data_heading_rates, data_in_place, fit_heading_bias, heading_bias
 from textop.generator.model import MotionGenerator
 from textop.generator.stream import StreamingGenerator
-from textop.motion.features import DYAW
+from textop.motion.features import DPOS, DYAW
 from textop.text.base import TextEncoder
 
 
@@ -48,6 +48,42 @@ def test_data_rates_are_per_canonical_text_with_left_spans_mirrored():
     assert set(rates) == {"walk sideways to the right", "walk"}  # the left text counts towards its right form
     assert rates["walk sideways to the right"] == pytest.approx(-0.02)
     assert rates["walk"] == pytest.approx(0.0, abs=1e-9)  # a clip and its mirror image turn both ways alike
+
+
+def test_in_place_texts_are_those_whose_data_barely_travel():
+    steps = np.zeros((4, 101, 69), dtype=np.float32)
+    steps[0, :, DPOS.start] = 0.02  # 1 m/s forward
+    steps[1, :50, DPOS.start], steps[1, 50:, DPOS.start] = 0.02, -0.02  # there and back: no net travel
+    steps[2, :, DPOS.start + 1] = 0.0005  # 0.025 m/s sideways drift
+    steps[3, :, DPOS.start + 1] = -0.002  # 0.1 m/s: a slow shuffle is still travel
+    ds = SimpleNamespace(clip_features=list(steps),
+                         clip_labels=[[(0, 101, "walk")], [(0, 101, "step forward and back")],
+                                      [(0, 101, "wave left hand")], [(0, 101, "shuffle")]])  # fmt: skip
+    assert data_in_place(ds) == ["step forward and back", "wave right hand"]  # canonical texts
+
+
+def test_an_in_place_text_keeps_its_place_while_the_model_keeps_its_steps(model):
+    """The emitted path of an in-place text has no net travel per primitive; the features (the model's history)
+    are what it sampled, so the next primitive is the same with or without."""
+
+    def run(calibrated, text="bow"):
+        gen = StreamingGenerator(model, seed=3, text_encoder=StableEncoder(), understand=False,
+                                 heading_calibration=calibrated)  # fmt: skip
+        gen.reset()
+        return [gen.step(text) for _ in range(3)]
+
+    model.meta[META_KEY] = {"texts": {}, "in_place": ["bow"]}
+    try:
+        pinned, free = run(True), run(False)
+        for p, f in zip(pinned, free, strict=True):
+            np.testing.assert_allclose(p.features, f.features, atol=1e-6)
+        start = [p.motion.root_pos[0, :2] for p in pinned]
+        np.testing.assert_allclose(start, [start[0]] * 3, atol=1e-9)  # each primitive starts where the last did
+        assert np.linalg.norm(free[-1].motion.root_pos[0, :2] - free[0].motion.root_pos[0, :2]) > 0.01
+        walk_on, walk_off = run(True, "walk"), run(False, "walk")
+        np.testing.assert_allclose(walk_on[-1].motion.root_pos, walk_off[-1].motion.root_pos, atol=1e-6)
+    finally:
+        model.meta.pop(META_KEY)
 
 
 def _first_steps(model, text, **kw):  # of the first primitive (later ones continue a different history)

@@ -51,8 +51,9 @@ def register(sub) -> None:
                          "calibration")  # fmt: skip
     bd.set_defaults(func=cmd_bundle)
 
-    ca = gsub.add_parser("calibrate", help="fit a model's per-text heading calibration against its training data "
-                         "(textop.generator.heading; `bundle --data` does it too)")  # fmt: skip
+    ca = gsub.add_parser("calibrate", help="fit a model's per-text heading calibration, and find the texts it does "
+                         "in place, against its training data (textop.generator.heading; `bundle --data` does it "
+                         "too)")  # fmt: skip
     ca.add_argument("--model", default=None, help="model.pt (default: the bundled one)")
     ca.add_argument("--data", required=True, help="the folder of labelled .npz motions the model was trained on")
     ca.add_argument("--out", default=None, help="write the calibrated model here (default: replace --model)")
@@ -88,7 +89,8 @@ def register(sub) -> None:
         help="sample texts naming no side mirror-symmetrically (textop.generator.symmetry)",
     )
     g.add_argument("--raw-heading", action="store_true",
-                   help="leave out the model's per-text heading calibration (textop.generator.heading)")  # fmt: skip
+                   help="leave out the model's per-text heading calibration and in-place texts "
+                        "(textop.generator.heading)")  # fmt: skip
     g.add_argument("--model", default=None, help="model.pt (default: the bundled model)")
     g.add_argument(
         "--backend",
@@ -201,7 +203,7 @@ def cmd_calibrate(args) -> int:
     import torch
 
     from textop.data.primitives import build_datasets
-    from textop.generator.heading import add_heading_bias, require_calibratable
+    from textop.generator.heading import META_KEY, add_heading_bias, require_calibratable
     from textop.generator.model import bundled_model_path
 
     model = _load_model(args.model)
@@ -214,8 +216,8 @@ def cmd_calibrate(args) -> int:
     model.save(out)
     deg = {t: float(np.degrees(v) * 50) for t, v in offsets.items()}
     worst = sorted(deg, key=lambda t: -abs(deg[t]))[:5]
-    log.info("%d texts calibrated; largest offsets (deg/s): %s; saved %s", len(deg),
-             ", ".join(f"{t} {deg[t]:+.1f}" for t in worst), out)  # fmt: skip
+    log.info("%d texts calibrated; largest offsets (deg/s): %s; %d done in place; saved %s", len(deg),
+             ", ".join(f"{t} {deg[t]:+.1f}" for t in worst), len(model.meta[META_KEY]["in_place"]), out)  # fmt: skip
     return 0
 
 

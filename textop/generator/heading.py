@@ -18,6 +18,13 @@ seeds the benchmarks do not.
 The same correction of the sideways step (zero in the data of a text that names no side) was tried and left out:
 `bow` then travelled less but leant half as far (median lean 28 -> 14 deg on 18 seeds; its judge passed on 1 seed
 instead of 3): in this model a bow's lean and its sideways drift are one mode.
+
+In-place texts: a text whose data travel less than ``IN_PLACE_SPEED`` (bows, waves, raised hands, poses, punches,
+`stand`; ``data_in_place``) keeps its place. The stream evens out the planar steps of each of its primitives in the
+path it emits, so that the primitive ends where it began, while the model's history keeps the steps it sampled: the
+model never answers the correction, and a bow keeps its lean. These texts' drift was a slide: foot skating fell
+slightly where it was removed (bow, 18 seeds: median 37.7 -> 35.7 cm/s), and `bow` passed its judge on 7 seeds of
+18 instead of 3.
 """
 
 from __future__ import annotations
@@ -29,7 +36,7 @@ from collections.abc import Iterable
 import numpy as np
 
 from textop.errors import TextopError
-from textop.motion.features import DYAW
+from textop.motion.features import DPOS, DYAW
 from textop.motion.mirror import canonical_side
 
 log = logging.getLogger(__name__)
@@ -38,6 +45,9 @@ META_KEY = "heading_bias"
 FIT_SEEDS = range(1000, 1012)  # disjoint from the seeds benchmarks and tests sample (0..99)
 FIT_SECONDS = 8.0
 SIGNIFICANCE = 2.0  # standard errors a text's mean drift must exceed to be corrected
+# m/s of net travel below which a text is done in place: the data's gestures, bows and poses travel < 0.04, its
+# kicks, hops and turns on the spot 0.05-0.11, walking 0.19 and faster
+IN_PLACE_SPEED = 0.05
 
 
 class HeadingCalibrationError(TextopError, ValueError):
@@ -65,6 +75,24 @@ def data_heading_rates(dataset) -> dict[str, float]:
             total[canon] += float(d.sum()) * (-1.0 if flip else 1.0)
             frames[canon] += len(d)
     return {t: total[t] / frames[t] for t in total if frames[t]}
+
+
+def data_in_place(dataset, fps: float = 50.0) -> list[str]:
+    """The canonical texts of a PrimitiveDataset whose spans, together, travel (net, in the heading frame) slower
+    than ``IN_PLACE_SPEED``."""
+    travel, seconds = defaultdict(float), defaultdict(float)
+    for feats, labels in zip(dataset.clip_features, dataset.clip_labels, strict=True):
+        for s, e, text in labels:
+            steps = feats[s : min(e - 1, len(feats)), DPOS.start : DPOS.start + 2]
+            canon = canonical_side(text)[0]
+            travel[canon] += float(np.linalg.norm(steps.sum(axis=0)))
+            seconds[canon] += len(steps) / fps
+    return sorted(t for t in travel if seconds[t] and travel[t] / seconds[t] < IN_PLACE_SPEED)
+
+
+def in_place_texts(model) -> frozenset[str]:
+    """The canonical texts the model's calibration found done in place (``data_in_place``); empty without one."""
+    return frozenset((model.meta.get(META_KEY) or {}).get("in_place", ()))
 
 
 def heading_bias(model, cfg_scale: float | None = None) -> dict[str, float]:
@@ -121,9 +149,11 @@ def fit_heading_bias(model, targets: dict[str, float], texts: Iterable[str] | No
 
 
 def add_heading_bias(model, dataset, progress: bool = False, **kwargs) -> dict[str, float]:
-    """Fit the model's heading offsets against ``dataset`` (its training data) and keep them in ``model.meta``."""
+    """Fit the model's heading offsets against ``dataset`` (its training data) and keep them in ``model.meta``,
+    with the texts it does in place."""
     seeds = list(kwargs.pop("seeds", FIT_SEEDS))  # a list: it is both used and counted
     offsets = fit_heading_bias(model, data_heading_rates(dataset), seeds=seeds, progress=progress, **kwargs)
     model.meta[META_KEY] = {"texts": offsets, "cfg": model.config.diffusion.cfg_scale, "seeds": len(seeds),
-                            "seconds": kwargs.get("seconds", FIT_SECONDS)}  # fmt: skip
+                            "seconds": kwargs.get("seconds", FIT_SECONDS),
+                            "in_place": data_in_place(dataset)}  # fmt: skip
     return offsets

@@ -22,7 +22,7 @@ import numpy as np
 import torch
 
 from textop.generator.diffusion import sample
-from textop.generator.heading import heading_bias
+from textop.generator.heading import heading_bias, in_place_texts
 from textop.generator.model import MotionGenerator
 from textop.generator.symmetry import feature_mirror, latent_mirror
 from textop.geometry import quat_to_euler, rotate_z
@@ -47,7 +47,7 @@ _OURS = "ours"
 
 @dataclass
 class Primitive:
-    features: np.ndarray  # (8, D) raw (denormalised) features of the model's representation
+    features: np.ndarray  # (8, D) raw (denormalised) features of the model's representation, as it sampled them
     motion: Motion  # the 8 frames, world frame
     ms: float  # wall time of this step (text lookup + sampling + decode)
 
@@ -143,8 +143,8 @@ class StreamingGenerator(PrimitiveSampler):
         ``understand``: generate each text as the training text it was understood as (textop.text.understand),
         when it was understood; False: embed the text as typed. ``symmetric``: sample a text that names no side
         mirror-symmetrically (textop.generator.symmetry; the model needs a latent mirror). ``heading_calibration``:
-        take the model's fitted per-text heading offsets off what it samples (textop.generator.heading), if it
-        has them."""
+        take the model's fitted per-text heading offsets off what it samples, and hold the texts its data do in
+        place where they began (textop.generator.heading), if it has them."""
         super().__init__(model, seed, cfg_scale, text_encoder)
         if symmetric and latent_mirror(model) is None:
             raise ValueError("symmetric sampling needs a model with a latent mirror (textop gen bundle fits one)")
@@ -153,6 +153,7 @@ class StreamingGenerator(PrimitiveSampler):
         self.symmetric = symmetric
         calibrated = heading_calibration and model.representation.name == _OURS
         self.heading_bias = heading_bias(model, self.cfg_scale) if calibrated else {}
+        self.in_place = in_place_texts(model) if calibrated else frozenset()
         self._known: dict[str, str | None] = {}
         self._still_frames = self._hold_k = 0
         if start not in ("default", "rest"):
@@ -233,6 +234,7 @@ class StreamingGenerator(PrimitiveSampler):
             self._still_frames += self.future_len
         else:
             self._still_frames = 0
+        pinned = False
         if holding:
             fut = self._hold_features()
         else:
@@ -248,13 +250,15 @@ class StreamingGenerator(PrimitiveSampler):
                 fut[:, DYAW] -= self.heading_bias.get(model_text, 0.0)
             if flip:
                 fut = mirror_features(fut)
+            pinned = canonical_side(model_text)[0] in self.in_place
         if self.rep.name == _OURS:
             if not holding:
                 fut = blend_seam(self.history, fut, self.seam_frames)
-            pos, quat, dof, contacts = decode(fut, self.next_pos, np.asarray(self.next_yaw))
+            path = pinned_in_place(fut, self.next_yaw) if pinned else fut  # the model's history keeps its steps
+            pos, quat, dof, contacts = decode(path, self.next_pos, np.asarray(self.next_yaw))
             dof = np.clip(dof, self._limits[:, 0], self._limits[:, 1])
             last_yaw = self.next_yaw + float(fut[:-1, DYAW].sum())
-            self.next_pos = pos[-1] + rotate_z(np.asarray(last_yaw), fut[-1, DPOS])
+            self.next_pos = pos[-1] + rotate_z(np.asarray(last_yaw), path[-1, DPOS])
             self.next_pos[2] = pos[-1, 2]
             self.next_yaw = last_yaw + float(fut[-1, DYAW][0])
             self.history = fut[-self.history_len :].astype(np.float32)
@@ -312,6 +316,17 @@ class StreamingGenerator(PrimitiveSampler):
         dof = np.clip(dof, self._limits[:, 0], self._limits[:, 1])
         self.dof_guess = dof[-1].copy()
         return pos, quat, dof, None if contacts is None else np.asarray(contacts)
+
+
+def pinned_in_place(fut: np.ndarray, yaw0: float) -> np.ndarray:
+    """``fut`` with its planar steps evened out so that the primitive ends where it starts (world frame, starting at
+    heading ``yaw0``): the path of an in-place text, which keeps the sway within the primitive but not its drift."""
+    yaw = yaw0 + np.concatenate([[0.0], np.cumsum(fut[:-1, DYAW.start])])
+    world = rotate_z(yaw, fut[:, DPOS])
+    world[:, :2] -= world[:, :2].mean(axis=0)
+    out = fut.copy()
+    out[:, DPOS] = rotate_z(-yaw, world)
+    return out
 
 
 def blend_seam(history: np.ndarray, fut: np.ndarray, frames: int) -> np.ndarray:
