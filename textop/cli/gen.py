@@ -203,7 +203,7 @@ def cmd_calibrate(args) -> int:
     import torch
 
     from textop.data.primitives import build_datasets
-    from textop.generator.heading import META_KEY, add_heading_bias, require_calibratable
+    from textop.generator.heading import add_heading_bias, in_place_texts, require_calibratable
     from textop.generator.model import bundled_model_path
 
     model = _load_model(args.model)
@@ -217,7 +217,7 @@ def cmd_calibrate(args) -> int:
     deg = {t: float(np.degrees(v) * 50) for t, v in offsets.items()}
     worst = sorted(deg, key=lambda t: -abs(deg[t]))[:5]
     log.info("%d texts calibrated; largest offsets (deg/s): %s; %d done in place; saved %s", len(deg),
-             ", ".join(f"{t} {deg[t]:+.1f}" for t in worst), len(model.meta[META_KEY]["in_place"]), out)  # fmt: skip
+             ", ".join(f"{t} {deg[t]:+.1f}" for t in worst), len(in_place_texts(model)), out)  # fmt: skip
     return 0
 
 

@@ -64,16 +64,22 @@ def require_calibratable(model) -> None:
         )
 
 
+def _canonical_spans(dataset):
+    """(canonical text, flipped, the span's frames that step to a next frame) for every labelled span of a
+    PrimitiveDataset (clips and their mirror copies)."""
+    for feats, labels in zip(dataset.clip_features, dataset.clip_labels, strict=True):
+        for s, e, text in labels:
+            canon, flip = canonical_side(text)
+            yield canon, flip, feats[s : min(e - 1, len(feats))]
+
+
 def data_heading_rates(dataset) -> dict[str, float]:
     """Mean yaw step per frame (rad, + = left) of every text of a PrimitiveDataset (clips and their mirror copies),
     keyed by canonical text: a left-side text's spans count, mirrored, towards its right-side form."""
     total, frames = defaultdict(float), defaultdict(int)
-    for feats, labels in zip(dataset.clip_features, dataset.clip_labels, strict=True):
-        for s, e, text in labels:
-            d = feats[s : min(e - 1, len(feats)), DYAW.start]
-            canon, flip = canonical_side(text)
-            total[canon] += float(d.sum()) * (-1.0 if flip else 1.0)
-            frames[canon] += len(d)
+    for canon, flip, span in _canonical_spans(dataset):
+        total[canon] += float(span[:, DYAW.start].sum()) * (-1.0 if flip else 1.0)
+        frames[canon] += len(span)
     return {t: total[t] / frames[t] for t in total if frames[t]}
 
 
@@ -81,12 +87,9 @@ def data_in_place(dataset, fps: float = 50.0) -> list[str]:
     """The canonical texts of a PrimitiveDataset whose spans, together, travel (net, in the heading frame) slower
     than ``IN_PLACE_SPEED``."""
     travel, seconds = defaultdict(float), defaultdict(float)
-    for feats, labels in zip(dataset.clip_features, dataset.clip_labels, strict=True):
-        for s, e, text in labels:
-            steps = feats[s : min(e - 1, len(feats)), DPOS.start : DPOS.start + 2]
-            canon = canonical_side(text)[0]
-            travel[canon] += float(np.linalg.norm(steps.sum(axis=0)))
-            seconds[canon] += len(steps) / fps
+    for canon, _, span in _canonical_spans(dataset):
+        travel[canon] += float(np.linalg.norm(span[:, DPOS.start : DPOS.start + 2].sum(axis=0)))
+        seconds[canon] += len(span) / fps
     return sorted(t for t in travel if seconds[t] and travel[t] / seconds[t] < IN_PLACE_SPEED)
 
 
