@@ -111,7 +111,7 @@ def behaviour(model_path, data=None, seeds: int = 3, symmetric: bool = False, cf
         print(" (no --data folder to compare with)")
     from textop.eval.behaviour import Span
 
-    for text in ("walk", "walk backwards", "wave right hand"):  # a command held for a minute: does it circle?
+    for text in ("walk", "run", "walk backwards", "wave right hand"):  # a command held for a minute: does it circle?
         turns = []
         for seed in range(n):
             m = run(f"stand:1, {text}:60", seed)
