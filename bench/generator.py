@@ -205,8 +205,8 @@ def main() -> None:
     ap.add_argument("--symmetric", action="store_true",
                     help="--behaviour/--vocabulary: texts naming no side sampled mirror-symmetrically")  # fmt: skip
     ap.add_argument("--raw-heading", action="store_true",
-                    help="--behaviour/--vocabulary: leave out the model's heading calibration and in-place "
-                         "texts")  # fmt: skip
+                    help="--behaviour/--vocabulary: leave out the model's heading calibration, course hold "
+                         "and in-place texts")  # fmt: skip
     args = ap.parse_args()
     opts = dict(seeds=args.seeds, symmetric=args.symmetric, cfg=args.cfg, raw_heading=args.raw_heading)
     if args.vocabulary:

@@ -48,6 +48,16 @@ def test_a_walk_after_a_held_stand_walks_off(bundled):
     assert float(np.linalg.norm(m.root_pos[e - 1, :2] - m.root_pos[s, :2])) > 1.0
 
 
+@pytest.mark.parametrize("text", ["walk", "run"])
+def test_a_held_command_keeps_its_course(bundled, text):
+    """Held for a minute, `walk` curved 156 deg and `run` 285 (medians of 6 seeds) before the course hold."""
+    from textop.eval.behaviour import Span
+
+    for seed in range(3):
+        m = _run(bundled, f"stand:1, {text}:30", seed)
+        assert abs(np.degrees(Span.of(m, m.labels[1][0]).yaw)) < 60, (text, seed)
+
+
 def test_walk_moves(bundled):
     walk = [_travel(_run(bundled, "walk:3", seed)) for seed in range(3)]
     assert min(walk) >= 1.0, walk

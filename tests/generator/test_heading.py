@@ -167,3 +167,47 @@ def test_a_model_of_another_representation_is_refused():
     cfg.data.representation = "humanml3d"
     with pytest.raises(HeadingCalibrationError, match="'ours' representation, not humanml3d"):
         fit_heading_bias(MotionGenerator(cfg), {})
+
+
+def test_the_course_correction_is_proportional_capped_and_faces_the_course():
+    from textop.generator.heading import COURSE_MAX_RATE, COURSE_TAU_S, course_correction
+
+    cap = np.radians(COURSE_MAX_RATE) / 50
+    assert course_correction(0.0) == 0.0
+    assert course_correction(0.1) == pytest.approx(0.1 / (COURSE_TAU_S * 50))  # 0.1 rad left: turn back right
+    assert course_correction(-0.1) == pytest.approx(-0.1 / (COURSE_TAU_S * 50))
+    assert course_correction(2.0) == pytest.approx(cap) and course_correction(-2.0) == pytest.approx(-cap)
+    assert course_correction(2 * np.pi - 0.1) == pytest.approx(-0.1 / (COURSE_TAU_S * 50))  # a lap is no error
+
+
+def _second_primitive(model, text, heading, **kw):
+    """The second primitive's yaw steps of ``text`` after its heading was set to ``heading(start, now)`` (rad; the
+    heading the command began at and the one the first primitive ended at)."""
+    gen = StreamingGenerator(model, seed=3, text_encoder=StableEncoder(), understand=False, **kw)
+    gen.reset()
+    start = gen.next_yaw
+    gen.step(text)
+    gen.next_yaw = heading(start, gen.next_yaw)
+    return gen, gen.step(text).features[:, DYAW.start]
+
+
+def test_a_held_command_is_steered_back_onto_its_course(model):
+    from textop.generator.heading import COURSE_MAX_RATE
+
+    model.meta[META_KEY] = {"texts": {}, "rates": {"walk": 0.0, "turn right": -0.01}}
+    try:
+        cap = np.radians(COURSE_MAX_RATE) / 50
+        nudged = lambda start, now: now + 0.5  # noqa: E731
+        _, free = _second_primitive(model, "walk", nudged, heading_calibration=False)
+        _, held = _second_primitive(model, "walk", nudged)
+        np.testing.assert_allclose(held[-3:], free[-3:] - cap, atol=1e-6)  # turned back right at the cap
+        # a left-side text follows its data's mirrored rate (+0.01 a frame): exactly on course, nothing is taken off
+        on_course = lambda start, now: start + 0.01 * 8  # noqa: E731
+        gen, held = _second_primitive(model, "turn left", on_course)
+        _, free = _second_primitive(model, "turn left", on_course, heading_calibration=False)
+        np.testing.assert_allclose(held[-3:], free[-3:], atol=1e-6)
+        # another command starts a new course from where the robot is
+        gen.step("turn right")
+        assert gen._course == ("turn right", False) and gen._course_frames == 8
+    finally:
+        model.meta.pop(META_KEY)

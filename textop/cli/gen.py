@@ -89,8 +89,8 @@ def register(sub) -> None:
         help="sample texts naming no side mirror-symmetrically (textop.generator.symmetry)",
     )
     g.add_argument("--raw-heading", action="store_true",
-                   help="leave out the model's per-text heading calibration and in-place texts "
-                        "(textop.generator.heading)")  # fmt: skip
+                   help="leave out the model's per-text heading calibration, course hold and in-place "
+                        "texts (textop.generator.heading)")  # fmt: skip
     g.add_argument("--model", default=None, help="model.pt (default: the bundled model)")
     g.add_argument(
         "--backend",

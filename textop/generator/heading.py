@@ -15,6 +15,14 @@ subtracts the offset from the yaw steps of every primitive it samples for the te
 primitive's history. Only the heading rate moves: joints, feet and the path's speed stay the model's; the fit uses
 seeds the benchmarks do not.
 
+Course hold: a constant offset fitted over 8 s cannot match a drift that changes with time. `run` drifts left in
+its first seconds after a stand and barely later, so its offset turned a minute of `run` 285 deg (median of 6 seeds;
+33 without), and the model's own wander curves a minute of `walk` 156 deg. So the stream also steers every held
+command back onto its course: the heading it began at, turning at its data's mean rate (``data_heading_rates``,
+kept with the offsets), by a proportional correction of the yaw steps (``course_correction``: time constant
+``COURSE_TAU_S``, at most ``COURSE_MAX_RATE``), fed back like the offset. A minute of `run` / `walk` then turns 13 /
+21 deg, and `turn left` turns at its data's 52 deg/s. A spin faster than the cap (a dance) is left alone.
+
 The same correction of the sideways step (zero in the data of a text that names no side) was tried and left out:
 `bow` then travelled less but leant half as far (median lean 28 -> 14 deg on 18 seeds; its judge passed on 1 seed
 instead of 3): in this model a bow's lean and its sideways drift are one mode.
@@ -45,6 +53,10 @@ META_KEY = "heading_bias"
 FIT_SEEDS = range(1000, 1012)  # disjoint from the seeds benchmarks and tests sample (0..99)
 FIT_SECONDS = 8.0
 SIGNIFICANCE = 2.0  # standard errors a text's mean drift must exceed to be corrected
+# Course hold: the heading a command began at (plus the data's turning rate) is tracked by feedback with this time
+# constant, at most this fast (deg/s), on top of the fitted offsets (which remove the drift of the first seconds)
+COURSE_TAU_S = 2.0
+COURSE_MAX_RATE = 10.0
 # m/s of net travel below which a text is done in place: the data's gestures, bows and poses travel < 0.04, its
 # kicks, hops and turns on the spot 0.05-0.11, walking 0.19 and faster
 IN_PLACE_SPEED = 0.05
@@ -98,6 +110,20 @@ def in_place_texts(model) -> frozenset[str]:
     return frozenset((model.meta.get(META_KEY) or {}).get("in_place", ()))
 
 
+def course_rates(model) -> dict[str, float]:
+    """The data's mean yaw step per frame (rad, canonical texts) the calibration stored (``data_heading_rates``):
+    the course a held command follows; empty without a fit."""
+    return {t: float(v) for t, v in ((model.meta.get(META_KEY) or {}).get("rates") or {}).items()}
+
+
+def course_correction(yaw_error: float, fps: float = 50.0) -> float:
+    """Yaw taken off every frame of the next primitive (rad) when the heading is ``yaw_error`` (rad, + = left) off
+    its course: proportional, time constant ``COURSE_TAU_S``, capped at ``COURSE_MAX_RATE``."""
+    err = (yaw_error + np.pi) % (2 * np.pi) - np.pi  # face the course, do not unwind laps
+    cap = np.radians(COURSE_MAX_RATE) / fps
+    return float(np.clip(err / (COURSE_TAU_S * fps), -cap, cap))
+
+
 def heading_bias(model, cfg_scale: float | None = None) -> dict[str, float]:
     """The model's fitted per-text yaw offsets (rad per frame, canonical texts); empty without a fit, or for
     sampling at a guidance scale other than the one they were fitted at (the drift grows with guidance)."""
@@ -127,7 +153,7 @@ def fit_heading_bias(model, targets: dict[str, float], texts: Iterable[str] | No
     offsets: dict[str, float] = {}
     gen = StreamingGenerator(model, understand=False, hold_after_s=None, backend=backend, threads=1,
                              text_encoder=text_encoder)  # fmt: skip
-    gen.heading_bias = offsets
+    gen.heading_bias, gen.course_rates = offsets, {}  # the offsets are fitted on the model's own drift
     stand, steps = round(50.0 / gen.future_len), round(seconds * 50.0 / gen.future_len)
 
     def error(text: str) -> tuple[float, float]:  # the text's mean yaw step minus the target, and its std. error
@@ -155,8 +181,9 @@ def add_heading_bias(model, dataset, progress: bool = False, **kwargs) -> dict[s
     """Fit the model's heading offsets against ``dataset`` (its training data) and keep them in ``model.meta``,
     with the texts it does in place."""
     seeds = list(kwargs.pop("seeds", FIT_SEEDS))  # a list: it is both used and counted
-    offsets = fit_heading_bias(model, data_heading_rates(dataset), seeds=seeds, progress=progress, **kwargs)
+    rates = data_heading_rates(dataset)
+    offsets = fit_heading_bias(model, rates, seeds=seeds, progress=progress, **kwargs)
     model.meta[META_KEY] = {"texts": offsets, "cfg": model.config.diffusion.cfg_scale, "seeds": len(seeds),
-                            "seconds": kwargs.get("seconds", FIT_SECONDS),
+                            "seconds": kwargs.get("seconds", FIT_SECONDS), "rates": rates,
                             "in_place": data_in_place(dataset)}  # fmt: skip
     return offsets

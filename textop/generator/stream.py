@@ -22,7 +22,7 @@ import numpy as np
 import torch
 
 from textop.generator.diffusion import sample
-from textop.generator.heading import heading_bias, in_place_texts
+from textop.generator.heading import course_correction, course_rates, heading_bias, in_place_texts
 from textop.generator.model import MotionGenerator
 from textop.generator.symmetry import feature_mirror, latent_mirror
 from textop.geometry import quat_to_euler, rotate_z
@@ -143,8 +143,9 @@ class StreamingGenerator(PrimitiveSampler):
         ``understand``: generate each text as the training text it was understood as (textop.text.understand),
         when it was understood; False: embed the text as typed. ``symmetric``: sample a text that names no side
         mirror-symmetrically (textop.generator.symmetry; the model needs a latent mirror). ``heading_calibration``:
-        take the model's fitted per-text heading offsets off what it samples, and hold the texts its data do in
-        place where they began (textop.generator.heading), if it has them."""
+        take the model's fitted per-text heading offsets off what it samples, steer a held command back onto its
+        course, and hold the texts its data do in place where they began (textop.generator.heading), if it has
+        them."""
         super().__init__(model, seed, cfg_scale, text_encoder)
         if symmetric and latent_mirror(model) is None:
             raise ValueError("symmetric sampling needs a model with a latent mirror (textop gen bundle fits one)")
@@ -154,6 +155,7 @@ class StreamingGenerator(PrimitiveSampler):
         calibrated = heading_calibration and model.representation.name == _OURS
         self.heading_bias = heading_bias(model, self.cfg_scale) if calibrated else {}
         self.in_place = in_place_texts(model) if calibrated else frozenset()
+        self.course_rates = course_rates(model) if calibrated else {}
         self._known: dict[str, str | None] = {}
         self._still_frames = self._hold_k = 0
         if start not in ("default", "rest"):
@@ -179,6 +181,7 @@ class StreamingGenerator(PrimitiveSampler):
         against 1.5 m from the default pose)."""
         self.frame = 0
         self._still_frames = self._hold_k = 0
+        self._course = None  # (text, flip) whose course is held, from the heading it began at
         self.gen = torch.Generator().manual_seed(self.seed if seed is None else seed)
         rest = self.model.meta.get("rest_history") if initial is None and self.start == "rest" else None
         self.dof_guess = DEFAULT_DOF_POS.copy()  # IK warm start (representations without joint angles)
@@ -237,6 +240,7 @@ class StreamingGenerator(PrimitiveSampler):
         pinned = False
         if holding:
             fut = self._hold_features()
+            self._course = None
         else:
             self._hold_k = 0
             model_text, flip = self.acted_text(text), False
@@ -250,6 +254,7 @@ class StreamingGenerator(PrimitiveSampler):
                 fut[:, DYAW] -= self.heading_bias.get(model_text, 0.0)
             if flip:
                 fut = mirror_features(fut)
+            fut[:, DYAW] -= self._course_correction(model_text, flip)
             pinned = canonical_side(model_text)[0] in self.in_place
         if self.rep.name == _OURS:
             if not holding:
@@ -269,6 +274,20 @@ class StreamingGenerator(PrimitiveSampler):
         motion = Motion(50.0, pos, quat, dof, contacts, labels=labels, source="textop.generator")
         self.frame += len(pos)
         return Primitive(fut, motion, (time.perf_counter() - t0) * 1e3)
+
+    def _course_correction(self, model_text: str, flip: bool) -> float:
+        """Per-frame yaw to take off the next primitive so that a held command keeps its course: the heading it
+        began at, turning at its data's rate (mirrored for a left-side text); 0 for a text without a rate."""
+        canon, mirrored = canonical_side(model_text)
+        if canon not in self.course_rates:
+            self._course = None
+            return 0.0
+        if self._course != (model_text, flip):
+            self._course, self._course_start, self._course_frames = (model_text, flip), self.next_yaw, 0
+        rate = self.course_rates[canon] * (-1.0 if mirrored != flip else 1.0)
+        target = self._course_start + rate * self._course_frames
+        self._course_frames += self.future_len
+        return course_correction(self.next_yaw - target)
 
     def _hold_features(self) -> np.ndarray:
         """The next frames of a hold: from the last frame, ease (smoothstep over 1 s) into the standing pose of
