@@ -254,7 +254,8 @@ class StreamingGenerator(PrimitiveSampler):
                 fut[:, DYAW] -= self.heading_bias.get(model_text, 0.0)
             if flip:
                 fut = mirror_features(fut)
-            fut[:, DYAW] -= self._course_correction(model_text, flip)
+            if self.course_rates:
+                fut[:, DYAW] -= self._course_correction(model_text, flip)
             pinned = canonical_side(model_text)[0] in self.in_place
         if self.rep.name == _OURS:
             if not holding:
