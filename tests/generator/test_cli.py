@@ -55,7 +55,7 @@ def test_version(capsys):
 
 
 def test_calibrate_keeps_per_text_heading_offsets_in_the_model(tmp_path, labelled_clips):
-    from textop.generator.heading import heading_bias
+    from textop.generator.heading import course_rates, heading_bias
     from textop.motion.motion import save_motion
 
     for i, m in enumerate(labelled_clips):
@@ -68,6 +68,7 @@ def test_calibrate_keeps_per_text_heading_offsets_in_the_model(tmp_path, labelle
     assert main(args + [str(tmp_path / "data")]) == 0
     offsets = heading_bias(MotionGenerator.load(tmp_path / "c.pt"))
     assert set(offsets) == {"walk", "stand"} and np.all(np.isfinite(list(offsets.values())))
+    assert "walk" in course_rates(MotionGenerator.load(tmp_path / "c.pt"))  # the course a held walk follows
     assert heading_bias(MotionGenerator.load(tmp_path / "m.pt")) == {}  # --out leaves the input as it was
     assert main(args + [str(tmp_path / "no-data")]) == 1
 
