@@ -47,7 +47,7 @@ _OURS = "ours"
 
 @dataclass
 class Primitive:
-    features: np.ndarray  # (8, D) raw (denormalised) features of the model's representation, as it sampled them
+    features: np.ndarray  # (8, D) raw (denormalised) features of the model's representation: the next history
     motion: Motion  # the 8 frames, world frame
     ms: float  # wall time of this step (text lookup + sampling + decode)
 
@@ -181,7 +181,8 @@ class StreamingGenerator(PrimitiveSampler):
         against 1.5 m from the default pose)."""
         self.frame = 0
         self._still_frames = self._hold_k = 0
-        self._course = None  # (text, flip) whose course is held, from the heading it began at
+        self._course = None  # (canonical text, mirrored) whose course is held, from the heading it began at
+        self._course_start, self._course_frames = 0.0, 0
         self.gen = torch.Generator().manual_seed(self.seed if seed is None else seed)
         rest = self.model.meta.get("rest_history") if initial is None and self.start == "rest" else None
         self.dof_guess = DEFAULT_DOF_POS.copy()  # IK warm start (representations without joint angles)
@@ -254,9 +255,10 @@ class StreamingGenerator(PrimitiveSampler):
                 fut[:, DYAW] -= self.heading_bias.get(model_text, 0.0)
             if flip:
                 fut = mirror_features(fut)
+            canon, mirrored = canonical_side(model_text)
             if self.course_rates:
-                fut[:, DYAW] -= self._course_correction(model_text, flip)
-            pinned = canonical_side(model_text)[0] in self.in_place
+                fut[:, DYAW] -= self._course_correction(canon, mirrored != flip)
+            pinned = canon in self.in_place
         if self.rep.name == _OURS:
             if not holding:
                 fut = blend_seam(self.history, fut, self.seam_frames)
@@ -276,16 +278,16 @@ class StreamingGenerator(PrimitiveSampler):
         self.frame += len(pos)
         return Primitive(fut, motion, (time.perf_counter() - t0) * 1e3)
 
-    def _course_correction(self, model_text: str, flip: bool) -> float:
+    def _course_correction(self, canon: str, mirrored: bool) -> float:
         """Per-frame yaw to take off the next primitive so that a held command keeps its course: the heading it
-        began at, turning at its data's rate (mirrored for a left-side text); 0 for a text without a rate."""
-        canon, mirrored = canonical_side(model_text)
+        began at, turning at its data's rate (that of ``canon``, mirrored for a left-side text); 0 for a text
+        without a rate."""
         if canon not in self.course_rates:
             self._course = None
             return 0.0
-        if self._course != (model_text, flip):
-            self._course, self._course_start, self._course_frames = (model_text, flip), self.next_yaw, 0
-        rate = self.course_rates[canon] * (-1.0 if mirrored != flip else 1.0)
+        if self._course != (canon, mirrored):
+            self._course, self._course_start, self._course_frames = (canon, mirrored), self.next_yaw, 0
+        rate = self.course_rates[canon] * (-1.0 if mirrored else 1.0)
         target = self._course_start + rate * self._course_frames
         self._course_frames += self.future_len
         return course_correction(self.next_yaw - target)
