@@ -58,6 +58,18 @@ def test_a_held_command_keeps_its_course(bundled, text):
         assert abs(np.degrees(Span.of(m, m.labels[1][0]).yaw)) < 60, (text, seed)
 
 
+@pytest.mark.parametrize("side", ["left", "right"])
+def test_the_diagonal_walk_goes_forward_and_to_that_side_upright(bundled, side):
+    """As itself the label folded (lean 61-79 deg) and went as far sideways as forward; it is sampled composed."""
+    from textop.eval.behaviour import Span
+
+    sign = 1.0 if side == "left" else -1.0
+    for seed in range(3):
+        m = _run(bundled, f"stand:1, walk forward and to the {side}:4", seed)
+        s = Span.of(m, m.labels[1][0])
+        assert s.forward >= 0.5 and 0.2 <= sign * s.left < s.forward and s.lean < np.radians(30), (seed, s)
+
+
 def test_walk_moves(bundled):
     walk = [_travel(_run(bundled, "walk:3", seed)) for seed in range(3)]
     assert min(walk) >= 1.0, walk

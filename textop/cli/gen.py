@@ -59,6 +59,21 @@ def register(sub) -> None:
     ca.add_argument("--out", default=None, help="write the calibrated model here (default: replace --model)")
     ca.set_defaults(func=cmd_calibrate)
 
+    co = gsub.add_parser("compose", help="sample a training text as a weighted composition of others the model "
+                         "does better (textop.generator.compose), and refit its heading offset")  # fmt: skip
+    co.add_argument("--model", default=None, help="model.pt (default: the bundled one)")
+    co.add_argument("--text", required=True, help="the training text, e.g. 'walk forward and to the right'")
+    co.add_argument(
+        "--part",
+        action="append",
+        default=[],
+        metavar="TEXT=WEIGHT",
+        help="a training text and its weight, e.g. 'walk=0.75' (repeat; weights are normalised)",
+    )
+    co.add_argument("--clear", action="store_true", help="sample the text as itself again")
+    co.add_argument("--out", default=None, help="write the model here (default: replace --model)")
+    co.set_defaults(func=cmd_compose)
+
     st = gsub.add_parser("streams", help="generated text streams as motion files (tracker training/eval data)")
     st.add_argument("--out", required=True, help="folder for gen_NNN.npz")
     st.add_argument("--count", type=int, default=80, help="streams to generate")
@@ -218,6 +233,38 @@ def cmd_calibrate(args) -> int:
     worst = sorted(deg, key=lambda t: -abs(deg[t]))[:5]
     log.info("%d texts calibrated; largest offsets (deg/s): %s; %d done in place; saved %s", len(deg),
              ", ".join(f"{t} {deg[t]:+.1f}" for t in worst), len(in_place_texts(model)), out)  # fmt: skip
+    return 0
+
+
+def cmd_compose(args) -> int:
+    from pathlib import Path
+
+    import numpy as np
+    import torch
+
+    from textop.errors import UsageError
+    from textop.generator.compose import parse_part, set_composition
+    from textop.generator.heading import META_KEY, course_rates, fit_heading_bias
+    from textop.generator.model import bundled_model_path
+
+    if args.clear == bool(args.part):
+        raise UsageError("give the text's parts (--part TEXT=WEIGHT, at least two) or --clear")
+    model = _load_model(args.model)
+    if model is None:
+        return 1
+    canon = set_composition(model, args.text, [parse_part(p) for p in args.part])
+    fit = model.meta.get(META_KEY)
+    if fit and fit.get("texts") is not None:  # the composed motion drifts as it does, not as the text did
+        torch.set_num_threads(1)
+        fit["texts"].update(fit_heading_bias(model, course_rates(model), texts=[canon], progress=True))
+        log.info("heading offset of %r refitted: %+.2f deg/s", canon, np.degrees(fit["texts"][canon]) * 50)
+    else:
+        log.warning("the model has no heading calibration (textop gen calibrate); no offset fitted")
+    out = Path(args.out or args.model or bundled_model_path())
+    model.save(out)
+    parts = model.meta["compositions"].get(canon)
+    log.info("%r is sampled as %s; saved %s", canon,
+             " + ".join(f"{w:.2f} {p!r}" for p, w in parts) if parts else "itself", out)  # fmt: skip
     return 0
 
 

@@ -114,12 +114,20 @@ def step(sched: Schedule, z_k, k: int, z0_hat, noise, coeffs: dict | None = None
     return c["c0"][i] * z0_hat + c["ck"][i] * z_k + c["sigma"][i] * noise
 
 
-def guided(pred_fn: Callable, z_k, k: int, cond, null, scale: float):
-    """Classifier-free guidance with one batched call: rows [cond; null] -> null + s (cond - null)."""
-    n = z_k.shape[0]
-    out = pred_fn(torch.cat([z_k, z_k]), k, torch.cat([cond, null]))
-    c, u = out[:n], out[n:]
-    return u + scale * (c - u)
+def guided(pred_fn: Callable, z_k, k: int, cond, null, scale: float, weights=None):
+    """Classifier-free guidance with one batched call: rows [cond; null] -> null + s (cond - null). With
+    ``weights`` (m,), ``cond`` holds m conditions of one sample (batch 1), composed as
+    null + s sum_i w_i (cond_i - null) (composable diffusion, Liu et al. 2022)."""
+    if weights is None:
+        n = z_k.shape[0]
+        out = pred_fn(torch.cat([z_k, z_k]), k, torch.cat([cond, null]))
+        c, u = out[:n], out[n:]
+        return u + scale * (c - u)
+    m = cond.shape[0]
+    out = pred_fn(z_k.expand(m + 1, *z_k.shape[1:]), k, torch.cat([cond, null]))
+    c, u = out[:m], out[m:]
+    w = weights.to(c.dtype).reshape(m, *([1] * (c.dim() - 1)))
+    return u + scale * (w * (c - u)).sum(0, keepdim=True)
 
 
 def sample(
@@ -131,17 +139,19 @@ def sample(
     scale: float | None = None,
     generator: torch.Generator | None = None,
     noises: torch.Tensor | None = None,
+    weights: torch.Tensor | None = None,
 ):
     """Full K-step ancestral sampling; ``pred_fn(z_k, k, text) -> z0_hat``. ``noises`` (K, *shape)
-    overrides the random draws (index 0 = z_K, index j = the noise of step K-j+1) for exact replay."""
+    overrides the random draws (index 0 = z_K, index j = the noise of step K-j+1) for exact replay;
+    ``weights``: ``cond`` is a composition of that many conditions (see ``guided``)."""
     scale = sched.cfg_scale if scale is None else scale
     if noises is None:
         noises = torch.randn((sched.steps, *shape), generator=generator, dtype=cond.dtype)
     c = sched.coefficients(cond.dtype)
     z = noises[0]
-    use_cfg = null is not None and scale != 1.0
+    use_cfg = null is not None and (scale != 1.0 or weights is not None)
     for j, k in enumerate(range(sched.steps, 0, -1)):
-        z0_hat = guided(pred_fn, z, k, cond, null, scale) if use_cfg else pred_fn(z, k, cond)
+        z0_hat = guided(pred_fn, z, k, cond, null, scale, weights) if use_cfg else pred_fn(z, k, cond)
         noise = noises[j + 1] if k > 1 else torch.zeros_like(z)
         z = step(sched, z, k, z0_hat, noise, c)
     return z

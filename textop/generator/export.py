@@ -26,30 +26,39 @@ log = logging.getLogger(__name__)
 
 
 class SamplerGraph(nn.Module):
-    """(history_n (1,H,D), text (1,T), noises (K,1,L,Z), cfg (1,)[, mirror (1,)]) -> future_n (1,F,D); D = the
-    representation's width (69 for ours). The ``mirror`` input (0 or 1, see ``sample_future``) is exported on
-    request only: that graph computes both images at every call, twice the work."""
+    """(history_n (1,H,D), text (P,T), noises (K,1,L,Z), cfg (1,)[, mirror (1,)][, weights (P,)]) -> future_n
+    (1,F,D); D = the representation's width (69 for ours), P = ``parts``. The ``mirror`` input (0 or 1, see
+    ``sample_future``) is exported on request only: that graph computes both images at every call, twice the work.
+    A graph of ``parts`` > 1 samples a composition of that many texts (textop.generator.compose), one more
+    denoiser row per part."""
 
-    def __init__(self, model: MotionGenerator, mirror: bool = False):
+    def __init__(self, model: MotionGenerator, mirror: bool = False, parts: int = 1):
         super().__init__()
         if mirror and latent_mirror(model) is None:
             raise ValueError("a mirror-symmetric sampler needs a model with a latent mirror (textop gen bundle)")
-        self.model, self.mirror = model, mirror
+        self.model, self.mirror, self.parts = model, mirror, parts
 
-    def forward(self, history, text, noises, cfg, mirror=None):
+    def forward(self, history, text, noises, cfg, *extra):
         from textop.generator.stream import sample_future
 
-        return sample_future(self.model, history, text, noises, cfg, mirror)
+        mirror = extra[0] if self.mirror else None
+        weights = extra[-1] if self.parts > 1 else None
+        return sample_future(self.model, history, text, noises, cfg, mirror, weights)
 
 
-def _dummy(model: MotionGenerator, mirror: bool = False):
+def _dummy(model: MotionGenerator, mirror: bool = False, parts: int = 1):
     c = model.config
-    return (
+    inputs = [
         torch.zeros(1, c.data.history, model.representation.dim),
-        torch.zeros(1, c.denoiser.text_dim),
+        torch.zeros(parts, c.denoiser.text_dim),
         torch.zeros(c.diffusion.steps, 1, c.vae.latent_tokens, c.vae.latent_dim),
         torch.tensor([c.diffusion.cfg_scale]),
-    ) + ((torch.ones(1),) if mirror else ())
+    ]
+    if mirror:
+        inputs.append(torch.ones(1))
+    if parts > 1:
+        inputs.append(torch.full((parts,), 1.0 / parts))
+    return tuple(inputs)
 
 
 def _drop_weight_aliases(graph) -> None:
@@ -71,23 +80,23 @@ def _drop_weight_aliases(graph) -> None:
     graph.node.extend(keep)
 
 
-def export_sampler(model: MotionGenerator, path: str | os.PathLike, mirror: bool = False) -> Path:
+def export_sampler(model: MotionGenerator, path: str | os.PathLike, mirror: bool = False, parts: int = 1) -> Path:
     """Write the unrolled sampler as one self-contained .onnx file (atomically); ``mirror``: with the ``mirror``
-    input."""
+    input; ``parts`` > 1: a composition of that many texts, with the ``weights`` input."""
     import onnx
 
     from textop.motion.motion import atomic_write
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    sampler = SamplerGraph(model.eval(), mirror).eval()
-    names = ["history", "text", "noises", "cfg"] + (["mirror"] if mirror else [])
+    sampler = SamplerGraph(model.eval(), mirror, parts).eval()
+    names = ["history", "text", "noises", "cfg"] + (["mirror"] if mirror else []) + (["weights"] if parts > 1 else [])
 
     def write(tmp):
         buf = io.BytesIO()
         with torch.no_grad(), warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            torch.onnx.export(sampler, _dummy(model, mirror), buf, input_names=names,
+            torch.onnx.export(sampler, _dummy(model, mirror, parts), buf, input_names=names,
                               output_names=["future"], opset_version=17, dynamo=False)  # fmt: skip
         proto = onnx.load_from_string(buf.getvalue())
         _drop_weight_aliases(proto.graph)
@@ -123,10 +132,10 @@ def quantize_sampler(model: MotionGenerator, fp32_path: str | os.PathLike, path:
     return Path(path)
 
 
-def cached_sampler(model: MotionGenerator, mirror: bool = False) -> Path:
+def cached_sampler(model: MotionGenerator, mirror: bool = False, parts: int = 1) -> Path:
     """The model's fp32 sampler graph, exported on first use and reused after (keyed by the weights, the config,
-    the latent mirror if the graph has one and the torch/exporter versions); a temporary export where the cache
-    cannot be written."""
+    the latent mirror if the graph has one, the number of composed texts and the torch/exporter versions); a
+    temporary export where the cache cannot be written."""
     import hashlib
 
     h = hashlib.sha256()
@@ -137,36 +146,51 @@ def cached_sampler(model: MotionGenerator, mirror: bool = False) -> Path:
     for k, v in model.state_dict().items():
         h.update(k.encode())
         h.update(v.detach().cpu().numpy().tobytes())
-    path = cache_dir() / f"sampler-{h.hexdigest()[:16]}.onnx"
+    suffix = f"-x{parts}" if parts > 1 else ""
+    path = cache_dir() / f"sampler-{h.hexdigest()[:16]}{suffix}.onnx"
     if path.is_file():
         return path
     try:
-        return export_sampler(model, path, mirror)
+        return export_sampler(model, path, mirror, parts)
     except OSError as e:  # read-only home: a per-process export
         log.info("sampler cache %s not writable (%s); exporting to a temporary file", path.parent, e)
         tmp = Path(tempfile.mkdtemp(prefix="textop_onnx_"))
-        return export_sampler(model, tmp / "sampler.onnx", mirror)
+        return export_sampler(model, tmp / "sampler.onnx", mirror, parts)
 
 
 class OnnxSampler:
     """ONNX Runtime session of the sampler (with no path: the model's cached export, made on first use, with the
-    ``mirror`` input if asked for)."""
+    ``mirror`` input if asked for). A composition of texts (``weights``) runs the model's cached composed graph,
+    opened on first use."""
 
     def __init__(self, model: MotionGenerator, path=None, threads: int | None = None, mirror: bool = False):
-        from textop.onnx_io import session
-
         if path is None:
             path = cached_sampler(model, mirror)
-        self.session = session(path, threads or 1, optimize=True)
+        self.model, self.threads, self.path = model, threads or 1, Path(path)
+        self.session = self._open(path)
         self.mirror = "mirror" in {i.name for i in self.session.get_inputs()}
-        self.path = Path(path)
+        self._composed: dict[int, object] = {}
+
+    def _open(self, path):
+        from textop.onnx_io import session
+
+        return session(path, self.threads, optimize=True)
 
     def run(self, history_n: np.ndarray, text: np.ndarray, noises: np.ndarray, cfg: float,
-            mirror: float = 0.0) -> np.ndarray:  # fmt: skip
+            mirror: float = 0.0, weights: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
         feeds = {"history": history_n.astype(np.float32), "text": text.astype(np.float32),
                  "noises": noises.astype(np.float32), "cfg": np.array([cfg], dtype=np.float32)}  # fmt: skip
         if self.mirror:
             feeds["mirror"] = np.array([mirror], dtype=np.float32)
         elif mirror:
             raise ValueError(f"{self.path} was exported without the mirror input (export_sampler(..., mirror=True))")
-        return self.session.run(None, feeds)[0]
+        sess = self.session
+        if weights is not None:
+            sess, feeds["weights"] = self.composed(len(weights)), np.asarray(weights, dtype=np.float32)
+        return sess.run(None, feeds)[0]
+
+    def composed(self, parts: int):
+        """The session that samples a composition of ``parts`` texts (exported and opened on first use)."""
+        if parts not in self._composed:
+            self._composed[parts] = self._open(cached_sampler(self.model, self.mirror, parts))
+        return self._composed[parts]

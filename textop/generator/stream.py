@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from textop.generator.compose import compositions
 from textop.generator.diffusion import sample
 from textop.generator.heading import course_correction, course_rates, heading_bias, in_place_texts
 from textop.generator.model import MotionGenerator
@@ -98,15 +99,17 @@ class PrimitiveSampler:
 
     @torch.inference_mode()
     def sample_features(self, history_raw: np.ndarray, text_emb: np.ndarray, noises: torch.Tensor,
-                        mirror: float = 0.0) -> np.ndarray:  # fmt: skip
+                        mirror: float = 0.0, weights: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
         """Normalised model call: raw history (H, D) + embedding (E,) -> raw future (F, D); ``mirror`` 1: averaged
-        with its mirror image (see ``sample_future``)."""
+        with its mirror image (see ``sample_future``); ``weights`` (m,): ``text_emb`` (m, E) is a composition."""
         m = self.model
         hist = m.normalize(torch.from_numpy(history_raw)[None])
+        text = text_emb if weights is not None else text_emb[None]
         if self._session is not None:
-            fut = self._session.run(hist.numpy(), text_emb[None], noises.numpy(), self.cfg_scale, mirror)
+            fut = self._session.run(hist.numpy(), text, noises.numpy(), self.cfg_scale, mirror, weights)
             return m.denormalize(torch.from_numpy(fut))[0].numpy()
-        fut = sample_future(m, hist, torch.from_numpy(text_emb)[None], noises, self.cfg_scale, mirror)
+        w = None if weights is None else torch.from_numpy(np.asarray(weights, dtype=np.float32))
+        fut = sample_future(m, hist, torch.from_numpy(text), noises, self.cfg_scale, mirror, w)
         return m.denormalize(fut)[0].numpy()
 
 
@@ -156,6 +159,7 @@ class StreamingGenerator(PrimitiveSampler):
         self.heading_bias = heading_bias(model, self.cfg_scale) if calibrated else {}
         self.in_place = in_place_texts(model) if calibrated else frozenset()
         self.course_rates = course_rates(model) if calibrated else {}
+        self.compositions = compositions(model) if model.representation.name == _OURS else {}
         self._known: dict[str, str | None] = {}
         self._still_frames = self._hold_k = 0
         if start not in ("default", "rest"):
@@ -168,6 +172,8 @@ class StreamingGenerator(PrimitiveSampler):
             from textop.generator.export import OnnxSampler
 
             self._session = OnnxSampler(model, onnx_path, threads=threads, mirror=self.symmetric)
+            for parts in {len(p) for p in self.compositions.values()}:  # opened now, not mid-stream
+                self._session.composed(parts)
         elif backend != "torch":
             raise ValueError(f"backend must be 'torch' or 'onnx', got {backend!r}")
         self.reset()
@@ -247,10 +253,14 @@ class StreamingGenerator(PrimitiveSampler):
             model_text, flip = self.acted_text(text), False
             if self.model.config.data.canonical_side and self.rep.name == _OURS:
                 model_text, flip = canonical_side(model_text)  # a left-side text: sample its mirror, mirror back
-            emb = self.text_encoder.encode([model_text])[0]
+            parts = self.compositions.get(model_text)
+            if parts:
+                emb, weights = self.text_encoder.encode([p for p, _ in parts]), np.array([w for _, w in parts])
+            else:
+                emb, weights = self.text_encoder.encode([model_text])[0], None
             hist = mirror_features(self.history) if flip else self.history
             sideless = self.symmetric and mirror_text(model_text) == model_text
-            fut = self.sample_features(hist, emb, self.noises(), float(sideless)).astype(np.float64)
+            fut = self.sample_features(hist, emb, self.noises(), float(sideless), weights).astype(np.float64)
             if not sideless:  # (symmetric sampling already turns a sideless text both ways alike)
                 fut[:, DYAW] -= self.heading_bias.get(model_text, 0.0)
             if flip:
@@ -366,13 +376,14 @@ def blend_seam(history: np.ndarray, fut: np.ndarray, frames: int) -> np.ndarray:
     return out
 
 
-def sample_future(model: MotionGenerator, hist_n, text, noises, cfg_scale: float, mirror=None):
+def sample_future(model: MotionGenerator, hist_n, text, noises, cfg_scale: float, mirror=None, weights=None):
     """Torch path: K-step CFG sampling of z0 then VAE decode; all tensors normalised, batch 1. ``mirror``, a
     weight of 0 or 1 (a tensor in the ONNX graph), averages the denoiser's and the decoder's predictions with
-    their mirror images (textop.generator.symmetry); it needs the model's latent mirror and is ignored without."""
+    their mirror images (textop.generator.symmetry); it needs the model's latent mirror and is ignored without.
+    ``weights`` (m,): ``text`` (m, T) is a composition of m texts (textop.generator.compose)."""
     den, vae = model.denoiser, model.vae
     text = text.to(hist_n.dtype)
-    null = torch.zeros_like(text)
+    null = torch.zeros_like(text[:1])
     b = hist_n.shape[0]
     lm = None if mirror is None or (isinstance(mirror, (int, float)) and mirror == 0) else latent_mirror(model)
     if lm is None:
@@ -382,7 +393,7 @@ def sample_future(model: MotionGenerator, hist_n, text, noises, cfg_scale: float
             h = hist_n if n == b else hist_n.expand(n, -1, -1)
             return den(z, torch.full((n,), k, dtype=torch.long), h, txt)
 
-        z0 = sample(model.schedule, pred, noises.shape[1:], text, null, cfg_scale, noises=noises)
+        z0 = sample(model.schedule, pred, noises.shape[1:], text, null, cfg_scale, noises=noises, weights=weights)
         return vae.decode(hist_n, z0 * vae.latent_std)
 
     fa, fb = feature_mirror(model)
@@ -404,7 +415,7 @@ def sample_future(model: MotionGenerator, hist_n, text, noises, cfg_scale: float
         own, other = out[:n], reflect(out[n:], 1.0)
         return own + w * (other - own)
 
-    z0 = sample(model.schedule, pred, noises.shape[1:], text, null, cfg_scale, noises=noises)
+    z0 = sample(model.schedule, pred, noises.shape[1:], text, null, cfg_scale, noises=noises, weights=weights)
     own = vae.decode(hist_n, z0 * vae.latent_std)
     other = vae.decode(hist_m, reflect(z0, 1.0) * vae.latent_std) @ fa + fb
     return own + w * (other - own)
