@@ -56,6 +56,8 @@ def test_a_composition_names_known_texts_on_its_own_side(model):
         set_composition(model, "walk", [("walk", 0.5), ("run", 0.5)])
     with pytest.raises(CompositionError, match="weights must be positive"):
         set_composition(model, "walk", [("walk", 1.0), ("stand", 0.0)])
+    with pytest.raises(CompositionError, match="weights must be positive"):
+        set_composition(model, "walk", [("walk", 1.0), ("stand", float("nan"))])
     with pytest.raises(CompositionError, match="at least two"):
         set_composition(model, "walk", [("stand", 1.0)])
     with pytest.raises(CompositionError, match="other side"):

@@ -16,6 +16,8 @@ motion.
 
 from __future__ import annotations
 
+import math
+
 from textop.errors import TextopError
 from textop.motion.mirror import canonical_side, mirror_text
 
@@ -62,7 +64,7 @@ def set_composition(model, text: str, parts: list[tuple[str, float]] | None) -> 
         for part, weight in parts:
             if part not in known:
                 raise CompositionError(f"part {part!r} is not one of the model's training texts")
-            if weight <= 0:
+            if not (math.isfinite(weight) and weight > 0):
                 raise CompositionError(f"part {part!r} has weight {weight}; weights must be positive")
             part = mirror_text(part) if flip else part
             if canonical_side(part)[1]:

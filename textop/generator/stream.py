@@ -383,7 +383,7 @@ def sample_future(model: MotionGenerator, hist_n, text, noises, cfg_scale: float
     ``weights`` (m,): ``text`` (m, T) is a composition of m texts (textop.generator.compose)."""
     den, vae = model.denoiser, model.vae
     text = text.to(hist_n.dtype)
-    null = torch.zeros_like(text[:1])
+    null = torch.zeros_like(text if weights is None else text[:1])  # a composition has one null row
     b = hist_n.shape[0]
     lm = None if mirror is None or (isinstance(mirror, (int, float)) and mirror == 0) else latent_mirror(model)
     if lm is None:
