@@ -125,14 +125,17 @@ def vocabulary(model_path, path, seeds: int = 3, show_failures: int = 3, symmetr
     """Share of phrasings whose generated motion passes its behaviour's kinematic rule (textop.eval.behaviour),
     per behaviour and overall, each phrase after 1 s of "stand" for 4 s, on seeds 0..N-1."""
     from textop.eval.behaviour import RULES, judge, read_vocabulary
+    from textop.generator.compose import compositions
     from textop.generator.model import MotionGenerator, bundled_model_path
     from textop.generator.schedule import generate_schedule
     from textop.generator.stream import StreamingGenerator, model_vocabulary
+    from textop.motion.mirror import canonical_side
 
     torch.set_num_threads(1)
     model = MotionGenerator.load(model_path or bundled_model_path())
     rows = read_vocabulary(path)
     vocab = model_vocabulary(model)
+    composed = compositions(model)
     similarity = {p: vocab.understand(p).similarity for _, p in rows}
     results: dict[str, list[tuple[str, int, bool]]] = {}
     motions: dict[tuple, tuple] = {}  # phrasings understood alike give the same motion: generate it once
@@ -163,10 +166,12 @@ def vocabulary(model_path, path, seeds: int = 3, show_failures: int = 3, symmetr
         print(f"  {behaviour:14s} {share:6.1%}  ({RULES[behaviour]})"
               + (f"\n      failing: {'; '.join(failed[:show_failures])}{' ...' if len(failed) > show_failures else ''}"
                  if failed else ""))  # fmt: skip
-        # What the share rests on: each text acted on, its phrasings, and pass (+) or fail (-) per seed.
+        # What the share rests on: each text acted on (composed: sampled from its parts), its phrasings, and pass
+        # (+) or fail (-) per seed.
         passed = {(p, seed): ok for p, seed, ok in r}
         print("      acted as: " + ", ".join(
-            f"{text!r} x{len(ps)} " + "".join("+" if passed[ps[0], s] else "-" for s in range(seeds))
+            f"{text!r}{' (composed)' if canonical_side(text)[0] in composed else ''} x{len(ps)} "
+            + "".join("+" if passed[ps[0], s] else "-" for s in range(seeds))
             for (text, _), ps in sorted(acted[behaviour].items(), key=lambda kv: -len(kv[1]))))  # fmt: skip
     print(f"  {'all':14s} {np.mean(total):6.1%}")
     from textop.text.paraphrase import GRAMMAR, paraphrases
