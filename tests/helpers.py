@@ -1,12 +1,25 @@
-"""Small synthetic motions for tests (no data files needed)."""
+"""Small synthetic motions and a stand-in text encoder for tests (no data files or MiniLM needed)."""
 
 from __future__ import annotations
+
+import zlib
 
 import numpy as np
 
 from textop.geometry import quat_from_euler
 from textop.motion import Motion
 from textop.robot import DEFAULT_DOF_POS, DEFAULT_ROOT_HEIGHT, joint_limits
+from textop.text.base import TextEncoder
+
+
+class StableHashEncoder(TextEncoder):
+    """Per-text random embeddings of the model's text width, the same in every process (crc32 seeds; str hashes are
+    not), so fits and samples repeat."""
+
+    name, dim = "test-hash", 384
+
+    def _embed(self, texts):
+        return np.stack([np.random.default_rng(zlib.crc32(t.encode())).standard_normal(384) for t in texts])
 
 
 def synthetic_motion(frames: int = 120, fps: float = 50.0, seed: int = 0, turn: float = 1.0, labels=()) -> Motion:

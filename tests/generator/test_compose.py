@@ -1,28 +1,19 @@
-"""Composed texts: the guidance formula, what a composition may hold, how the stream and the CLI use it."""
-
-import zlib
+"""Composed texts: what a composition may hold, how the stream and the CLI use it (the guidance formula:
+test_diffusion.py)."""
 
 import numpy as np
 import pytest
 import torch
+from helpers import StableHashEncoder
 
 from textop.cli.main import main
 from textop.generator.compose import CompositionError, compositions, parse_part, set_composition
 from textop.generator.config import cpu_config
-from textop.generator.diffusion import guided
 from textop.generator.model import MotionGenerator
 from textop.generator.stream import StreamingGenerator
-from textop.text.base import TextEncoder
 
 TEXTS = ["walk", "stand", "walk sideways to the left", "walk sideways to the right", "walk forward and to the left",
          "walk forward and to the right"]  # fmt: skip
-
-
-class StableEncoder(TextEncoder):
-    name, dim = "stable", 384
-
-    def _embed(self, texts):
-        return np.stack([np.random.default_rng(zlib.crc32(t.encode())).standard_normal(384) for t in texts])
 
 
 @pytest.fixture()
@@ -33,20 +24,6 @@ def model():
     m = MotionGenerator(cfg).eval()
     m.meta["texts"] = list(TEXTS)
     return m
-
-
-def test_composed_guidance_sums_the_parts_directions_in_one_call():
-    calls = []
-
-    def pred(z, k, text):
-        calls.append(z.shape[0])
-        return z * 0.5 + text[:, :1]
-
-    z = torch.randn(1, 3)
-    cond, null = torch.tensor([[2.0] * 4, [6.0] * 4]), torch.zeros(1, 4)
-    out = guided(pred, z, 3, cond, null, 5.0, torch.tensor([0.75, 0.25]))
-    torch.testing.assert_close(out, z * 0.5 + 5.0 * (0.75 * 2 + 0.25 * 6))
-    assert calls == [3]  # both parts and the null condition in ONE batch
 
 
 def test_a_composition_names_known_texts_on_its_own_side(model):
@@ -79,7 +56,7 @@ def test_a_bad_part_is_refused_by_name(spec):
 
 
 def _walk(model, text, backend="torch", seed=3):
-    gen = StreamingGenerator(model, seed=seed, text_encoder=StableEncoder(), backend=backend, understand=False)
+    gen = StreamingGenerator(model, seed=seed, text_encoder=StableHashEncoder(), backend=backend, understand=False)
     return np.concatenate([gen.step(text).features for _ in range(3)])
 
 

@@ -62,13 +62,19 @@ def test_perfect_predictor_recovers_z0():
     torch.testing.assert_close(out, z0, atol=1e-5, rtol=0)
 
 
-def test_cfg_formula_and_seeding():
-    calls = []
+def _counting_pred(calls: list):
+    """A denoiser stand-in, z / 2 + the text's first value, that records each call's batch size."""
 
     def pred(z, k, text):
         calls.append(z.shape[0])
         return z * 0.5 + text[:, :1]
 
+    return pred
+
+
+def test_cfg_formula_and_seeding():
+    calls = []
+    pred = _counting_pred(calls)
     z = torch.randn(2, 3)
     cond, null = torch.ones(2, 4) * 2, torch.zeros(2, 4)
     out = guided(pred, z, 3, cond, null, 5.0)
@@ -81,6 +87,15 @@ def test_cfg_formula_and_seeding():
     c = sample(sch, pred, (2, 3), cond, null, generator=torch.Generator().manual_seed(8))
     torch.testing.assert_close(a, b)
     assert not torch.allclose(a, c)
+
+
+def test_composed_guidance_sums_the_parts_directions_in_one_call():
+    calls = []
+    z = torch.randn(1, 3)
+    cond, null = torch.tensor([[2.0] * 4, [6.0] * 4]), torch.zeros(1, 4)
+    out = guided(_counting_pred(calls), z, 3, cond, null, 5.0, torch.tensor([0.75, 0.25]))
+    torch.testing.assert_close(out, z * 0.5 + 5.0 * (0.75 * 2 + 0.25 * 6))
+    assert calls == [3]  # both parts and the null condition in ONE batch
 
 
 def test_bad_schedule():

@@ -1,27 +1,17 @@
 """Heading calibration: the data's heading rates, the fitted offsets, where the stream applies them."""
 
-import zlib
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 import torch
+from helpers import StableHashEncoder
 
 from textop.generator.config import cpu_config
 from textop.generator.heading import META_KEY, data_heading_rates, data_in_place, fit_heading_bias, heading_bias
 from textop.generator.model import MotionGenerator
 from textop.generator.stream import StreamingGenerator
 from textop.motion.features import DPOS, DYAW
-from textop.text.base import TextEncoder
-
-
-class StableEncoder(TextEncoder):
-    """Per-text random embeddings that are the same in every process (str hashes are not), so the fits are too."""
-
-    name, dim = "stable", 384
-
-    def _embed(self, texts):
-        return np.stack([np.random.default_rng(zlib.crc32(t.encode())).standard_normal(384) for t in texts])
 
 
 @pytest.fixture(scope="module")
@@ -67,7 +57,7 @@ def test_an_in_place_text_keeps_its_place_while_the_model_keeps_its_steps(model)
     are what it sampled, so the next primitive is the same with or without."""
 
     def run(calibrated, text="bow"):
-        gen = StreamingGenerator(model, seed=3, text_encoder=StableEncoder(), understand=False,
+        gen = StreamingGenerator(model, seed=3, text_encoder=StableHashEncoder(), understand=False,
                                  heading_calibration=calibrated)  # fmt: skip
         gen.reset()
         return [gen.step(text) for _ in range(3)]
@@ -87,7 +77,7 @@ def test_an_in_place_text_keeps_its_place_while_the_model_keeps_its_steps(model)
 
 
 def _first_steps(model, text, **kw):  # of the first primitive (later ones continue a different history)
-    gen = StreamingGenerator(model, seed=3, text_encoder=StableEncoder(), understand=False, **kw)
+    gen = StreamingGenerator(model, seed=3, text_encoder=StableHashEncoder(), understand=False, **kw)
     gen.reset()
     return gen.step(text).features[:, DYAW.start]
 
@@ -112,7 +102,9 @@ def _mean_yaw_step(model, text, offsets, seeds):
     """Mean yaw step of the primitives of 4 s of ``text`` after 1 s of stand."""
     out = []
     for seed in seeds:
-        gen = StreamingGenerator(model, seed=seed, text_encoder=StableEncoder(), understand=False, hold_after_s=None)
+        gen = StreamingGenerator(
+            model, seed=seed, text_encoder=StableHashEncoder(), understand=False, hold_after_s=None
+        )
         gen.heading_bias = offsets
         gen.reset()
         for _ in range(6):
@@ -136,7 +128,7 @@ def test_fitted_offsets_bring_the_heading_rate_to_the_data(model, tmp_path):
         per_seed = _per_seed(model, text, seeds)
         targets[text] = float(np.mean(per_seed)) + side * 6 * _std_error(per_seed)
     offsets = fit_heading_bias(model, targets, texts=["walk", "turn left"], seeds=seeds, seconds=4.0,
-                               backend="torch", text_encoder=StableEncoder())  # fmt: skip
+                               backend="torch", text_encoder=StableHashEncoder())  # fmt: skip
     assert set(offsets) == {"walk", "turn right"}  # canonical texts only
     for text, target in targets.items():
         before = abs(_mean_yaw_step(model, text, {}, seeds) - target)
@@ -156,7 +148,7 @@ def test_a_drift_within_the_seeds_wander_gets_no_offset(model):
     for off, corrected in ((0.5, False), (4.0, True)):  # the data's mean this many standard errors away
         targets = {"walk": float(np.mean(per_seed)) - off * _std_error(per_seed)}
         offsets = fit_heading_bias(model, targets, texts=["walk"], seeds=seeds, seconds=4.0, backend="torch",
-                                   text_encoder=StableEncoder())  # fmt: skip
+                                   text_encoder=StableHashEncoder())  # fmt: skip
         assert (offsets["walk"] != 0.0) == corrected, off
 
 
@@ -183,7 +175,7 @@ def test_the_course_correction_is_proportional_capped_and_faces_the_course():
 def _second_primitive(model, text, heading, **kw):
     """The second primitive's yaw steps of ``text`` after its heading was set to ``heading(start, now)`` (rad; the
     heading the command began at and the one the first primitive ended at)."""
-    gen = StreamingGenerator(model, seed=3, text_encoder=StableEncoder(), understand=False, **kw)
+    gen = StreamingGenerator(model, seed=3, text_encoder=StableHashEncoder(), understand=False, **kw)
     gen.reset()
     start = gen.next_yaw
     gen.step(text)

@@ -1,12 +1,11 @@
 """The generator trained and sampled with each motion representation (tiny smoke runs, synthetic data)."""
 
 import json
-import zlib
 
 import numpy as np
 import pytest
 import torch
-from helpers import synthetic_motion
+from helpers import StableHashEncoder, synthetic_motion
 
 from textop.generator.config import GeneratorConfig, TransformerConfig, cpu_config
 from textop.generator.losses import GeometricLoss
@@ -15,18 +14,9 @@ from textop.generator.stream import StreamingGenerator, rest_history
 from textop.generator.train import Trainer, TrainError
 from textop.motion.representations import REPRESENTATIONS
 from textop.robot import joint_limits
-from textop.text.base import TextEncoder, register_encoder
+from textop.text.base import register_encoder
 
 NAMES = list(REPRESENTATIONS)
-
-
-class StableHashEncoder(TextEncoder):
-    """Deterministic across processes (crc32 seeds), the model's text width, no MiniLM needed."""
-
-    name, dim = "test-hash", 384
-
-    def _embed(self, texts):
-        return np.stack([np.random.default_rng(zlib.crc32(t.encode())).standard_normal(384) for t in texts])
 
 
 register_encoder("test-hash", StableHashEncoder)
