@@ -243,7 +243,7 @@ def cmd_compose(args) -> int:
     import torch
 
     from textop.errors import UsageError
-    from textop.generator.compose import parse_part, set_composition
+    from textop.generator.compose import compositions, parse_part, set_composition
     from textop.generator.heading import META_KEY, course_rates, fit_heading_bias
     from textop.generator.model import bundled_model_path
 
@@ -262,7 +262,7 @@ def cmd_compose(args) -> int:
         log.warning("the model has no heading calibration (textop gen calibrate); no offset fitted")
     out = Path(args.out or args.model or bundled_model_path())
     model.save(out)
-    parts = model.meta["compositions"].get(canon)
+    parts = compositions(model).get(canon)
     log.info("%r is sampled as %s; saved %s", canon,
              " + ".join(f"{w:.2f} {p!r}" for p, w in parts) if parts else "itself", out)  # fmt: skip
     return 0
