@@ -188,3 +188,39 @@ def test_the_onnx_sampler_is_exported_once_and_cached(model, tmp_path, monkeypat
     assert export.cached_sampler(model) == first and first.stat().st_mtime_ns == mtime  # reused, not re-exported
     other = MotionGenerator(model.config)  # other weights: another file
     assert export.cached_sampler(other) != first
+
+
+def test_a_new_gesture_starts_at_boosted_guidance_and_eases_back(monkeypatch):
+    """The onset: twice the scale on a gesture's first primitive, falling every primitive to the plain scale after
+    ONSET_S; again for the next gesture (a side counts), not for the same one typed again, nor for a text that
+    travels or a stand."""
+    from textop.generator.heading import META_KEY
+    from textop.generator.stream import ONSET_S
+
+    torch.manual_seed(0)
+    model = MotionGenerator(cpu_config()).eval()
+    model.meta[META_KEY] = {"in_place": ["wave left hand", "wave right hand", "stand"]}
+    scales = []
+    sample = StreamingGenerator.sample_features
+
+    def recording(self, *args):
+        scales.append(args[5])
+        return sample(self, *args)
+
+    monkeypatch.setattr(StreamingGenerator, "sample_features", recording)
+    g = _gen(model, cfg_scale=4.0, onset_boost=2.0, hold_after_s=None)
+    steps = int(np.ceil(ONSET_S * 50 / 8))
+    for text in ["stand", "walk", "walk"] + ["wave left hand"] * (steps + 2) + ["wave right hand"] * 2:
+        g.step(text)
+    assert scales[:3] == [4.0, 4.0, 4.0]
+    wave = np.array(scales[3 : steps + 5])
+    assert wave[0] == pytest.approx(8.0) and (np.diff(wave[: steps + 1]) < 0).all()
+    np.testing.assert_allclose(wave[steps:], 4.0)
+    assert scales[-2] == pytest.approx(8.0) and scales[-1] < 8.0
+
+    scales.clear()
+    g = _gen(model, cfg_scale=4.0, onset_boost=1.0)
+    g.step("wave left hand")
+    assert scales == [4.0]
+    with pytest.raises(ValueError, match="onset_boost"):
+        _gen(model, onset_boost=0.5)

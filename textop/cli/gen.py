@@ -103,6 +103,9 @@ def register(sub) -> None:
         action="store_true",
         help="sample texts naming no side mirror-symmetrically (textop.generator.symmetry)",
     )
+    g.add_argument("--onset-boost", type=float, default=None,
+                   help="guidance a new command starts at, as a multiple of --cfg, easing back to it over 2 s "
+                        "(default 2; 1: none)")  # fmt: skip
     g.add_argument("--raw-heading", action="store_true",
                    help="leave out the model's per-text heading calibration, course hold and in-place "
                         "texts (textop.generator.heading)")  # fmt: skip
@@ -340,7 +343,7 @@ def cmd_generate(args) -> int:
     import torch
 
     from textop.generator.schedule import TextScheduleError, generate_schedule, parse_schedule
-    from textop.generator.stream import StreamingGenerator
+    from textop.generator.stream import ONSET_BOOST, StreamingGenerator
     from textop.motion.motion import save_motion
 
     torch.set_num_threads(max(1, args.threads))
@@ -354,7 +357,8 @@ def cmd_generate(args) -> int:
         return 1
     try:
         gen = StreamingGenerator(model, seed=args.seed, cfg_scale=args.cfg, backend=args.backend,
-                                 symmetric=args.symmetric, heading_calibration=not args.raw_heading)  # fmt: skip
+                                 symmetric=args.symmetric, heading_calibration=not args.raw_heading,
+                                 onset_boost=ONSET_BOOST if args.onset_boost is None else args.onset_boost)  # fmt: skip
     except ValueError as e:
         log.error("%s", e)
         return 2

@@ -99,17 +99,20 @@ class PrimitiveSampler:
 
     @torch.inference_mode()
     def sample_features(self, history_raw: np.ndarray, text_emb: np.ndarray, noises: torch.Tensor,
-                        mirror: float = 0.0, weights: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+                        mirror: float = 0.0, weights: np.ndarray | None = None,
+                        scale: float | None = None) -> np.ndarray:  # fmt: skip
         """Normalised model call: raw history (H, D) + embedding (E,) -> raw future (F, D); ``mirror`` 1: averaged
-        with its mirror image (see ``sample_future``); ``weights`` (m,): ``text_emb`` (m, E) is a composition."""
+        with its mirror image (see ``sample_future``); ``weights`` (m,): ``text_emb`` (m, E) is a composition;
+        ``scale``: the guidance scale of this call (default ``cfg_scale``)."""
         m = self.model
+        scale = self.cfg_scale if scale is None else float(scale)
         hist = m.normalize(torch.from_numpy(history_raw)[None])
         text = text_emb if weights is not None else text_emb[None]
         if self._session is not None:
-            fut = self._session.run(hist.numpy(), text, noises.numpy(), self.cfg_scale, mirror, weights)
+            fut = self._session.run(hist.numpy(), text, noises.numpy(), scale, mirror, weights)
             return m.denormalize(torch.from_numpy(fut))[0].numpy()
         w = None if weights is None else torch.from_numpy(np.asarray(weights, dtype=np.float32))
-        fut = sample_future(m, hist, torch.from_numpy(text), noises, self.cfg_scale, mirror, w)
+        fut = sample_future(m, hist, torch.from_numpy(text), noises, scale, mirror, w)
         return m.denormalize(fut)[0].numpy()
 
 
@@ -130,6 +133,11 @@ def model_vocabulary(model, text_encoder=None, threshold: float | None = None):
 
 
 HOLD_AFTER_S = 2.0  # a stationary command samples the model this long, then holds (see StreamingGenerator)
+# A new gesture (a command done in place other than a stand, textop.generator.heading.in_place_texts: "bow", "wave
+# right hand") is sampled at ONSET_BOOST times the guidance scale, easing back to it over ONSET_S. The data of a
+# gesture stand before and after it, so from a standing history the model is slow to begin it at the plain scale.
+# Measured in the generator card ("Guidance onset"): bows leaning 30 deg within 4 s, seeds 100-117, 7 -> 13 of 18.
+ONSET_BOOST, ONSET_S = 2.0, 2.0
 STATIONARY_TEXTS = frozenset({"stand", "stand still", "stand there", "stay still", "stop", "idle", "stay put",
                               "hold still", "don't move", "do not move", "freeze", "wait", "halt"})  # fmt: skip
 
@@ -140,7 +148,8 @@ class StreamingGenerator(PrimitiveSampler):
     def __init__(self, model: MotionGenerator, seed: int = 0, cfg_scale: float | None = None,
                  backend: str = "torch", text_encoder=None, onnx_path=None, threads: int | None = None,
                  seam_frames: int = 4, start: str = "default", hold_after_s: float | None = HOLD_AFTER_S,
-                 understand: bool = True, symmetric: bool = False, heading_calibration: bool = True):  # fmt: skip
+                 understand: bool = True, symmetric: bool = False, heading_calibration: bool = True,
+                 onset_boost: float = ONSET_BOOST):  # fmt: skip
         """``hold_after_s``: once a stationary command ("stand", "stop", "stay still"...) has run this long, the
         stream eases into the model's still standing pose and holds it instead of sampling (None: never).
         ``understand``: generate each text as the training text it was understood as (textop.text.understand),
@@ -148,8 +157,12 @@ class StreamingGenerator(PrimitiveSampler):
         mirror-symmetrically (textop.generator.symmetry; the model needs a latent mirror). ``heading_calibration``:
         take the model's fitted per-text heading offsets off what it samples, steer a held command back onto its
         course, and hold the texts its data do in place where they began (textop.generator.heading), if it has
-        them."""
+        them. ``onset_boost``: the guidance a new gesture starts at, as a multiple of ``cfg_scale`` (1: none; see
+        ``ONSET_BOOST``)."""
         super().__init__(model, seed, cfg_scale, text_encoder)
+        if not np.isfinite(onset_boost) or onset_boost < 1.0:
+            raise ValueError(f"onset_boost must be a finite number >= 1, got {onset_boost}")
+        self.onset_boost = float(onset_boost)
         if symmetric and latent_mirror(model) is None:
             raise ValueError("symmetric sampling needs a model with a latent mirror (textop gen bundle fits one)")
         self.hold_after_s = hold_after_s
@@ -160,6 +173,7 @@ class StreamingGenerator(PrimitiveSampler):
         self.in_place = in_place_texts(model) if calibrated else frozenset()
         self.course_rates = course_rates(model) if calibrated else {}
         self.compositions = compositions(model) if model.representation.name == _OURS else {}
+        self.gestures = in_place_texts(model) - STATIONARY_TEXTS if model.representation.name == _OURS else frozenset()
         self._known: dict[str, str | None] = {}
         self._still_frames = self._hold_k = 0
         if start not in ("default", "rest"):
@@ -189,6 +203,7 @@ class StreamingGenerator(PrimitiveSampler):
         self._still_frames = self._hold_k = 0
         self._course = None  # (canonical text, mirrored) whose course is held, from the heading it began at
         self._course_start, self._course_frames = 0.0, 0
+        self._onset, self._onset_frames = None, 0  # the command the guidance onset counts from, and its frames
         self.gen = torch.Generator().manual_seed(self.seed if seed is None else seed)
         rest = self.model.meta.get("rest_history") if initial is None and self.start == "rest" else None
         self.dof_guess = DEFAULT_DOF_POS.copy()  # IK warm start (representations without joint angles)
@@ -247,7 +262,7 @@ class StreamingGenerator(PrimitiveSampler):
         pinned = False
         if holding:
             fut = self._hold_features()
-            self._course = None
+            self._course = self._onset = None
         else:
             self._hold_k = 0
             model_text, flip = self.acted_text(text), False
@@ -260,12 +275,13 @@ class StreamingGenerator(PrimitiveSampler):
                 emb, weights = self.text_encoder.encode([model_text])[0], None
             hist = mirror_features(self.history) if flip else self.history
             sideless = self.symmetric and mirror_text(model_text) == model_text
-            fut = self.sample_features(hist, emb, self.noises(), float(sideless), weights).astype(np.float64)
+            canon, mirrored = canonical_side(model_text)
+            scale = self._guidance((model_text, flip), boosted=canon in self.gestures)
+            fut = self.sample_features(hist, emb, self.noises(), float(sideless), weights, scale).astype(np.float64)
             if not sideless:  # (symmetric sampling already turns a sideless text both ways alike)
                 fut[:, DYAW] -= self.heading_bias.get(model_text, 0.0)
             if flip:
                 fut = mirror_features(fut)
-            canon, mirrored = canonical_side(model_text)
             if self.course_rates:
                 fut[:, DYAW] -= self._course_correction(canon, mirrored != flip)
             pinned = canon in self.in_place
@@ -287,6 +303,15 @@ class StreamingGenerator(PrimitiveSampler):
         motion = Motion(50.0, pos, quat, dof, contacts, labels=labels, source="textop.generator")
         self.frame += len(pos)
         return Primitive(fut, motion, (time.perf_counter() - t0) * 1e3)
+
+    def _guidance(self, command: tuple[str, bool], boosted: bool) -> float:
+        """The guidance scale of the next primitive of ``command`` (model text, mirrored): if ``boosted``,
+        ``onset_boost`` times ``cfg_scale`` when it begins, easing linearly back to ``cfg_scale`` over ``ONSET_S``."""
+        if command != self._onset:
+            self._onset, self._onset_frames = command, 0
+        ease = max(0.0, 1.0 - self._onset_frames / (ONSET_S * 50.0)) if boosted else 0.0
+        self._onset_frames += self.future_len
+        return self.cfg_scale * (1.0 + (self.onset_boost - 1.0) * ease)
 
     def _course_correction(self, canon: str, mirrored: bool) -> float:
         """Per-frame yaw to take off the next primitive so that a held command keeps its course: the heading it
