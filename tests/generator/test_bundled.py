@@ -70,6 +70,14 @@ def test_the_diagonal_walk_goes_forward_and_to_that_side_upright(bundled, side):
         assert s.forward >= 0.5 and 0.2 <= sign * s.left < s.forward and s.lean < np.radians(30), (seed, s)
 
 
+def test_the_bow_begins_within_4_s_on_most_seeds(bundled):
+    """At the plain guidance the model stands on for seconds before it bows; the guidance onset begins it."""
+    from textop.eval.behaviour import judge
+
+    passed = [judge("bow", m, m.labels[1][0]) for m in (_run(bundled, "stand:1, bow:4", s) for s in range(100, 112))]
+    assert sum(passed) >= 8, passed
+
+
 def test_walk_moves(bundled):
     walk = [_travel(_run(bundled, "walk:3", seed)) for seed in range(3)]
     assert min(walk) >= 1.0, walk

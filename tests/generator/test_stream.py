@@ -191,9 +191,9 @@ def test_the_onnx_sampler_is_exported_once_and_cached(model, tmp_path, monkeypat
 
 
 def test_a_new_gesture_starts_at_boosted_guidance_and_eases_back(monkeypatch):
-    """The onset: twice the scale on a gesture's first primitive, falling every primitive to the plain scale after
-    ONSET_S; again for the next gesture (a side counts), not for the same one typed again, nor for a text that
-    travels or a stand."""
+    """The onset: onset_boost times the scale on a gesture's first primitive, falling every primitive to the plain
+    scale after ONSET_S; again for the next gesture (a side counts), not for the same one typed again, nor for a text
+    that travels or a stand."""
     from textop.generator.heading import META_KEY
     from textop.generator.stream import ONSET_S
 

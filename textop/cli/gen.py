@@ -105,7 +105,7 @@ def register(sub) -> None:
     )
     g.add_argument("--onset-boost", type=float, default=None,
                    help="guidance a new command starts at, as a multiple of --cfg, easing back to it over 2 s "
-                        "(default 2; 1: none)")  # fmt: skip
+                        "(default 3; 1: none)")  # fmt: skip
     g.add_argument("--raw-heading", action="store_true",
                    help="leave out the model's per-text heading calibration, course hold and in-place "
                         "texts (textop.generator.heading)")  # fmt: skip

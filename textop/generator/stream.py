@@ -136,8 +136,8 @@ HOLD_AFTER_S = 2.0  # a stationary command samples the model this long, then hol
 # A new gesture (a command done in place other than a stand, textop.generator.heading.in_place_texts: "bow", "wave
 # right hand") is sampled at ONSET_BOOST times the guidance scale, easing back to it over ONSET_S. The data of a
 # gesture stand before and after it, so from a standing history the model is slow to begin it at the plain scale.
-# Measured in the generator card ("Guidance onset"): bows leaning 30 deg within 4 s, seeds 100-117, 7 -> 13 of 18.
-ONSET_BOOST, ONSET_S = 2.0, 2.0
+# Measured in the generator card ("Guidance onset"): bows leaning 30 deg within 4 s, seeds 100-117, 7 -> 16 of 18.
+ONSET_BOOST, ONSET_S = 3.0, 2.0
 STATIONARY_TEXTS = frozenset({"stand", "stand still", "stand there", "stay still", "stop", "idle", "stay put",
                               "hold still", "don't move", "do not move", "freeze", "wait", "halt"})  # fmt: skip
 
