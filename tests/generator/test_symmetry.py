@@ -96,9 +96,9 @@ def test_stream_mirrors_only_texts_without_a_side(model, monkeypatch):
     calls = []
     real = StreamingGenerator.sample_features
 
-    def spy(self, hist, emb, noises, mirror=0.0, weights=None):
+    def spy(self, hist, emb, noises, mirror=0.0, *rest):
         calls.append(mirror)
-        return real(self, hist, emb, noises, mirror, weights)
+        return real(self, hist, emb, noises, mirror, *rest)
 
     monkeypatch.setattr(StreamingGenerator, "sample_features", spy)
     for text in ("walk backwards", "wave right hand", "wave left hand", "bow"):
