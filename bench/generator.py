@@ -217,8 +217,8 @@ def main() -> None:
                     help="--behaviour/--vocabulary: leave out the model's heading calibration, course hold "
                          "and in-place texts")  # fmt: skip
     ap.add_argument("--onset-boost", type=float, default=ONSET_BOOST,
-                    help=f"--behaviour/--vocabulary: guidance a new command starts at, times --cfg (default "
-                         f"{ONSET_BOOST:g}; 1: none)")  # fmt: skip
+                    help=f"--behaviour/--vocabulary: guidance a new gesture (an in-place text other than a stand) "
+                         f"starts at, times --cfg (default {ONSET_BOOST:g}; 1: none)")  # fmt: skip
     args = ap.parse_args()
     opts = dict(seeds=args.seeds, symmetric=args.symmetric, cfg=args.cfg, raw_heading=args.raw_heading,
                 onset_boost=args.onset_boost)  # fmt: skip

@@ -104,8 +104,8 @@ def register(sub) -> None:
         help="sample texts naming no side mirror-symmetrically (textop.generator.symmetry)",
     )
     g.add_argument("--onset-boost", type=float, default=None,
-                   help="guidance a new command starts at, as a multiple of --cfg, easing back to it over 2 s "
-                        "(default 3; 1: none)")  # fmt: skip
+                   help="guidance a new gesture (a text done in place other than a stand) starts at, as a "
+                        "multiple of --cfg, easing back to it over 2 s (default 3; 1: none)")  # fmt: skip
     g.add_argument("--raw-heading", action="store_true",
                    help="leave out the model's per-text heading calibration, course hold and in-place "
                         "texts (textop.generator.heading)")  # fmt: skip
