@@ -22,6 +22,9 @@ def _common(p) -> None:
     p.add_argument("--token", default=None, help="token for the remote generator / API beyond loopback")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--cfg", type=float, default=None, help="classifier-free guidance scale (default 5)")
+    p.add_argument("--onset-boost", type=float, default=None,
+                   help="guidance a new gesture (a text done in place other than a stand) starts at, as a multiple "
+                        "of --cfg, easing back to it over 2 s (default 3; 1: none)")  # fmt: skip
     p.add_argument(
         "--symmetric",
         action="store_true",
@@ -71,6 +74,7 @@ def register(sub) -> None:
     gen.add_argument("--model", default=None)
     gen.add_argument("--seed", type=int, default=0)
     gen.add_argument("--cfg", type=float, default=None)
+    gen.add_argument("--onset-boost", type=float, default=None, help="as for `textop run`")
     gen.add_argument(
         "--symmetric",
         action="store_true",
@@ -97,7 +101,8 @@ def _options(args, **extra):
         model=args.model, policy=args.policy, controller=args.controller, loco_prior=args.loco_prior,
         max_speed=args.max_speed,
         generator=args.generator, token=args.token, seed=args.seed,
-        cfg_scale=args.cfg, symmetric=args.symmetric, backend=args.gen_backend, robot=args.robot,
+        cfg_scale=args.cfg, onset_boost=args.onset_boost, symmetric=args.symmetric, backend=args.gen_backend,
+        robot=args.robot,
         physics=args.physics, net=args.net,
         record=args.record,
         api_port=args.api_port, host=args.host, respawn_s=args.respawn_s or 0.0, **extra,
@@ -148,7 +153,12 @@ def cmd_serve_generator(args) -> int:
 
     gen = load_generator(
         RunOptions(
-            model=args.model, seed=args.seed, cfg_scale=args.cfg, backend=args.gen_backend, symmetric=args.symmetric
+            model=args.model,
+            seed=args.seed,
+            cfg_scale=args.cfg,
+            onset_boost=args.onset_boost,
+            backend=args.gen_backend,
+            symmetric=args.symmetric,
         )
     )
     server = GeneratorServer(gen, args.bind, token=args.token)

@@ -46,6 +46,7 @@ class RunOptions:
     ui_fps: float = 20.0  # 3D view updates per second
     seed: int = 0
     cfg_scale: float | None = None
+    onset_boost: float | None = None  # a new gesture's guidance, times cfg_scale (textop.generator.stream.ONSET_BOOST)
     symmetric: bool = False  # sideless texts sampled mirror-symmetrically (textop.generator.symmetry)
     # Generator inference: onnx (default; ~3x faster per primitive than torch for the bundled model) | torch.
     backend: str = "onnx"
@@ -74,8 +75,9 @@ def load_generator(opts: RunOptions):
         # One thread: a primitive is a few small matmuls, and on a busy 2-core machine two OpenMP threads
         # thrash (measured 469 ms per primitive vs 19 ms with ONNX Runtime while a training job ran).
         torch.set_num_threads(1)
+    onset = {} if opts.onset_boost is None else {"onset_boost": opts.onset_boost}
     return StreamingGenerator(model, seed=opts.seed, cfg_scale=opts.cfg_scale, backend=opts.backend,
-                              symmetric=opts.symmetric)  # fmt: skip
+                              symmetric=opts.symmetric, **onset)  # fmt: skip
 
 
 def resolve_physics(opts: RunOptions) -> bool:
