@@ -343,7 +343,7 @@ def cmd_generate(args) -> int:
     import torch
 
     from textop.generator.schedule import TextScheduleError, generate_schedule, parse_schedule
-    from textop.generator.stream import ONSET_BOOST, StreamingGenerator
+    from textop.generator.stream import StreamingGenerator
     from textop.motion.motion import save_motion
 
     torch.set_num_threads(max(1, args.threads))
@@ -358,7 +358,7 @@ def cmd_generate(args) -> int:
     try:
         gen = StreamingGenerator(model, seed=args.seed, cfg_scale=args.cfg, backend=args.backend,
                                  symmetric=args.symmetric, heading_calibration=not args.raw_heading,
-                                 onset_boost=ONSET_BOOST if args.onset_boost is None else args.onset_boost)  # fmt: skip
+                                 onset_boost=args.onset_boost)  # fmt: skip
     except ValueError as e:
         log.error("%s", e)
         return 2

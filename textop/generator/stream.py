@@ -149,7 +149,7 @@ class StreamingGenerator(PrimitiveSampler):
                  backend: str = "torch", text_encoder=None, onnx_path=None, threads: int | None = None,
                  seam_frames: int = 4, start: str = "default", hold_after_s: float | None = HOLD_AFTER_S,
                  understand: bool = True, symmetric: bool = False, heading_calibration: bool = True,
-                 onset_boost: float = ONSET_BOOST):  # fmt: skip
+                 onset_boost: float | None = None):  # fmt: skip
         """``hold_after_s``: once a stationary command ("stand", "stop", "stay still"...) has run this long, the
         stream eases into the model's still standing pose and holds it instead of sampling (None: never).
         ``understand``: generate each text as the training text it was understood as (textop.text.understand),
@@ -157,9 +157,10 @@ class StreamingGenerator(PrimitiveSampler):
         mirror-symmetrically (textop.generator.symmetry; the model needs a latent mirror). ``heading_calibration``:
         take the model's fitted per-text heading offsets off what it samples, steer a held command back onto its
         course, and hold the texts its data do in place where they began (textop.generator.heading), if it has
-        them. ``onset_boost``: the guidance a new gesture starts at, as a multiple of ``cfg_scale`` (1: none; see
+        them. ``onset_boost``: the guidance a new gesture starts at, as a multiple of ``cfg_scale`` (1: none; None:
         ``ONSET_BOOST``)."""
         super().__init__(model, seed, cfg_scale, text_encoder)
+        onset_boost = ONSET_BOOST if onset_boost is None else onset_boost
         if not np.isfinite(onset_boost) or onset_boost < 1.0:
             raise ValueError(f"onset_boost must be a finite number >= 1, got {onset_boost}")
         self.onset_boost = float(onset_boost)
@@ -170,10 +171,11 @@ class StreamingGenerator(PrimitiveSampler):
         self.symmetric = symmetric
         calibrated = heading_calibration and model.representation.name == _OURS
         self.heading_bias = heading_bias(model, self.cfg_scale) if calibrated else {}
-        self.in_place = in_place_texts(model) if calibrated else frozenset()
+        in_place = in_place_texts(model) if model.representation.name == _OURS else frozenset()
+        self.in_place = in_place if calibrated else frozenset()
         self.course_rates = course_rates(model) if calibrated else {}
         self.compositions = compositions(model) if model.representation.name == _OURS else {}
-        self.gestures = in_place_texts(model) - STATIONARY_TEXTS if model.representation.name == _OURS else frozenset()
+        self.gestures = in_place - STATIONARY_TEXTS
         self._known: dict[str, str | None] = {}
         self._still_frames = self._hold_k = 0
         if start not in ("default", "rest"):

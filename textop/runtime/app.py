@@ -75,9 +75,8 @@ def load_generator(opts: RunOptions):
         # One thread: a primitive is a few small matmuls, and on a busy 2-core machine two OpenMP threads
         # thrash (measured 469 ms per primitive vs 19 ms with ONNX Runtime while a training job ran).
         torch.set_num_threads(1)
-    onset = {} if opts.onset_boost is None else {"onset_boost": opts.onset_boost}
     return StreamingGenerator(model, seed=opts.seed, cfg_scale=opts.cfg_scale, backend=opts.backend,
-                              symmetric=opts.symmetric, **onset)  # fmt: skip
+                              symmetric=opts.symmetric, onset_boost=opts.onset_boost)  # fmt: skip
 
 
 def resolve_physics(opts: RunOptions) -> bool:
