@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from textop.generator.stream import ONSET_BOOST
+from textop.generator.stream import GESTURE_TEMPERATURE, ONSET_BOOST
 
 
 def median_ms(fn, reps: int, warm: int = 5) -> tuple[float, float]:
@@ -54,7 +54,8 @@ def load(preset: str, model_path):
 
 
 def behaviour(model_path, data=None, seeds: int = 3, symmetric: bool = False, cfg: float | None = None,
-              raw_heading: bool = False, onset_boost: float = ONSET_BOOST) -> None:  # fmt: skip
+              raw_heading: bool = False, onset_boost: float = ONSET_BOOST,
+              gesture_temperature: float = GESTURE_TEMPERATURE) -> None:  # fmt: skip
     """The issue's acceptance checks on a trained model (default: the bundled one), printed."""
     from textop.generator.model import MotionGenerator, bundled_model_path
     from textop.generator.schedule import generate_schedule, parse_schedule
@@ -66,7 +67,8 @@ def behaviour(model_path, data=None, seeds: int = 3, symmetric: bool = False, cf
 
     def run(spec, seed):
         gen = StreamingGenerator(model, seed=seed, symmetric=symmetric, cfg_scale=cfg,
-                                 heading_calibration=not raw_heading, onset_boost=onset_boost)  # fmt: skip
+                                 heading_calibration=not raw_heading, onset_boost=onset_boost,
+                                 gesture_temperature=gesture_temperature)  # fmt: skip
         return generate_schedule(gen, parse_schedule(spec))[0]
 
     travel = lambda m: float(np.linalg.norm(m.root_pos[-1, :2] - m.root_pos[0, :2]))  # noqa: E731
@@ -124,7 +126,7 @@ def behaviour(model_path, data=None, seeds: int = 3, symmetric: bool = False, cf
 
 def vocabulary(model_path, path, seeds: int = 3, show_failures: int = 3, symmetric: bool = False,
                cfg: float | None = None, raw_heading: bool = False,
-               onset_boost: float = ONSET_BOOST) -> dict:  # fmt: skip
+               onset_boost: float = ONSET_BOOST, gesture_temperature: float = GESTURE_TEMPERATURE) -> dict:  # fmt: skip
     """Share of phrasings whose generated motion passes its behaviour's kinematic rule (textop.eval.behaviour),
     per behaviour and overall, each phrase after 1 s of "stand" for 4 s, on seeds 0..N-1."""
     from textop.eval.behaviour import RULES, judge, read_vocabulary
@@ -147,7 +149,8 @@ def vocabulary(model_path, path, seeds: int = 3, show_failures: int = 3, symmetr
     for i, (behaviour, phrase) in enumerate(rows):
         for seed in range(seeds):
             gen = StreamingGenerator(model, seed=seed, symmetric=symmetric, cfg_scale=cfg,
-                                     heading_calibration=not raw_heading, onset_boost=onset_boost)  # fmt: skip
+                                     heading_calibration=not raw_heading, onset_boost=onset_boost,
+                                 gesture_temperature=gesture_temperature)  # fmt: skip
             key = (gen.acted_text(phrase), gen.is_stationary(phrase), seed)
             if seed == 0:
                 acted.setdefault(behaviour, {}).setdefault(key[:2], []).append(phrase)  # one motion per seed
@@ -161,7 +164,8 @@ def vocabulary(model_path, path, seeds: int = 3, show_failures: int = 3, symmetr
     total = [ok for r in results.values() for *_, ok in r]
     print(f"{model_path or 'bundled model'}{' (symmetric)' if symmetric else ''}"
           f"{' (raw heading)' if raw_heading else ''}{f' at guidance {cfg}' if cfg is not None else ''}"
-          f"{f' (onset boost {onset_boost:g})' if onset_boost != ONSET_BOOST else ''}: "
+          f"{f' (onset boost {onset_boost:g})' if onset_boost != ONSET_BOOST else ''}"
+          f"{f' (gesture temperature {gesture_temperature:g})' if gesture_temperature != GESTURE_TEMPERATURE else ''}: "
           f"{len(rows)} phrasings x {seeds} "
           f"seeds from {path}")  # fmt: skip
     for behaviour, r in results.items():
@@ -219,9 +223,12 @@ def main() -> None:
     ap.add_argument("--onset-boost", type=float, default=ONSET_BOOST,
                     help=f"--behaviour/--vocabulary: guidance a new gesture (an in-place text other than a stand) "
                          f"starts at, times --cfg (default {ONSET_BOOST:g}; 1: none)")  # fmt: skip
+    ap.add_argument("--gesture-temperature", type=float, default=GESTURE_TEMPERATURE,
+                    help=f"--behaviour/--vocabulary: scale of a gesture's diffusion noise (default "
+                         f"{GESTURE_TEMPERATURE:g}; 1: none)")  # fmt: skip
     args = ap.parse_args()
     opts = dict(seeds=args.seeds, symmetric=args.symmetric, cfg=args.cfg, raw_heading=args.raw_heading,
-                onset_boost=args.onset_boost)  # fmt: skip
+                onset_boost=args.onset_boost, gesture_temperature=args.gesture_temperature)  # fmt: skip
     if args.vocabulary:
         vocabulary(args.model, args.vocabulary, **opts)
         return

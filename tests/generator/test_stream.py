@@ -224,3 +224,31 @@ def test_a_new_gesture_starts_at_boosted_guidance_and_eases_back(monkeypatch):
     assert scales == [4.0]
     with pytest.raises(ValueError, match="onset_boost"):
         _gen(model, onset_boost=0.5)
+
+
+def test_a_gesture_draws_its_noise_at_the_gesture_temperature(monkeypatch):
+    """A gesture's diffusion noises are the stream's own draws times gesture_temperature; a text that travels and a
+    stand get them unscaled, and the seeded stream draws the same noises either way (so a seed stays a seed)."""
+    from textop.generator.heading import META_KEY
+
+    torch.manual_seed(0)
+    model = MotionGenerator(cpu_config()).eval()
+    model.meta[META_KEY] = {"in_place": ["wave left hand", "wave right hand", "stand"]}
+    seen = []
+    sample = StreamingGenerator.sample_features
+
+    def recording(self, *args):
+        seen.append(args[2].clone())
+        return sample(self, *args)
+
+    monkeypatch.setattr(StreamingGenerator, "sample_features", recording)
+    texts = ["stand", "walk", "wave left hand", "wave right hand"]
+    for temperature in (1.0, 0.5):
+        g = _gen(model, gesture_temperature=temperature, hold_after_s=None)
+        for text in texts:
+            g.step(text)
+    for i, factor in enumerate([1.0, 1.0, 0.5, 0.5]):  # stand, walk: as drawn; the waves: scaled
+        torch.testing.assert_close(seen[len(texts) + i], factor * seen[i])
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(ValueError, match="gesture_temperature"):
+            _gen(model, gesture_temperature=bad)

@@ -106,6 +106,9 @@ def register(sub) -> None:
     g.add_argument("--onset-boost", type=float, default=None,
                    help="guidance a new gesture (a text done in place other than a stand) starts at, as a "
                         "multiple of --cfg, easing back to it over 2 s (default 3; 1: none)")  # fmt: skip
+    g.add_argument("--gesture-temperature", type=float, default=None,
+                   help="scale of a gesture's diffusion noise: below 1 keeps it nearer its text's own motion "
+                        "(default 0.6; 1: none)")  # fmt: skip
     g.add_argument("--raw-heading", action="store_true",
                    help="leave out the model's per-text heading calibration, course hold and in-place "
                         "texts (textop.generator.heading)")  # fmt: skip
@@ -358,7 +361,8 @@ def cmd_generate(args) -> int:
     try:
         gen = StreamingGenerator(model, seed=args.seed, cfg_scale=args.cfg, backend=args.backend,
                                  symmetric=args.symmetric, heading_calibration=not args.raw_heading,
-                                 onset_boost=args.onset_boost)  # fmt: skip
+                                 onset_boost=args.onset_boost,
+                                 gesture_temperature=args.gesture_temperature)  # fmt: skip
     except ValueError as e:
         log.error("%s", e)
         return 2

@@ -25,6 +25,9 @@ def _common(p) -> None:
     p.add_argument("--onset-boost", type=float, default=None,
                    help="guidance a new gesture (a text done in place other than a stand) starts at, as a multiple "
                         "of --cfg, easing back to it over 2 s (default 3; 1: none)")  # fmt: skip
+    p.add_argument("--gesture-temperature", type=float, default=None,
+                   help="scale of a gesture's diffusion noise: below 1 keeps it nearer its text's own motion "
+                        "(default 0.6; 1: none)")  # fmt: skip
     p.add_argument(
         "--symmetric",
         action="store_true",
@@ -75,6 +78,7 @@ def register(sub) -> None:
     gen.add_argument("--seed", type=int, default=0)
     gen.add_argument("--cfg", type=float, default=None)
     gen.add_argument("--onset-boost", type=float, default=None, help="as for `textop run`")
+    gen.add_argument("--gesture-temperature", type=float, default=None, help="as for `textop run`")
     gen.add_argument(
         "--symmetric",
         action="store_true",
@@ -101,7 +105,8 @@ def _options(args, **extra):
         model=args.model, policy=args.policy, controller=args.controller, loco_prior=args.loco_prior,
         max_speed=args.max_speed,
         generator=args.generator, token=args.token, seed=args.seed,
-        cfg_scale=args.cfg, onset_boost=args.onset_boost, symmetric=args.symmetric, backend=args.gen_backend,
+        cfg_scale=args.cfg, onset_boost=args.onset_boost, gesture_temperature=args.gesture_temperature,
+        symmetric=args.symmetric, backend=args.gen_backend,
         robot=args.robot,
         physics=args.physics, net=args.net,
         record=args.record,
@@ -157,6 +162,7 @@ def cmd_serve_generator(args) -> int:
             seed=args.seed,
             cfg_scale=args.cfg,
             onset_boost=args.onset_boost,
+            gesture_temperature=args.gesture_temperature,
             backend=args.gen_backend,
             symmetric=args.symmetric,
         )

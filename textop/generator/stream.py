@@ -138,6 +138,11 @@ HOLD_AFTER_S = 2.0  # a stationary command samples the model this long, then hol
 # gesture stand before and after it, so from a standing history the model is slow to begin it at the plain scale.
 # Measured in the generator card ("Guidance onset"): bows leaning 30 deg within 4 s, seeds 100-117, 7 -> 16 of 18.
 ONSET_BOOST, ONSET_S = 3.0, 2.0
+# A gesture's noise is drawn at this temperature (its diffusion noises scaled by it). A gesture text has a clip or
+# two of data, and at full temperature a sample drifts into its neighbours' motions (a plain bow into the shallow
+# styled ones); a cooler draw stays near the text's own. Card, "Gesture temperature": bows, seeds 136-199, 56 -> 63
+# of 64.
+GESTURE_TEMPERATURE = 0.6
 STATIONARY_TEXTS = frozenset({"stand", "stand still", "stand there", "stay still", "stop", "idle", "stay put",
                               "hold still", "don't move", "do not move", "freeze", "wait", "halt"})  # fmt: skip
 
@@ -149,7 +154,7 @@ class StreamingGenerator(PrimitiveSampler):
                  backend: str = "torch", text_encoder=None, onnx_path=None, threads: int | None = None,
                  seam_frames: int = 4, start: str = "default", hold_after_s: float | None = HOLD_AFTER_S,
                  understand: bool = True, symmetric: bool = False, heading_calibration: bool = True,
-                 onset_boost: float | None = None):  # fmt: skip
+                 onset_boost: float | None = None, gesture_temperature: float | None = None):  # fmt: skip
         """``hold_after_s``: once a stationary command ("stand", "stop", "stay still"...) has run this long, the
         stream eases into the model's still standing pose and holds it instead of sampling (None: never).
         ``understand``: generate each text as the training text it was understood as (textop.text.understand),
@@ -158,12 +163,17 @@ class StreamingGenerator(PrimitiveSampler):
         take the model's fitted per-text heading offsets off what it samples, steer a held command back onto its
         course, and hold the texts its data do in place where they began (textop.generator.heading), if it has
         them. ``onset_boost``: the guidance a new gesture starts at, as a multiple of ``cfg_scale`` (1: none; None:
-        ``ONSET_BOOST``)."""
+        ``ONSET_BOOST``). ``gesture_temperature``: the scale of a gesture's diffusion noise (1: none; None:
+        ``GESTURE_TEMPERATURE``)."""
         super().__init__(model, seed, cfg_scale, text_encoder)
         onset_boost = ONSET_BOOST if onset_boost is None else onset_boost
         if not np.isfinite(onset_boost) or onset_boost < 1.0:
             raise ValueError(f"onset_boost must be a finite number >= 1, got {onset_boost}")
         self.onset_boost = float(onset_boost)
+        temperature = GESTURE_TEMPERATURE if gesture_temperature is None else gesture_temperature
+        if not np.isfinite(temperature) or temperature <= 0.0:
+            raise ValueError(f"gesture_temperature must be a finite number > 0, got {temperature}")
+        self.gesture_temperature = float(temperature)
         if symmetric and latent_mirror(model) is None:
             raise ValueError("symmetric sampling needs a model with a latent mirror (textop gen bundle fits one)")
         self.hold_after_s = hold_after_s
@@ -278,8 +288,10 @@ class StreamingGenerator(PrimitiveSampler):
             hist = mirror_features(self.history) if flip else self.history
             sideless = self.symmetric and mirror_text(model_text) == model_text
             canon, mirrored = canonical_side(model_text)
-            scale = self._guidance((model_text, flip), boosted=canon in self.gestures)
-            fut = self.sample_features(hist, emb, self.noises(), float(sideless), weights, scale).astype(np.float64)
+            gesture = canon in self.gestures
+            scale = self._guidance((model_text, flip), boosted=gesture)
+            noises = self.noises() * (self.gesture_temperature if gesture else 1.0)
+            fut = self.sample_features(hist, emb, noises, float(sideless), weights, scale).astype(np.float64)
             if not sideless:  # (symmetric sampling already turns a sideless text both ways alike)
                 fut[:, DYAW] -= self.heading_bias.get(model_text, 0.0)
             if flip:

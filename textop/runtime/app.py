@@ -47,6 +47,7 @@ class RunOptions:
     seed: int = 0
     cfg_scale: float | None = None
     onset_boost: float | None = None  # a new gesture's guidance, times cfg_scale (textop.generator.stream.ONSET_BOOST)
+    gesture_temperature: float | None = None  # scale of a gesture's noise (textop.generator.stream.GESTURE_TEMPERATURE)
     symmetric: bool = False  # sideless texts sampled mirror-symmetrically (textop.generator.symmetry)
     # Generator inference: onnx (default; ~3x faster per primitive than torch for the bundled model) | torch.
     backend: str = "onnx"
@@ -76,7 +77,8 @@ def load_generator(opts: RunOptions):
         # thrash (measured 469 ms per primitive vs 19 ms with ONNX Runtime while a training job ran).
         torch.set_num_threads(1)
     return StreamingGenerator(model, seed=opts.seed, cfg_scale=opts.cfg_scale, backend=opts.backend,
-                              symmetric=opts.symmetric, onset_boost=opts.onset_boost)  # fmt: skip
+                              symmetric=opts.symmetric, onset_boost=opts.onset_boost,
+                              gesture_temperature=opts.gesture_temperature)  # fmt: skip
 
 
 def resolve_physics(opts: RunOptions) -> bool:
