@@ -71,11 +71,13 @@ def test_the_diagonal_walk_goes_forward_and_to_that_side_upright(bundled, side):
 
 
 def test_the_bow_begins_within_4_s_on_most_seeds(bundled):
-    """At the plain guidance the model stands on for seconds before it bows; the guidance onset begins it."""
+    """At the plain guidance the model stands on for seconds before it bows; the guidance onset begins it, and the
+    gesture temperature keeps it from the shallow styled bows (seeds 100-111: 3 of 12 with neither, 10 with the
+    onset alone, 12 with both)."""
     from textop.eval.behaviour import judge
 
     passed = [judge("bow", m, m.labels[1][0]) for m in (_run(bundled, "stand:1, bow:4", s) for s in range(100, 112))]
-    assert sum(passed) >= 8, passed
+    assert sum(passed) >= 11, passed
 
 
 def test_walk_moves(bundled):
