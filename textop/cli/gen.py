@@ -8,6 +8,19 @@ log = logging.getLogger("textop.gen")
 REPRESENTATION_NAMES = ("ours", "beyondmimic", "humanml3d", "robotmdm")  # textop.motion.representations
 
 
+def sampling_args(p) -> None:
+    """How the stream samples (textop.generator.stream.StreamingGenerator), for every command that runs one."""
+    p.add_argument("--cfg", type=float, default=None, help="classifier-free guidance scale (default: the model's, 5)")
+    p.add_argument("--onset-boost", type=float, default=None,
+                   help="guidance a new gesture (a text done in place other than a stand) starts at, as a multiple "
+                        "of --cfg, easing back to it over 2 s (default 3; 1: none)")  # fmt: skip
+    p.add_argument("--gesture-temperature", type=float, default=None,
+                   help="scale of a gesture's diffusion noise: below 1 keeps it nearer its text's own motion "
+                        "(default 0.6; 1: none)")  # fmt: skip
+    p.add_argument("--symmetric", action="store_true",
+                   help="sample texts naming no side mirror-symmetrically (textop.generator.symmetry)")  # fmt: skip
+
+
 def register(sub) -> None:
     p = sub.add_parser("gen", help="train and export the text-conditioned motion generator")
     gsub = p.add_subparsers(dest="gen_command", metavar="ACTION", required=True)
@@ -97,18 +110,7 @@ def register(sub) -> None:
     g.add_argument("--text", required=True, help='"stand:2, walk forward:4, wave left hand:3" (seconds)')
     g.add_argument("--out", required=True, help="output .npz")
     g.add_argument("--seed", type=int, default=0)
-    g.add_argument("--cfg", type=float, default=None, help="guidance scale (default: the model's, 5)")
-    g.add_argument(
-        "--symmetric",
-        action="store_true",
-        help="sample texts naming no side mirror-symmetrically (textop.generator.symmetry)",
-    )
-    g.add_argument("--onset-boost", type=float, default=None,
-                   help="guidance a new gesture (a text done in place other than a stand) starts at, as a "
-                        "multiple of --cfg, easing back to it over 2 s (default 3; 1: none)")  # fmt: skip
-    g.add_argument("--gesture-temperature", type=float, default=None,
-                   help="scale of a gesture's diffusion noise: below 1 keeps it nearer its text's own motion "
-                        "(default 0.6; 1: none)")  # fmt: skip
+    sampling_args(g)
     g.add_argument("--raw-heading", action="store_true",
                    help="leave out the model's per-text heading calibration, course hold and in-place "
                         "texts (textop.generator.heading)")  # fmt: skip

@@ -5,6 +5,8 @@ from __future__ import annotations
 import logging
 import webbrowser
 
+from textop.cli.gen import sampling_args
+
 log = logging.getLogger("textop.run")
 
 
@@ -21,18 +23,7 @@ def _common(p) -> None:
     p.add_argument("--generator", default=None, help="tcp://HOST:PORT of a `textop serve generator`")
     p.add_argument("--token", default=None, help="token for the remote generator / API beyond loopback")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--cfg", type=float, default=None, help="classifier-free guidance scale (default 5)")
-    p.add_argument("--onset-boost", type=float, default=None,
-                   help="guidance a new gesture (a text done in place other than a stand) starts at, as a multiple "
-                        "of --cfg, easing back to it over 2 s (default 3; 1: none)")  # fmt: skip
-    p.add_argument("--gesture-temperature", type=float, default=None,
-                   help="scale of a gesture's diffusion noise: below 1 keeps it nearer its text's own motion "
-                        "(default 0.6; 1: none)")  # fmt: skip
-    p.add_argument(
-        "--symmetric",
-        action="store_true",
-        help="sample texts naming no side mirror-symmetrically (textop.generator.symmetry)",
-    )
+    sampling_args(p)
     p.add_argument("--gen-backend", default="onnx", choices=["torch", "onnx"], help="generator inference")
     p.add_argument("--robot", default="sim", choices=["sim", "g1"], help="simulated G1 or the real one (DDS)")
     physics_help = "on: physics + tracker; off: kinematic preview of the reference; auto: on if a policy exists"
@@ -76,14 +67,7 @@ def register(sub) -> None:
     gen.add_argument("--token", default=None, help="required when binding beyond loopback")
     gen.add_argument("--model", default=None)
     gen.add_argument("--seed", type=int, default=0)
-    gen.add_argument("--cfg", type=float, default=None)
-    gen.add_argument("--onset-boost", type=float, default=None, help="as for `textop run`")
-    gen.add_argument("--gesture-temperature", type=float, default=None, help="as for `textop run`")
-    gen.add_argument(
-        "--symmetric",
-        action="store_true",
-        help="sample texts naming no side mirror-symmetrically (textop.generator.symmetry)",
-    )
+    sampling_args(gen)
     gen.add_argument("--gen-backend", default="onnx", choices=["torch", "onnx"])
     gen.set_defaults(func=cmd_serve_generator)
 
