@@ -150,7 +150,7 @@ def vocabulary(model_path, path, seeds: int = 3, show_failures: int = 3, symmetr
         for seed in range(seeds):
             gen = StreamingGenerator(model, seed=seed, symmetric=symmetric, cfg_scale=cfg,
                                      heading_calibration=not raw_heading, onset_boost=onset_boost,
-                                 gesture_temperature=gesture_temperature)  # fmt: skip
+                                     gesture_temperature=gesture_temperature)  # fmt: skip
             key = (gen.acted_text(phrase), gen.is_stationary(phrase), seed)
             if seed == 0:
                 acted.setdefault(behaviour, {}).setdefault(key[:2], []).append(phrase)  # one motion per seed
