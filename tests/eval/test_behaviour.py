@@ -60,6 +60,9 @@ def test_jump_and_bow():
     bowed = DEFAULT_DOF_POS.copy()
     bowed[JOINT_NAMES.index("waist_pitch_joint")] = 0.7
     assert judge("bow", _motion(dof=bowed)) and not judge("bow", _motion())
+    squat = _motion(z=lambda t: DEFAULT_ROOT_HEIGHT - 0.3 * np.clip(t - 1.0, 0.0, 1.0))
+    assert judge("low", squat) and not judge("low", _motion())
+    assert not judge("low", _motion(vx=0.5, z=lambda t: DEFAULT_ROOT_HEIGHT - 0.3 * np.clip(t - 1.0, 0.0, 1.0)))
 
 
 def test_the_checked_in_vocabulary_covers_every_behaviour(tmp_path):

@@ -62,7 +62,8 @@ def test_the_api_says_what_a_command_was_understood_as_and_refuses_what_it_did_n
     from textop.text.understand import Vocabulary
 
     board = CommandBoard()
-    board.interpreter = Vocabulary(get_encoder("minilm"), ["stand", "walk", "raise up left hand"], 0.6).understand
+    vocab = Vocabulary(get_encoder("minilm"), ["stand", "walk", "raise up left hand"], 0.6, unsupported=["sit down"])
+    board.interpreter = vocab.understand
     api = ApiServer(board, port=_free_port()).start()
     base = f"http://127.0.0.1:{api.address[1]}"
     try:
@@ -72,6 +73,8 @@ def test_the_api_says_what_a_command_was_understood_as_and_refuses_what_it_did_n
         code, body = _post(base + "/command", {"text": "recite a poem about the sea"})
         assert code == 400 and "not understood" in body["error"] and "closest known" in body["error"]
         assert board.current() is before and board.seq == 1  # the robot keeps doing what it did
+        code, body = _post(base + "/command", {"text": "sit down please"})
+        assert code == 400 and "'sit down', which the model has no data for" in body["error"] and board.seq == 1
         code, body = _post(base + "/command", {"text": "walk"})
         assert body["understood_as"] == "walk" and body["similarity"] == 1.0
     finally:

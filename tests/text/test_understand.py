@@ -75,3 +75,21 @@ def test_the_generator_acts_on_what_it_understood():
     assert gen.acted_text("walk") == "walk" and gen.acted_text("") == ""
     assert gen.acted_text("recite a poem") == "recite a poem"  # not understood: as typed (the runtime refuses it)
     assert StreamingGenerator(model, understand=False).acted_text("lift your left hand") == "lift your left hand"
+
+
+def test_a_motion_without_data_is_refused_though_a_known_text_is_near(encoder):
+    """By wording, 'please sit down' is above the threshold from a squat; nearer still to the unsupported 'sit down',
+    it is refused, saying what it was like and the closest known text. A model that knows the text drops it from
+    the list."""
+    from textop.text.paraphrase import UNSUPPORTED
+
+    aliases = {"squat down": "hold a horse stance", "stand still": "stand"}
+    plain = Vocabulary(encoder, ["hold a horse stance", "stand"], 0.45, aliases)
+    assert plain.understand("please sit down").understood  # without the list: acted on as a squat
+    vocab = Vocabulary(encoder, ["hold a horse stance", "stand"], 0.45, aliases, UNSUPPORTED)
+    u = vocab.understand("please sit down")
+    assert not u.understood and u.unsupported == "sit down" and u.known == "hold a horse stance"
+    assert "no data" in u.describe() and vocab.understand("sti down").unsupported == "sit down"  # a typo too
+    assert vocab.understand("squat down").understood and vocab.understand("stand still").understood
+    knows = Vocabulary(encoder, ["sit down", "stand"], 0.5, unsupported=UNSUPPORTED)
+    assert knows.understand("sit down").understood and "sit down" not in knows.unsupported

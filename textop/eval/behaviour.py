@@ -27,6 +27,7 @@ class Span:
     yaw: float  # rad of heading change (unwrapped, + = left)
     speed: float  # mean planar speed, m/s
     pelvis_rise: float  # m: highest pelvis over the span's median pelvis height
+    pelvis_drop: float  # m: lowest pelvis under its height where the span begins
     lean: float  # rad: largest forward lean of the torso (root pitch + waist pitch)
     wrists: np.ndarray  # (T, 2) left/right wrist height above the pelvis, m
 
@@ -43,7 +44,8 @@ class Span:
         z = m.root_pos[:, 2]
         return cls(seconds=seconds, forward=float(c * d[0] + s * d[1]), left=float(-s * d[0] + c * d[1]),
                    yaw=float(yaw[-1] - yaw[0]), speed=float(steps.sum() / max(seconds, 1e-9)),
-                   pelvis_rise=float(z.max() - np.median(z)), lean=float(torso_lean(m.root_quat, m.dof_pos).max()),
+                   pelvis_rise=float(z.max() - np.median(z)), pelvis_drop=float(z[0] - z.min()),
+                   lean=float(torso_lean(m.root_quat, m.dof_pos).max()),
                    wrists=wrist_heights(m.root_pos, m.root_quat, m.dof_pos))  # fmt: skip
 
 
@@ -67,6 +69,7 @@ JUDGES: dict[str, Callable[[Span], bool]] = {
     "forward_left": lambda s: s.forward >= 0.5 and 0.2 <= s.left < s.forward and abs(s.yaw) < np.radians(45),
     "jump": lambda s: s.pelvis_rise >= 0.08,
     "bow": lambda s: s.lean >= np.radians(30) and np.hypot(s.forward, s.left) < 0.6,
+    "low": lambda s: s.pelvis_drop >= 0.15 and np.hypot(s.forward, s.left) < 0.6,
 }
 RULES = {
     "forward": "travels >= 0.8 m forward in 4 s, more forward than sideways, slower than a run",
@@ -82,6 +85,7 @@ RULES = {
     "forward_left": "travels >= 0.5 m forward and >= 0.2 m (less than forward) to the left, turning < 45 deg",
     "jump": "pelvis rises >= 8 cm above its median height",
     "bow": "torso leans forward >= 30 deg (root + waist pitch) without walking off",
+    "low": "pelvis drops >= 15 cm below its height at the start, without walking off",
 }
 
 

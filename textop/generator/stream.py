@@ -121,7 +121,7 @@ def model_vocabulary(model, text_encoder=None, threshold: float | None = None):
     textop.text.understand.Vocabulary (what a command is understood as); None for a model that lists no texts
     (untrained, or saved before models kept their texts)."""
     from textop.text import get_encoder
-    from textop.text.paraphrase import paraphrases
+    from textop.text.paraphrase import UNSUPPORTED, paraphrases
     from textop.text.understand import DEFAULT_THRESHOLD, Vocabulary
 
     texts = model.meta.get("texts") or []
@@ -129,7 +129,7 @@ def model_vocabulary(model, text_encoder=None, threshold: float | None = None):
         return None
     encoder = text_encoder or get_encoder(model.config.text_encoder)
     aliases = {p: t for t in texts for p in paraphrases(t)}
-    return Vocabulary(encoder, texts, DEFAULT_THRESHOLD if threshold is None else threshold, aliases)
+    return Vocabulary(encoder, texts, DEFAULT_THRESHOLD if threshold is None else threshold, aliases, UNSUPPORTED)
 
 
 HOLD_AFTER_S = 2.0  # a stationary command samples the model this long, then holds (see StreamingGenerator)

@@ -69,7 +69,8 @@ class CommandBoard:
         if self.interpreter is not None:
             u = self.interpreter(clean)
             if not u.understood:
-                raise CommandError(f"not understood: {clean!r}; closest known: {u.known!r} (similarity "
+                like = f"a motion like {u.unsupported!r}, which the model has no data for; " if u.unsupported else ""
+                raise CommandError(f"not understood: {clean!r}; {like}closest known: {u.known!r} (similarity "
                                    f"{u.similarity:.2f}); the robot keeps doing what it did")  # fmt: skip
             known, sim = u.known, round(u.similarity, 3)
         with self._lock:

@@ -60,7 +60,7 @@ GRAMMAR: dict[str, list[str]] = {
     "stand": ["stand", "stand still", "stay still", "stay put", "stay where you are", "stop", "stop moving",
               "don't move", "do not move", "do nothing", "wait", "idle", "freeze", "halt", "hold still",
               "be still", "rest", "remain still", "stand there", "stand in place", "stay in place", "stand quietly",
-              "just stand", "keep still", "pause"],
+              "just stand", "keep still", "pause", "stand up", "get up", "stand up straight"],
     "run": _cross(("run", "jog", "dash"), ("", "forward", "ahead", "fast", "quickly"))
     + ["start running", "go fast", "run as fast as you can", "hurry", "hurry up"],
     "sprint": _cross(("sprint",), ("", "forward", "ahead", "fast")) + ["sprint as fast as you can"],
@@ -87,8 +87,21 @@ GRAMMAR: dict[str, list[str]] = {
     "walk forward and to the right": _cross(("walk", "go", "head", "move"), ("diagonally", "forward and",
                                             "ahead and"), ("right", "to the right"))
     + ["walk to the front right", "veer right"],
-    "bow": ["bow", "take a bow", "bow down", "make a bow", "give a bow", "bow politely", "bow deeply", "bow slowly"],
+    "bow": ["bow", "take a bow", "bow down", "make a bow", "give a bow", "bow politely", "bow deeply", "bow slowly",
+            "bend forward", "bend over", "bend down", "lean forward", "bend at the waist"],
+    "hold a horse stance": _cross(("squat", "crouch"), ("", "down", "low")) + _cross(("get", "go", "stay"), ("low",
+                                  "down low")) + ["do a squat", "lower your body", "lower yourself", "bend your knees",
+                                  "horse stance", "take a horse stance", "stand in a horse stance"],
 }  # fmt: skip
+
+# Motions people ask a humanoid for that no label of the corpus covers. A command nearer one of these than to every
+# known phrasing is refused (textop.text.understand), not acted on as the nearest known text: a sitting robot is not
+# a squatting one. Never trained on.
+UNSUPPORTED: tuple[str, ...] = (
+    "sit down", "sit", "sit on the floor", "sit on a chair", "kneel", "kneel down", "lie down", "lie on the floor",
+    "lie on your back", "crawl", "roll over", "do a push up", "do a sit up", "do a cartwheel", "do a backflip",
+    "do a handstand", "do a somersault", "do the splits", "climb the stairs", "swim",
+)  # fmt: skip
 
 
 def _typo(phrase: str) -> str | None:

@@ -10,9 +10,11 @@ so a word that is neither in a known phrasing nor an English word is read as the
 makes the command closer to what the vocabulary knows.
 
 Below ``threshold`` a command is refused ("not understood; closest known: ...") and the robot keeps doing what
-it did, instead of acting on a text the model never learnt. The default threshold comes from the vocabulary
-benchmark (``bench/generator.py --vocabulary bench/vocabulary.tsv``; its trade-off table is in the generator's
-model card).
+it did, instead of acting on a text the model never learnt. So is a command nearer a motion the model has no data
+for than to anything it knows (``unsupported``: "sit down", "kneel", "do a cartwheel"): by wording alone "sit down"
+is 0.63 from a squatting stance and "lie down" 0.65, above the threshold. The default threshold comes from the
+vocabulary benchmark (``bench/generator.py --vocabulary bench/vocabulary.tsv``; its trade-off table is in the
+generator's model card).
 """
 
 from __future__ import annotations
@@ -46,8 +48,12 @@ class Understanding:
     similarity: float  # cosine similarity to the closest match (the training text or one of its phrasings)
     understood: bool  # similarity >= the threshold
     via: str = ""  # the known phrasing that matched, when it was not the training text itself
+    unsupported: str = ""  # the motion without data it is nearer (then not understood), e.g. "sit down"
 
     def describe(self) -> str:
+        if self.unsupported:
+            return (f"{self.text!r} asks for a motion like {self.unsupported!r}, which the model has no data for "
+                    f"(closest known {self.known!r}, similarity {self.similarity:.2f})")  # fmt: skip
         if self.text == self.known:
             return f"{self.text!r} (a trained text)"
         via = f" via {self.via!r}" if self.via and self.via not in (self.text, self.known) else ""
@@ -55,10 +61,12 @@ class Understanding:
 
 
 class Vocabulary:
-    """The texts a model knows and their phrasings (``aliases``: phrasing -> text), embedded once;
-    ``understand(text)`` finds what a command means."""
+    """The texts a model knows and their phrasings (``aliases``: phrasing -> text), embedded once, and commands for
+    motions it has no data for (``unsupported``; any it knows after all are dropped); ``understand(text)`` finds
+    what a command means."""
 
-    def __init__(self, encoder, texts, threshold: float = DEFAULT_THRESHOLD, aliases: dict[str, str] | None = None):
+    def __init__(self, encoder, texts, threshold: float = DEFAULT_THRESHOLD, aliases: dict[str, str] | None = None,
+                 unsupported=()):  # fmt: skip
         self.texts = list(dict.fromkeys(t for t in texts if t))
         if not self.texts:
             raise ValueError("a vocabulary needs at least one known text")
@@ -70,9 +78,11 @@ class Vocabulary:
         self.phrases = list(self.target)
         self.encoder, self.threshold = encoder, float(threshold)
         self._emb = self._unit(_cached_encode(encoder, self.phrases))
+        self.unsupported = [u for u in dict.fromkeys(unsupported) if u not in self.target]
+        self._unsupported_emb = self._unit(_cached_encode(encoder, self.unsupported)) if self.unsupported else None
         self._side = np.array([side_of(p) or "" for p in self.phrases])
         self._two_limbed = any(not side_of(p) and _BOTH.search(p) for p in self.phrases)
-        self._words = Counter(w for p in self.phrases for w in _WORD.findall(p.lower()))
+        self._words = Counter(w for p in self.phrases + self.unsupported for w in _WORD.findall(p.lower()))
         self._lexicon = set(self._words) | set(getattr(encoder, "words", ()))
 
     @staticmethod
@@ -116,12 +126,23 @@ class Vocabulary:
         (``corrected``) is used when it matches a known phrasing more closely than the text as typed."""
         tau = self.threshold if threshold is None else threshold
         known, sim, via = self._match(text)
+        read = text
         fixed = self.corrected(text)
         if fixed != text.lower():
             k2, s2, v2 = self._match(fixed)
             if s2 > sim:
-                known, sim, via = k2, s2, v2
-        return Understanding(text, known, sim, sim >= tau, "" if via == known else via)
+                (known, sim, via), read = (k2, s2, v2), fixed
+        unsupported = self._unsupported(read, sim)
+        return Understanding(text, known, sim, sim >= tau and not unsupported, "" if via == known else via,
+                             unsupported)  # fmt: skip
+
+    def _unsupported(self, text: str, sim: float) -> str:
+        """The unsupported motion ``text`` is nearer than ``sim``, or ''."""
+        if self._unsupported_emb is None or text in self.target:
+            return ""
+        sims = self._unsupported_emb @ self._unit(self.encoder.encode([text]))[0]
+        i = int(np.argmax(sims))
+        return self.unsupported[i] if sims[i] > sim else ""
 
     def _match(self, text: str) -> tuple[str, float, str]:
         """(training text, similarity, the phrasing that matched)."""
