@@ -54,13 +54,16 @@ GRAMMAR: dict[str, list[str]] = {
     "walk": _cross(("walk", "go", "move", "step", "stroll", "march", "head"),
                    ("forward", "forwards", "ahead", "straight ahead", "to the front"))
     + ["start walking", "keep walking", "take a few steps forward", "take some steps forward", "walk a bit",
-       "go for a walk", "walk normally"],
+       "go for a walk", "walk normally", "advance", "proceed", "keep going", "move along"]
+    + _cross(("come", "walk", "step"), ("here", "over here", "to me", "towards me", "closer")) + ["approach"],
     "walk backwards": _cross(("walk", "go", "move", "step"), ("backward", "backwards", "back"))
     + ["back up", "back away", "retreat", "reverse", "take a few steps back", "take some steps backward"],
     "stand": ["stand", "stand still", "stay still", "stay put", "stay where you are", "stop", "stop moving",
               "don't move", "do not move", "do nothing", "wait", "idle", "freeze", "halt", "hold still",
               "be still", "rest", "remain still", "stand there", "stand in place", "stay in place", "stand quietly",
-              "just stand", "keep still", "pause", "stand up", "get up", "stand up straight"],
+              "just stand", "keep still", "pause", "stand up", "get up", "stand up straight"]
+    + _cross(("stop", "quit", "no more"), ("walking", "running", "moving", "turning", "jumping", "waving",
+                                           "dancing")) + ["don't walk", "do not walk", "stop that", "enough"],
     "run": _cross(("run", "jog", "dash"), ("", "forward", "ahead", "fast", "quickly"))
     + ["start running", "go fast", "run as fast as you can", "hurry", "hurry up"],
     "sprint": _cross(("sprint",), ("", "forward", "ahead", "fast")) + ["sprint as fast as you can"],
