@@ -93,3 +93,16 @@ def test_a_motion_without_data_is_refused_though_a_known_text_is_near(encoder):
     assert vocab.understand("squat down").understood and vocab.understand("stand still").understood
     knows = Vocabulary(encoder, ["sit down", "stand"], 0.5, unsupported=UNSUPPORTED)
     assert knows.understand("sit down").understood and "sit down" not in knows.unsupported
+
+
+def test_telling_it_to_stop_an_action_means_stand_not_that_action(encoder):
+    """By wording "stop walking" is nearest `walk`; the grammar's stop phrasings make it, and its kind, a stand."""
+    from textop.text.paraphrase import paraphrases
+
+    texts = ["walk", "run", "stand", "turn left"]
+    vocab = Vocabulary(encoder, texts, 0.6, {p: t for t in texts for p in paraphrases(t)})
+    bare = Vocabulary(encoder, texts, 0.6)
+    assert bare.understand("stop walking").known == "walk"  # what MiniLM alone makes of it
+    for typed in ("stop walking", "please stop running", "quit moving around", "stop turning"):
+        assert vocab.understand(typed).known == "stand", typed
+    assert vocab.understand("come closer please").known == "walk"
