@@ -80,6 +80,16 @@ def test_the_bow_begins_within_4_s_on_most_seeds(bundled):
     assert sum(passed) >= 11, passed
 
 
+def test_a_sprint_gets_going_from_a_stand(bundled):
+    """Its data start from a walk, and as itself the model's sprint barely got going from a stand (fast on 4 of
+    these seeds); composed with `run` it does (11)."""
+    from textop.eval.behaviour import judge
+
+    runs = (_run(bundled, "stand:1, sprint:4", s) for s in range(100, 112))
+    passed = [judge("fast", m, m.labels[1][0]) for m in runs]
+    assert sum(passed) >= 9, passed
+
+
 def test_walk_moves(bundled):
     walk = [_travel(_run(bundled, "walk:3", seed)) for seed in range(3)]
     assert min(walk) >= 1.0, walk

@@ -7,7 +7,9 @@ Why: `walk forward and to the left/right` has 4.5 s of data a side. From it the 
 folds forward (lean 61-79 deg) and goes as far sideways as forward. No continuation, calibration or guidance scale
 changed that (generator card, sessions 13-17). Its two halves are texts the model does walk upright: `walk` and
 `walk sideways to the right`. Composed of them, 4 s of the text lean 7-22 deg, and travel forward and to the side.
-The weights were chosen on seeds 100-111, which the benchmarks do not use.
+The weights were chosen on seeds 100-111, which the benchmarks do not use. A part may be the text itself: of the 29
+spans of `sprint` 22 begin from a walk and 2 from a stand, and from a stand the model's sprint barely gets going
+(median 1.19 m/s over 4 s); as 0.5 `run` + 0.5 `sprint` it starts like a run and goes on faster than one.
 
 A composition belongs to one model's weights (a retrained model may do the text itself). It is kept in
 ``model.meta`` and set by ``textop gen compose``, which also refits the text's heading offset for the composed
