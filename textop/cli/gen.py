@@ -372,8 +372,8 @@ def cmd_generate(args) -> int:
     for text in dict.fromkeys(t for t, _ in schedule) if vocab else ():
         u = vocab.understand(text)
         if not u.understood:
-            log.warning("%s: not understood (below %.2f); the model will make something of it anyway", u.describe(),
-                        vocab.threshold)  # fmt: skip
+            why = "" if u.unsupported else f" (below {vocab.threshold:.2f})"
+            log.warning("%s: not understood%s; the model will make something of it anyway", u.describe(), why)
         elif u.known != text:
             log.info("%s", u.describe())
     motion, timing = generate_schedule(gen, schedule)

@@ -57,7 +57,8 @@ class Understanding:
         if self.text == self.known:
             return f"{self.text!r} (a trained text)"
         via = f" via {self.via!r}" if self.via and self.via not in (self.text, self.known) else ""
-        return f"{self.text!r} understood as {self.known!r}{via} (similarity {self.similarity:.2f})"
+        verb = "understood as" if self.understood else "nearest"
+        return f"{self.text!r} {verb} {self.known!r}{via} (similarity {self.similarity:.2f})"
 
 
 class Vocabulary:
