@@ -7,6 +7,7 @@ follows the strings. With ``train.paraphrase`` > 0 the generator's training swap
 paraphrases, so they come to mean the label. The grammar composes verbs x body parts x sides x directions x
 politeness for each label family, plus one transposition typo of the verb per phrasing; it is written from how
 commands are phrased in general, not from the vocabulary benchmark's file (whose overlap is reported there).
+``UNSUPPORTED`` lists commands for motions no label covers, which the understanding refuses.
 """
 
 from __future__ import annotations

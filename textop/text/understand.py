@@ -46,7 +46,7 @@ class Understanding:
     text: str  # as typed (normalised)
     known: str  # the training text it was understood as
     similarity: float  # cosine similarity to the closest match (the training text or one of its phrasings)
-    understood: bool  # similarity >= the threshold
+    understood: bool  # similarity >= the threshold, and no unsupported motion is nearer
     via: str = ""  # the known phrasing that matched, when it was not the training text itself
     unsupported: str = ""  # the motion without data it is nearer (then not understood), e.g. "sit down"
 
