@@ -106,3 +106,16 @@ def test_telling_it_to_stop_an_action_means_stand_not_that_action(encoder):
     for typed in ("stop walking", "please stop running", "quit moving around", "stop turning"):
         assert vocab.understand(typed).known == "stand", typed
     assert vocab.understand("come closer please").known == "walk"
+
+
+def test_a_pace_never_outweighs_the_direction(encoder):
+    """By wording "walk back slowly" is nearest `walk slowly`, forward; with the grammar's paces the direction holds."""
+    from textop.text.paraphrase import paraphrases
+
+    texts = ["walk", "walk slowly", "walk backwards", "walk sideways to the left", "turn left", "stand"]
+    vocab = Vocabulary(encoder, texts, 0.6, {p: t for t in texts for p in paraphrases(t)})
+    assert Vocabulary(encoder, texts, 0.6).understand("walk back slowly").known == "walk slowly"
+    for typed, known in (("walk back slowly", "walk backwards"), ("walk left slowly", "walk sideways to the left"),
+                         ("slowly turn to the left", "turn left"), ("walk forward slowly", "walk"),
+                         ("walk fast", "walk"), ("slow down", "walk slowly")):  # fmt: skip
+        assert vocab.understand(typed).known == known, typed

@@ -26,6 +26,7 @@ PARAPHRASES: dict[str, tuple[str, ...]] = {
 }
 
 _POLITE = ("please {}", "{} please", "could you {}", "now {}")
+_PACE = ("slowly", "quickly")  # a pace must not outweigh a direction: "walk back slowly" is no `walk slowly`
 
 
 def _cross(*parts) -> list[str]:
@@ -48,16 +49,17 @@ def _wave(side: str) -> list[str]:
 
 def _turn(side: str) -> list[str]:
     ways = (side, f"to the {side}", f"towards the {side}", f"to your {side}")
-    return _cross(("turn", "rotate", "spin", "turn around", "face"), ways) + [f"make a {side} turn"]
+    return _cross(("turn", "rotate", "spin", "turn around", "face"), ways, ("", *_PACE)) + [f"make a {side} turn"]
 
 
 GRAMMAR: dict[str, list[str]] = {
     "walk": _cross(("walk", "go", "move", "step", "stroll", "march", "head"),
-                   ("forward", "forwards", "ahead", "straight ahead", "to the front"))
+                   ("forward", "forwards", "ahead", "straight ahead", "to the front"), ("", *_PACE))
     + ["start walking", "keep walking", "take a few steps forward", "take some steps forward", "walk a bit",
-       "go for a walk", "walk normally", "advance", "proceed", "keep going", "move along"]
+       "go for a walk", "walk normally", "advance", "proceed", "keep going", "move along", "walk fast", "walk quickly",
+       "walk briskly", "walk at a normal pace"]
     + _cross(("come", "walk", "step"), ("here", "over here", "to me", "towards me", "closer")) + ["approach"],
-    "walk backwards": _cross(("walk", "go", "move", "step"), ("backward", "backwards", "back"))
+    "walk backwards": _cross(("walk", "go", "move", "step"), ("backward", "backwards", "back"), ("", *_PACE))
     + ["back up", "back away", "retreat", "reverse", "take a few steps back", "take some steps backward"],
     "stand": ["stand", "stand still", "stay still", "stay put", "stay where you are", "stop", "stop moving",
               "don't move", "do not move", "do nothing", "wait", "idle", "freeze", "halt", "hold still",
@@ -68,6 +70,7 @@ GRAMMAR: dict[str, list[str]] = {
     "run": _cross(("run", "jog", "dash"), ("", "forward", "ahead", "fast", "quickly"))
     + ["start running", "go fast", "run as fast as you can", "hurry", "hurry up"],
     "sprint": _cross(("sprint",), ("", "forward", "ahead", "fast")) + ["sprint as fast as you can"],
+    "walk slowly": ["walk slower", "slow down", "walk at a slow pace", "slow walk", "walk leisurely"],
     "jump forward": _cross(("jump", "hop", "leap"), ("", "up", "forward", "ahead", "once", "in place"))
     + ["do a jump", "make a jump", "make a small jump"],
     "raise up left hand": _hand("left"),
@@ -82,13 +85,15 @@ GRAMMAR: dict[str, list[str]] = {
     "turn left": _turn("left"),
     "turn right": _turn("right"),
     "walk sideways to the left": _cross(("step", "move", "walk", "shuffle", "slide", "side step", "sidestep",
-                                         "strafe"), ("left", "to the left", "sideways to the left", "to your left")),
+                                         "strafe"), ("left", "to the left", "sideways to the left", "to your left"),
+                                        ("", *_PACE)),
     "walk sideways to the right": _cross(("step", "move", "walk", "shuffle", "slide", "side step", "sidestep",
                                           "strafe"), ("right", "to the right", "sideways to the right",
-                                                      "to your right")),
-    "walk forward and to the left": _cross(("walk", "go", "head", "move"), ("diagonally", "forward and", "ahead and"),
-                                           ("left", "to the left")) + ["walk to the front left", "veer left"],
-    "walk forward and to the right": _cross(("walk", "go", "head", "move"), ("diagonally", "forward and",
+                                                      "to your right"), ("", *_PACE)),
+    "walk forward and to the left": _cross(("walk", "go", "head", "move"), ("", *_PACE), ("diagonally", "forward and",
+                                           "ahead and"), ("left", "to the left"))
+    + ["walk to the front left", "veer left"],
+    "walk forward and to the right": _cross(("walk", "go", "head", "move"), ("", *_PACE), ("diagonally", "forward and",
                                             "ahead and"), ("right", "to the right"))
     + ["walk to the front right", "veer right"],
     "bow": ["bow", "take a bow", "bow down", "make a bow", "give a bow", "bow politely", "bow deeply", "bow slowly",
