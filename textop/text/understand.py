@@ -91,11 +91,15 @@ class Vocabulary:
         x = np.asarray(x, dtype=np.float64)
         return x / np.maximum(np.linalg.norm(x, axis=-1, keepdims=True), 1e-12)
 
-    def similarities(self, text: str) -> np.ndarray:
+    def _query(self, text: str) -> np.ndarray:
+        return self._unit(self.encoder.encode([text]))[0]
+
+    def similarities(self, text: str, query: np.ndarray | None = None) -> np.ndarray:
         """Cosine similarity of ``text`` to every known phrasing (``self.phrases``); phrasings of the other side
         than the one ``text`` names score -1, and so do one-sided phrasings for a text that names both hands or
-        arms without a side ("lift your hands up high" is 0.8 from `raise up right hand` by wording)."""
-        sims = self._emb @ self._unit(self.encoder.encode([text]))[0]
+        arms without a side ("lift your hands up high" is 0.8 from `raise up right hand` by wording). ``query``:
+        the text's unit embedding, when it is already at hand."""
+        sims = self._emb @ (self._query(text) if query is None else query)
         side = side_of(text)
         if side:
             sims = np.where(self._side == {"left": "right", "right": "left"}[side], -1.0, sims)
@@ -126,32 +130,29 @@ class Vocabulary:
         """What ``text`` means; ``threshold`` (default: the vocabulary's) decides ``understood``. A spelling fix
         (``corrected``) is used when it matches a known phrasing more closely than the text as typed."""
         tau = self.threshold if threshold is None else threshold
-        known, sim, via = self._match(text)
-        read = text
+        known, sim, via, unsupported = self._match(text)
         fixed = self.corrected(text)
         if fixed != text.lower():
-            k2, s2, v2 = self._match(fixed)
-            if s2 > sim:
-                (known, sim, via), read = (k2, s2, v2), fixed
-        unsupported = self._unsupported(read, sim)
+            alt = self._match(fixed)
+            if alt[1] > sim:
+                known, sim, via, unsupported = alt
         return Understanding(text, known, sim, sim >= tau and not unsupported, "" if via == known else via,
                              unsupported)  # fmt: skip
 
-    def _unsupported(self, text: str, sim: float) -> str:
-        """The unsupported motion ``text`` is nearer than ``sim``, or ''."""
-        if self._unsupported_emb is None or text in self.target:
-            return ""
-        sims = self._unsupported_emb @ self._unit(self.encoder.encode([text]))[0]
-        i = int(np.argmax(sims))
-        return self.unsupported[i] if sims[i] > sim else ""
-
-    def _match(self, text: str) -> tuple[str, float, str]:
-        """(training text, similarity, the phrasing that matched)."""
+    def _match(self, text: str) -> tuple[str, float, str, str]:
+        """(training text, similarity, the phrasing that matched, the unsupported motion nearer still or ''), the
+        text embedded once for both."""
         if text in self.target:
-            return self.target[text], 1.0, text
-        sims = self.similarities(text)
+            return self.target[text], 1.0, text, ""
+        query = self._query(text)
+        sims = self.similarities(text, query)
         i = int(np.argmax(sims))
-        return self.target[self.phrases[i]], float(sims[i]), self.phrases[i]
+        sim, nearer = float(sims[i]), ""
+        if self._unsupported_emb is not None:
+            other = self._unsupported_emb @ query
+            j = int(np.argmax(other))
+            nearer = self.unsupported[j] if other[j] > sim else ""
+        return self.target[self.phrases[i]], sim, self.phrases[i], nearer
 
 
 def edit_distance(a: str, b: str) -> int:
