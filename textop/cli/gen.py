@@ -21,6 +21,12 @@ def sampling_args(p) -> None:
                    help="sample texts naming no side mirror-symmetrically (textop.generator.symmetry)")  # fmt: skip
 
 
+def sampling_options(args) -> dict:
+    """What ``sampling_args`` parsed, as keywords of StreamingGenerator (and of RunOptions, which passes them on)."""
+    return dict(cfg_scale=args.cfg, onset_boost=args.onset_boost, gesture_temperature=args.gesture_temperature,
+                symmetric=args.symmetric)  # fmt: skip
+
+
 def register(sub) -> None:
     p = sub.add_parser("gen", help="train and export the text-conditioned motion generator")
     gsub = p.add_subparsers(dest="gen_command", metavar="ACTION", required=True)
@@ -361,10 +367,8 @@ def cmd_generate(args) -> int:
     if model is None:
         return 1
     try:
-        gen = StreamingGenerator(model, seed=args.seed, cfg_scale=args.cfg, backend=args.backend,
-                                 symmetric=args.symmetric, heading_calibration=not args.raw_heading,
-                                 onset_boost=args.onset_boost,
-                                 gesture_temperature=args.gesture_temperature)  # fmt: skip
+        gen = StreamingGenerator(model, seed=args.seed, backend=args.backend, heading_calibration=not args.raw_heading,
+                                 **sampling_options(args))  # fmt: skip
     except ValueError as e:
         log.error("%s", e)
         return 2

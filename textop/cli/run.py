@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 import webbrowser
 
-from textop.cli.gen import sampling_args
+from textop.cli.gen import sampling_args, sampling_options
 
 log = logging.getLogger("textop.run")
 
@@ -89,8 +89,7 @@ def _options(args, **extra):
         model=args.model, policy=args.policy, controller=args.controller, loco_prior=args.loco_prior,
         max_speed=args.max_speed,
         generator=args.generator, token=args.token, seed=args.seed,
-        cfg_scale=args.cfg, onset_boost=args.onset_boost, gesture_temperature=args.gesture_temperature,
-        symmetric=args.symmetric, backend=args.gen_backend,
+        backend=args.gen_backend, **sampling_options(args),
         robot=args.robot,
         physics=args.physics, net=args.net,
         record=args.record,
@@ -141,15 +140,7 @@ def cmd_serve_generator(args) -> int:
     from textop.runtime.remote import GeneratorServer
 
     gen = load_generator(
-        RunOptions(
-            model=args.model,
-            seed=args.seed,
-            cfg_scale=args.cfg,
-            onset_boost=args.onset_boost,
-            gesture_temperature=args.gesture_temperature,
-            backend=args.gen_backend,
-            symmetric=args.symmetric,
-        )
+        RunOptions(model=args.model, seed=args.seed, backend=args.gen_backend, **sampling_options(args))
     )
     server = GeneratorServer(gen, args.bind, token=args.token)
     try:
