@@ -190,24 +190,37 @@ def test_the_onnx_sampler_is_exported_once_and_cached(model, tmp_path, monkeypat
     assert export.cached_sampler(other) != first
 
 
-def test_a_new_gesture_starts_at_boosted_guidance_and_eases_back(monkeypatch):
-    """The onset: onset_boost times the scale on a gesture's first primitive, falling every primitive to the plain
-    scale after ONSET_S; again for the next gesture (a side counts), not for the same one typed again, nor for a text
-    that travels or a stand."""
+def _gesture_model() -> MotionGenerator:
+    """A random model whose calibration lists the waves and the stand as done in place: the waves are its gestures."""
     from textop.generator.heading import META_KEY
-    from textop.generator.stream import ONSET_S
 
     torch.manual_seed(0)
     model = MotionGenerator(cpu_config()).eval()
     model.meta[META_KEY] = {"in_place": ["wave left hand", "wave right hand", "stand"]}
-    scales = []
+    return model
+
+
+def _record_samples(monkeypatch, pick) -> list:
+    """``pick(args)`` of every ``sample_features`` call from now on, in order."""
+    seen = []
     sample = StreamingGenerator.sample_features
 
     def recording(self, *args):
-        scales.append(args[5])
+        seen.append(pick(args))
         return sample(self, *args)
 
     monkeypatch.setattr(StreamingGenerator, "sample_features", recording)
+    return seen
+
+
+def test_a_new_gesture_starts_at_boosted_guidance_and_eases_back(monkeypatch):
+    """The onset: onset_boost times the scale on a gesture's first primitive, falling every primitive to the plain
+    scale after ONSET_S; again for the next gesture (a side counts), not for the same one typed again, nor for a text
+    that travels or a stand."""
+    from textop.generator.stream import ONSET_S
+
+    model = _gesture_model()
+    scales = _record_samples(monkeypatch, lambda args: args[5])
     g = _gen(model, cfg_scale=4.0, onset_boost=2.0, hold_after_s=None)
     steps = int(np.ceil(ONSET_S * 50 / 8))
     for text in ["stand", "walk", "walk"] + ["wave left hand"] * (steps + 2) + ["wave right hand"] * 2:
@@ -229,19 +242,8 @@ def test_a_new_gesture_starts_at_boosted_guidance_and_eases_back(monkeypatch):
 def test_a_gesture_draws_its_noise_at_the_gesture_temperature(monkeypatch):
     """A gesture's diffusion noises are the stream's own draws times gesture_temperature; a text that travels and a
     stand get them unscaled, and the seeded stream draws the same noises either way (so a seed stays a seed)."""
-    from textop.generator.heading import META_KEY
-
-    torch.manual_seed(0)
-    model = MotionGenerator(cpu_config()).eval()
-    model.meta[META_KEY] = {"in_place": ["wave left hand", "wave right hand", "stand"]}
-    seen = []
-    sample = StreamingGenerator.sample_features
-
-    def recording(self, *args):
-        seen.append(args[2].clone())
-        return sample(self, *args)
-
-    monkeypatch.setattr(StreamingGenerator, "sample_features", recording)
+    model = _gesture_model()
+    seen = _record_samples(monkeypatch, lambda args: args[2].clone())
     texts = ["stand", "walk", "wave left hand", "wave right hand"]
     for temperature in (1.0, 0.5):
         g = _gen(model, gesture_temperature=temperature, hold_after_s=None)
