@@ -1,8 +1,9 @@
 """The controllers that turn (robot state, reference window) into joint commands at 50 Hz, and the one
-switch between them (``--controller auto|tracker|hybrid``).
+switch between them (``--controller auto|tracker|hybrid|wbt``).
 
 - ``tracker``: the paper's universal tracking policy (textop.tracker.policy), one ONNX file.
 - ``hybrid``: legs + waist from a pretrained G1 walking policy, arms on the reference (textop.runtime.hybrid).
+- ``wbt``: a pretrained whole-body tracking policy fed the reference (textop.control.wbt).
 - ``auto``: whichever of the installed ones scored best on the tracking benchmark
   (``textop/assets/controllers/ranking.json``, written by ``textop track eval --controller tracker,hybrid --rank``).
 
@@ -24,7 +25,7 @@ from textop.robot.state import JointCommand, ReferenceWindow, RobotState
 
 log = logging.getLogger(__name__)
 
-CONTROLLERS = ("tracker", "hybrid")
+CONTROLLERS = ("tracker", "hybrid", "wbt")
 RANKING = ASSETS / "controllers" / "ranking.json"
 
 
@@ -57,7 +58,8 @@ class TrackerController:
 
 
 def available_controllers(policy: str | Path | None = None) -> list[str]:
-    """Controllers whose files are installed (the tracker's ONNX; the loco prior's wheel)."""
+    """Controllers whose files are installed (the tracker's ONNX; the loco prior's and the WBT policy's wheel)."""
+    from textop.control.wbt import wbt_available
     from textop.runtime.loco import prior_available
 
     out = []
@@ -65,6 +67,8 @@ def available_controllers(policy: str | Path | None = None) -> list[str]:
         out.append("tracker")
     if prior_available():
         out.append("hybrid")
+    if wbt_available():
+        out.append("wbt")
     return out
 
 
@@ -86,13 +90,14 @@ def resolve_controller(name: str, policy: str | Path | None = None) -> str:
             raise FileNotFoundError("no controller is installed: neither a tracker policy nor the locomotion prior "
                                     "(run scripts/setup)")  # fmt: skip
         if policy:  # a file named on the command line is what the user wants run
-            return "hybrid" if file_format(policy) == "textop-hybrid-1" else "tracker"
+            return {"textop-hybrid-1": "hybrid", "textop-wbt-1": "wbt"}.get(file_format(policy), "tracker")
         scores = ranking()
         return max(have, key=lambda c: (scores.get(c, -np.inf), c == "tracker"))
     if name not in have:
         from textop.runtime.loco import PACKAGE
 
-        why = (f"the locomotion prior ({PACKAGE}) is not installed; run scripts/setup" if name == "hybrid" else
+        why = (f"{'the locomotion prior' if name == 'hybrid' else 'the whole-body tracking policy'} ({PACKAGE}) is "
+               "not installed; run scripts/setup" if name in ("hybrid", "wbt") else
                f"no tracker policy at {policy or bundled_policy_path()}")  # fmt: skip
         raise FileNotFoundError(f"controller {name!r} is not available: {why}")
     return name
@@ -101,7 +106,8 @@ def resolve_controller(name: str, policy: str | Path | None = None) -> str:
 def make_controller(name: str, policy: str | Path | None = None, threads: int = 1, loco_prior: str = "ppo"):
     """A Controller instance: ``tracker`` (``policy`` = its ONNX, default bundled; a residual tracker's export
     runs with its hybrid inside) or ``hybrid`` (``loco_prior``: its walking policy; ``policy`` may name a
-    ``textop track export --controller hybrid`` file)."""
+    ``textop track export --controller hybrid`` file) or ``wbt`` (``policy`` may name a ``textop track export
+    --controller wbt`` file)."""
     if name == "tracker":
         path = Path(policy) if policy else bundled_policy_path()
         if path.is_file() and file_format(path) == "textop-residual-1":
@@ -115,6 +121,10 @@ def make_controller(name: str, policy: str | Path | None = None, threads: int = 
         if policy:
             return ExportedHybridController(policy, threads=threads)
         return HybridController(HybridConfig(prior=loco_prior), threads=threads)
+    if name == "wbt":
+        from textop.control.wbt import ExportedWbtController, WbtController
+
+        return ExportedWbtController(policy, threads=threads) if policy else WbtController(threads=threads)
     raise ValueError(f"unknown controller {name!r}; choose from {CONTROLLERS}")
 
 

@@ -109,13 +109,46 @@ class ResidualDriver:
         return env.step_targets(targets)
 
 
+class WbtDriver:
+    """Drives the env with holosoma's whole-body tracking policy fed the clips, batched over the envs (the same
+    ``wbt_step`` as at run time)."""
+
+    name = "wbt"
+
+    def __init__(self):
+        from textop.control.wbt import WbtPolicy
+
+        self.policy = WbtPolicy()
+        self.memory = None
+
+    def _inputs(self, env: TrackingEnv):
+        ref = env.lib.frame(env.lib.rows(env.clip, env.frame))
+        q, v = env.sim.qpos, env.sim.qvel
+        return (q[:, 7:36], v[:, 6:35], q[:, 3:7], v[:, 3:6]), (ref["body_quat"][:, 0], ref["dof_pos"], ref["dof_vel"])
+
+    def reset(self, env: TrackingEnv) -> None:
+        from textop.control.wbt import initial_memory
+
+        (dof, _, quat, _), ref = self._inputs(env)
+        self.memory = initial_memory(quat, dof, *ref)
+
+    def step(self, env: TrackingEnv, obs):
+        from textop.control.wbt import wbt_step
+
+        state, ref = self._inputs(env)
+        targets, _, self.memory = wbt_step(self.policy, *state, *ref, self.memory)
+        return env.step_targets(targets)
+
+
 def make_driver(controller: str = "tracker", policy: str | os.PathLike | None = None, hybrid=None):
-    """The env driver of a controller: ``tracker`` (``policy`` ONNX, default bundled) or ``hybrid`` (``hybrid``:
-    its HybridConfig, default the runtime's)."""
+    """The env driver of a controller: ``tracker`` (``policy`` ONNX, default bundled), ``hybrid`` (``hybrid``:
+    its HybridConfig, default the runtime's) or ``wbt``."""
     if controller == "hybrid":
         return HybridDriver(hybrid)
+    if controller == "wbt":
+        return WbtDriver()
     if controller != "tracker":
-        raise ValueError(f"unknown controller {controller!r}; choose tracker or hybrid")
+        raise ValueError(f"unknown controller {controller!r}; choose tracker, hybrid or wbt")
     from textop.bundled import bundled_policy_path
 
     path = bundled_policy_path() if policy is None else Path(policy)
@@ -234,8 +267,8 @@ def evaluate(policy: str | os.PathLike | None = None, motions=None, dr: bool = F
         clips.append((f"stand_{stand_s:g}s", standing_motion(stand_s)))
     if not clips:
         raise ValueError("no motions to evaluate")
-    path = getattr(driver, "path", None)  # the ONNX file a tracker driver runs; None for the hybrid
-    label = path.name if path else "the hybrid controller"
+    path = getattr(driver, "path", None)  # the ONNX file a tracker driver runs; None for the hybrid and wbt
+    label = path.name if path else f"the {driver.name} controller"
     log.info("evaluating %s on %d clip(s), DR %s", label, len(clips), "on" if dr else "off")
     results, qpos, lib = run_policy(driver, clips, dr=dr, seed=seed)
     per_clip = {}
