@@ -139,7 +139,8 @@ def test_the_rebuilt_torch_actor_equals_the_onnx_actions(policy):
     with torch.no_grad():
         ours = actor(torch.from_numpy(obs)).numpy()
     np.testing.assert_allclose(ours, policy(obs), atol=1e-5, rtol=0)
-    assert sum(p.numel() for p in actor.parameters()) == 154 * 512 + 512 + 512 * 256 + 256 + 256 * 128 + 128 + 128 * 29 + 29
+    widths = [m.out_features for m in actor.net if isinstance(m, torch.nn.Linear)]
+    assert widths == [512, 256, 128, 29] and {n for n, _ in actor.named_buffers()} == {"obs_mean", "obs_div"}
 
 
 def test_the_embedded_dance_is_the_files_own_reference(dance):
