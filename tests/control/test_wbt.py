@@ -145,8 +145,6 @@ def test_the_rebuilt_torch_actor_equals_the_onnx_actions(policy):
 
 def test_the_embedded_dance_is_the_files_own_reference(dance):
     """Taken back to the pelvis, the dance's torso orientation through FK gives the file's ref_quat again."""
-    import onnxruntime  # noqa: F401  (the deploy-side check of the same file)
-
     from textop.geometry import xyzw_to_wxyz
     from textop.onnx_io import session
 

@@ -234,7 +234,9 @@ class WbtController:
     no position input, it drifts in the plane while it follows the pose."""
 
     name = "wbt"
-    max_speed = None  # it follows the reference's own speed (it walked a generated 2.25-m walk 2.49 m)
+    # No cap: the runtime's speed governor shortens only the reference's root travel, which this policy never reads
+    # (measured: the same distance walked with caps of 0.6 and 0.45 m/s).
+    max_speed = None
     window = 1
 
     def __init__(self, threads: int = 1, path: str | Path | None = None):
