@@ -32,7 +32,7 @@ def one_seed(args: tuple) -> tuple[list[dict], dict]:
 
     results, summary = run_script(read_vocabulary(path), seed=seed, controller=controller, seconds=seconds, gap=gap,
                                   model=model, policy=policy)  # fmt: skip
-    return as_dicts(results), {"controller": summary["controller"], "wall_s": summary["wall_s"]}
+    return as_dicts(results), {"controller": summary["controller"], "wall_s": summary["wall_s"], "falls": summary["falls"]}
 
 
 def main() -> None:
@@ -64,6 +64,9 @@ def main() -> None:
           f"{time.perf_counter() - t0:.0f} s wall, load average {os.getloadavg()[0]:.2f}")  # fmt: skip
     summary = table(results)
     print(format_table(summary))
+    falls = [(seed, f) for seed, (_, run) in enumerate(done) for f in run["falls"]]
+    print(f"  falls in the whole run (the stands between included): {len(falls)}"
+          + "".join(f"\n    seed {seed} at {f['time']:.1f} s under {f['text']!r}" for seed, f in falls))  # fmt: skip
     for behaviour in summary:
         if behaviour == "all":
             continue
@@ -84,7 +87,7 @@ def main() -> None:
         from dataclasses import asdict
 
         doc = {"vocabulary": args.vocabulary, "seeds": args.seeds, "controller": controller, "seconds": args.seconds,
-               "gap": args.gap, "table": summary, "commands": [asdict(r) for r in results]}  # fmt: skip
+               "gap": args.gap, "table": summary, "falls": [dict(seed=seed, **f) for seed, f in falls], "commands": [asdict(r) for r in results]}  # fmt: skip
         with open(args.out, "w") as f:
             json.dump(doc, f, indent=1)
 

@@ -53,7 +53,8 @@ def schedule(rows: list[tuple[str, str]], seconds: float, gap: float) -> list[tu
 
 def run_script(rows: list[tuple[str, str]], seed: int = 0, controller: str = "auto", seconds: float = 5.0,
                gap: float = 3.0, model: str | None = None, policy: str | None = None) -> tuple[list[Executed], dict]:  # fmt: skip
-    """Type ``rows`` (behaviour, phrase) into one lock-step simulated run -> (one Executed per row, run summary)."""
+    """Type ``rows`` (behaviour, phrase) into one lock-step simulated run -> (one Executed per row, run summary
+    with ``falls``: every fall, the stands between the phrasings included)."""
     from textop.runtime.app import RunOptions, Session
 
     session = Session(RunOptions(realtime=False, headless=True, seed=seed, controller=controller, model=model,
@@ -62,10 +63,15 @@ def run_script(rows: list[tuple[str, str]], seed: int = 0, controller: str = "au
     ticks: dict[str, list] = {k: [] for k in ("seq", "fallen", "robot_pos", "robot_quat", "robot_dof", "ref_pos",
                                               "ref_quat", "ref_dof")}  # fmt: skip
 
+    falls: list[dict] = []  # every fall of the run, gaps included: (robot time, the command it happened under)
+
     def record(info: dict) -> None:
         state, ref = info["state"], info["ref"]
+        fallen = session.robot.tripped is not None
+        if fallen and not (ticks["fallen"] and ticks["fallen"][-1]):
+            falls.append({"time": round(info["time"], 2), "text": ref.texts[0] if ref.texts else ""})
         ticks["seq"].append(ref.seqs[0] if ref.seqs else -1)
-        ticks["fallen"].append(session.robot.tripped is not None)
+        ticks["fallen"].append(fallen)
         ticks["robot_pos"].append(state.root_pos)
         ticks["robot_quat"].append(state.base_quat)
         ticks["robot_dof"].append(state.dof_pos)
@@ -75,6 +81,7 @@ def run_script(rows: list[tuple[str, str]], seed: int = 0, controller: str = "au
 
     session.loop.hooks.append(record)
     summary = session.run()
+    summary["falls"] = falls
     arr = {k: np.asarray(v) for k, v in ticks.items()}
     robot = Motion(fps=50.0, root_pos=arr["robot_pos"], root_quat=arr["robot_quat"], dof_pos=arr["robot_dof"])
     ref = Motion(fps=50.0, root_pos=arr["ref_pos"], root_quat=arr["ref_quat"], dof_pos=arr["ref_dof"])

@@ -305,10 +305,10 @@ class StreamingGenerator(PrimitiveSampler):
             path = pinned_in_place(fut, self.next_yaw) if pinned else fut  # the model's history keeps its steps
             pos, quat, dof, contacts = decode(path, self.next_pos, np.asarray(self.next_yaw))
             dof = np.clip(dof, self._limits[:, 0], self._limits[:, 1])
-            last_yaw = self.next_yaw + float(fut[:-1, DYAW].sum())
+            last_yaw = self.next_yaw + float(path[:-1, DYAW].sum())
             self.next_pos = pos[-1] + rotate_z(np.asarray(last_yaw), path[-1, DPOS])
             self.next_pos[2] = pos[-1, 2]
-            self.next_yaw = last_yaw + float(fut[-1, DYAW][0])
+            self.next_yaw = last_yaw + float(path[-1, DYAW][0])
             self.history = fut[-self.history_len :].astype(np.float32)
         else:
             pos, quat, dof, contacts = self._decode_other(fut)
@@ -391,12 +391,14 @@ class StreamingGenerator(PrimitiveSampler):
 
 def pinned_in_place(fut: np.ndarray, yaw0: float) -> np.ndarray:
     """``fut`` with its planar steps evened out so that the primitive ends where it starts (world frame, starting at
-    heading ``yaw0``): the path of an in-place text, which keeps the sway within the primitive but not its drift."""
-    yaw = yaw0 + np.concatenate([[0.0], np.cumsum(fut[:-1, DYAW.start])])
-    world = rotate_z(yaw, fut[:, DPOS])
+    heading ``yaw0``) and its heading held: the path of an in-place text, which keeps the sway within the primitive
+    but not its drift. (The model's own stand turned 5-10 deg in its first second, and a walking controller took
+    steps to follow that.)"""
+    world = rotate_z(np.full(len(fut), yaw0), fut[:, DPOS])
     world[:, :2] -= world[:, :2].mean(axis=0)
     out = fut.copy()
-    out[:, DPOS] = rotate_z(-yaw, world)
+    out[:, DPOS] = rotate_z(np.full(len(fut), -yaw0), world)
+    out[:, DYAW] = 0.0
     return out
 
 

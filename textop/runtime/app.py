@@ -207,12 +207,16 @@ class Session:
         if self.max_speed:
             from textop.runtime.governor import SpeedGovernor
 
-            governor = SpeedGovernor(self.max_speed)
-            log.info("reference speed limited to %.2f m/s (%s; --max-speed 0 lifts it)", self.max_speed,
-                     "the controller's top walking speed" if opts.max_speed is None else "--max-speed")  # fmt: skip
+            envelope = getattr(self.controller, "envelope", None) if opts.max_speed is None else None
+            governor = SpeedGovernor(self.max_speed, envelope)
+            log.info("reference speed limited to %s (%s; --max-speed 0 lifts it)",
+                     f"{self.max_speed:.2f} m/s" if envelope is None else
+                     f"{envelope.forward:.2f} m/s forward, {envelope.backward:.2f} backward, {envelope.sideways:.2f} "
+                     "sideways", "the controller's top walking speed" if opts.max_speed is None else "--max-speed")  # fmt: skip
         self.worker = GeneratorWorker(self.generator, self.buffer, self.board, seed=opts.seed, governor=governor)
         self.loop = ControlLoop(self.worker, self.controller, self.robot,
-                                LoopConfig(realtime=opts.realtime, seed=opts.seed), advance=advance)  # fmt: skip
+                                LoopConfig(realtime=opts.realtime, seed=opts.seed, reanchor=self.physics),
+                                advance=advance)  # fmt: skip
         self.schedule = _schedule(opts.script)
         self.recorder = None
         self.ui = self.api = None
@@ -328,7 +332,9 @@ class Session:
         self.robot.rearm()
         self.board.blocked = None
         state = self.robot.read_state()
-        self.controller.reset(state, self.buffer.window(self.controller.window))
+        if self.loop.anchor is not None:
+            self.loop.anchor.reset()
+        self.controller.reset(state, self.loop.reference(state))
         self.submit("stand", why)
         self.event(why, time=info["time"])
 

@@ -3,22 +3,57 @@ walks at most ``max_speed`` would trail such a reference further every second, a
 reference turned metres earlier. The governor shortens each generated primitive's planar root travel so
 its mean speed is at most ``max_speed`` — poses, heights and headings untouched — keeping a running offset
 between the generator's frame and the buffer's so consecutive primitives join without a jump.
+
+A controller's ``SpeedEnvelope`` makes the limit depend on the direction of travel relative to the heading:
+the walking prior walks forward at 0.55 m/s but backward at ~0.3 and sideways at ~0.2, and a reference
+capped at 0.55 in every direction left it 1.2 m behind after a 5-s backward walk.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from dataclasses import dataclass
 
 import numpy as np
 
+from textop.geometry import quat_yaw
 from textop.motion.motion import Motion
 
 
+@dataclass(frozen=True)
+class SpeedEnvelope:
+    """Measured top speeds (m/s) a controller walks at, by direction relative to its heading."""
+
+    forward: float
+    backward: float
+    sideways: float
+
+    def __post_init__(self):
+        if not min(self.forward, self.backward, self.sideways) > 0:
+            raise ValueError(f"envelope speeds must be > 0 m/s, got {self}")
+
+    def limit(self, direction: float) -> float:
+        """Top speed along ``direction`` (rad from the heading, + = left): the ellipse through the three."""
+        c, s = np.cos(direction), np.sin(direction)
+        ahead = self.forward if c >= 0 else self.backward
+        return float(1.0 / np.hypot(c / ahead, s / self.sideways))
+
+    def csv(self) -> str:
+        return f"{self.forward:g},{self.backward:g},{self.sideways:g}"
+
+    @classmethod
+    def from_csv(cls, text: str) -> SpeedEnvelope:
+        return cls(*(float(v) for v in text.split(",")))
+
+
 class SpeedGovernor:
-    def __init__(self, max_speed: float):
+    def __init__(self, max_speed: float, envelope: SpeedEnvelope | None = None):
+        """``max_speed`` in every direction, or the ``envelope``'s direction-dependent limit (then
+        ``max_speed`` is its forward speed)."""
         if not max_speed > 0:
             raise ValueError(f"max_speed must be > 0 m/s, got {max_speed}")
         self.max_speed = float(max_speed)
+        self.envelope = envelope
         self.limited_frames = 0  # frames whose travel was shortened
         self._gen_xy = self._buf_xy = None
 
@@ -31,8 +66,13 @@ class SpeedGovernor:
         if self._gen_xy is None:
             raise RuntimeError("SpeedGovernor: reset(tail) before the first primitive")
         xy = motion.root_pos[:, :2]
-        travel = np.linalg.norm(xy[-1] - self._gen_xy)
-        scale = min(1.0, self.max_speed * motion.num_frames / motion.fps / travel) if travel > 0 else 1.0
+        step = xy[-1] - self._gen_xy
+        travel = np.linalg.norm(step)
+        limit = self.max_speed
+        if self.envelope is not None and travel > 0:
+            heading = float(quat_yaw(motion.root_quat[motion.num_frames // 2]))
+            limit = self.envelope.limit(np.arctan2(step[1], step[0]) - heading)
+        scale = min(1.0, limit * motion.num_frames / motion.fps / travel) if travel > 0 else 1.0
         pos = motion.root_pos.copy()
         pos[:, :2] = self._buf_xy + scale * (xy - self._gen_xy)
         self._gen_xy, self._buf_xy = xy[-1].copy(), pos[-1, :2].copy()

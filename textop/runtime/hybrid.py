@@ -25,6 +25,7 @@ import numpy as np
 
 from textop.geometry import quat_yaw, rotate_z
 from textop.geometry.rotations import array_namespace, wrap_angle
+from textop.control.gravity import GravityFeedForward
 from textop.robot import ARM_JOINTS, DAMPING, STIFFNESS
 from textop.robot.state import JointCommand, ReferenceWindow, RobotState
 from textop.runtime import loco
@@ -60,6 +61,9 @@ class HybridConfig:
     # 3 of 3, each while the hand waved.
     arm_observation: str = "prior_target"
     speed_gain: float = 1.3  # feed-forward scale of the reference velocity: the prior walks ~0.8x what it is told
+    # Gravity feed-forward torque on the arms (textop.control.gravity): their PD alone held a raised hand 0.16 m
+    # below the reference's wrist height.
+    arm_gravity: bool = True
     dt: float = 0.02
 
     @classmethod
@@ -191,8 +195,10 @@ class HybridController:
         self.config = cfg = config or HybridConfig()
         self.policy = loco.LocoPolicy(cfg.prior, threads=threads)
         self.window = cfg.window
-        self.max_speed = loco.TOP_SPEED[cfg.prior]  # m/s: the runtime limits the reference to it
+        self.max_speed = loco.TOP_SPEED[cfg.prior]  # m/s forward: the runtime limits the reference to it...
+        self.envelope = loco.ENVELOPE[cfg.prior]  # ...and to this by direction
         self.kp, self.kd = STIFFNESS.copy(), DAMPING.copy()
+        self.gravity = GravityFeedForward(ARM_JOINTS) if cfg.arm_gravity else None
         self.memory = None
         self.command = np.zeros(3)
         self._lag_logged: set[int] = set()
@@ -216,7 +222,7 @@ class HybridController:
         )  # fmt: skip
         self.command = command[0]
         self._note_lag(ref)
-        return JointCommand(q=targets[0], kp=self.kp.copy(), kd=self.kd.copy())
+        return arm_command(targets[0], self.kp, self.kd, self.gravity, state)
 
     def _note_lag(self, ref: ReferenceWindow) -> None:
         """Once per command: say so when its reference moves faster than the prior can walk for 0.5 s."""
@@ -231,6 +237,17 @@ class HybridController:
             text = ref.texts[0] if ref.texts else ""
             log.warning("command %r: the reference moves at %.2f m/s; the locomotion prior walks at most ~%.2f m/s, "
                         "so the robot lags behind it", text, speed, loco.TOP_SPEED[self.config.prior])  # fmt: skip
+
+
+def arm_command(q, kp, kd, gravity: GravityFeedForward | None, state: RobotState) -> JointCommand:
+    """PD on ``q`` plus, when ``gravity`` is given, the torque that holds the arms' measured pose."""
+    tau = None if gravity is None else gravity.torques(state)
+    return JointCommand(q=q, kp=kp.copy(), kd=kd.copy(), tau_ff=tau)
+
+
+def _arm_gravity(meta: dict) -> GravityFeedForward | None:
+    """Exports record whether their arms take the gravity feed-forward (older files: no)."""
+    return GravityFeedForward(ARM_JOINTS) if meta.get("arm_gravity_ff") == "1" else None
 
 
 def _open_export(path, threads: int, fmt: str, what: str):
@@ -249,6 +266,13 @@ def _top_speed(meta: dict) -> float | None:
     return float(meta["top_speed"]) if "top_speed" in meta else None
 
 
+def _envelope(meta: dict):
+    """The embedded prior's speed envelope; None for an export written before it was recorded."""
+    from textop.runtime.governor import SpeedEnvelope
+
+    return SpeedEnvelope.from_csv(meta["speed_envelope"]) if "speed_envelope" in meta else None
+
+
 class ExportedHybridController:
     """The hybrid controller from its single-file export (``textop track export --controller hybrid``): the
     same Controller interface, onnxruntime only."""
@@ -258,7 +282,8 @@ class ExportedHybridController:
     def __init__(self, path, threads: int = 1):
         self.session, meta = _open_export(path, threads, "textop-hybrid-1", "hybrid controller")
         self.window = int(meta["window"])
-        self.max_speed = _top_speed(meta)
+        self.max_speed, self.envelope = _top_speed(meta), _envelope(meta)
+        self.gravity = _arm_gravity(meta)
         self.kp = np.array([float(v) for v in meta["joint_stiffness"].split(",")])
         self.kd = np.array([float(v) for v in meta["joint_damping"].split(",")])
         self.memory = np.zeros((1, int(meta["memory_dim"])))
@@ -277,7 +302,7 @@ class ExportedHybridController:
                  "memory": self.memory, "reset": np.array([[float(self._reset)]])}  # fmt: skip
         targets, self.command, self.memory = self.session.run(None, feeds)
         self._reset = False
-        return JointCommand(q=targets[0], kp=self.kp.copy(), kd=self.kd.copy())
+        return arm_command(targets[0], self.kp, self.kd, self.gravity, state)
 
 
 class ExportedResidualController:
@@ -291,7 +316,7 @@ class ExportedResidualController:
     def __init__(self, path, threads: int = 1):
         self.session, meta = _open_export(path, threads, "textop-residual-1", "residual tracker")
         self.window = int(meta["window"])
-        self.max_speed = _top_speed(meta)
+        self.max_speed, self.envelope = _top_speed(meta), _envelope(meta)
         if int(meta["future_steps"]) != self.window:
             raise ValueError(f"{path}: observation window {meta['future_steps']} != the hybrid's {self.window}")
         csv = lambda key: np.array([float(v) for v in meta[key].split(",")])  # noqa: E731

@@ -115,6 +115,8 @@ def hybrid_metadata(cfg: HybridConfig) -> dict[str, str]:
         "memory_dim": str(MEMORY_DIM),
         "policy_dt": f"{cfg.dt:g}",
         "top_speed": f"{loco.TOP_SPEED[cfg.prior]:g}",
+        "speed_envelope": loco.ENVELOPE[cfg.prior].csv(),  # forward, backward, sideways m/s
+        "arm_gravity_ff": "1" if cfg.arm_gravity else "0",  # the runner adds the arms' gravity torque
         "embedded_prior": f"{loco.PRIORS[cfg.prior]} from {loco.PACKAGE}",
         "embedded_prior_license": loco.LICENSE,
     }

@@ -22,13 +22,17 @@ import numpy as np
 
 from textop.geometry import quat_rotate_inverse
 from textop.robot import DEFAULT_DOF_POS, JOINT_NAMES, AssetNotFoundError
+from textop.runtime.governor import SpeedEnvelope
 
 PACKAGE = "holosoma-inference==0.1.3"
 LICENSE = "Apache-2.0 (holosoma-inference 0.1.3, Amazon FAR; https://pypi.org/project/holosoma-inference/)"
 PRIORS = {"ppo": "ppo_g1_29dof.onnx", "fastsac": "fastsac_g1_29dof.onnx"}
-# m/s each reaches at its top command (1.0) in our MuJoCo G1 (reference-facts §9; the hybrid logs a reference
-# that is faster than this).
-TOP_SPEED = {"ppo": 0.55, "fastsac": 0.73}
+# m/s the hybrid walks behind a straight reference, by direction (session 21, /tmp-free: bench/hybrid.py
+# --envelope): forward at the prior's top command (reference-facts §9), backward and sideways the fastest reference
+# it still keeps pace with. The runtime limits the reference to this envelope (textop.runtime.governor).
+ENVELOPE = {"ppo": SpeedEnvelope(forward=0.55, backward=0.30, sideways=0.20),
+            "fastsac": SpeedEnvelope(forward=0.73, backward=0.35, sideways=0.25)}  # fmt: skip
+TOP_SPEED = {name: e.forward for name, e in ENVELOPE.items()}
 
 # (name, width, scale): the order the network was trained with, i.e. sorted by name.
 LOCO_OBS_TERMS: tuple[tuple[str, int, float], ...] = (

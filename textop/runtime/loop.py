@@ -17,6 +17,7 @@ from typing import Protocol
 import numpy as np
 
 from textop.robot.state import JointCommand, ReferenceWindow, RobotState
+from textop.runtime.anchor import ReferenceAnchor
 from textop.runtime.backend import RobotBackend
 from textop.runtime.buffer import MotionBuffer
 from textop.runtime.commands import CommandBoard
@@ -45,6 +46,9 @@ class LoopConfig:
     realtime: bool = True
     lead_frames: int = 16  # the generator keeps this many frames queued (2 primitives)
     seed: int = 0
+    # Map the reference onto the robot's planar pose when each new command starts (textop.runtime.anchor): a
+    # robot that trailed its reference does not walk the gap off under the next command.
+    reanchor: bool = True
 
 
 class GeneratorWorker:
@@ -152,6 +156,12 @@ class ControlLoop:
         self.hooks: list = []
         self._stop = threading.Event()
         self._onset_seq = 0  # the last command whose onset was measured
+        self.anchor = ReferenceAnchor() if self.config.reanchor else None
+
+    def reference(self, state: RobotState) -> ReferenceWindow:
+        """The controller's window of the buffer, mapped onto the robot (when re-anchoring)."""
+        ref = self.buffer.window(self.controller.window)
+        return ref if self.anchor is None else self.anchor(ref, state)
 
     def stop(self) -> None:
         self._stop.set()
@@ -169,7 +179,7 @@ class ControlLoop:
                 time.sleep(0.002)
         else:
             self._fill()
-        self.controller.reset(state, self.buffer.window(self.controller.window))
+        self.controller.reset(state, self.reference(state))
         t_start = time.perf_counter()
         next_tick = t_start
         n_ticks = None if duration_s is None else int(round(duration_s * cfg.fps))
@@ -179,7 +189,7 @@ class ControlLoop:
                 if not cfg.realtime:
                     self._fill()
                 state = self.backend.read_state() or state
-                ref = self.buffer.window(self.controller.window)
+                ref = self.reference(state)
                 t1 = time.perf_counter()
                 command = self.controller.act(state, ref)
                 tracker_ms = (time.perf_counter() - t1) * 1e3
