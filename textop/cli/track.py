@@ -38,6 +38,14 @@ def register(sub) -> None:
         metavar="PATH",
         help="every --eval-every iterations, log Succ and MPJPE (DR on) on windows of these motions",
     )
+    tr.add_argument("--init-from", default=None, choices=["wbt"],
+                    help="wbt: a new run's actor is holosoma's whole-body tracking policy (its 154-d input by the "
+                         "deploy contract, its action rule), fine-tuned by PPO with a fresh critic (new runs)")  # fmt: skip
+    tr.add_argument("--skill-eval", default=None, metavar="CORPUS",
+                    help="every --eval-every iterations, log Succ and MPJPE (DR on) per skill (bow, squat, kick, jump, "
+                         "walk, run) on fixed clips picked once from this corpus (data/corpus) and kept in the run "
+                         "folder; a resumed run that has them needs no corpus: pass --skill-eval saved")  # fmt: skip
+    tr.add_argument("--skill-clips", type=int, default=2, help="clips per skill for --skill-eval")
     tr.add_argument("--eval-every", type=int, default=50, help="iterations between those evaluations")
     tr.add_argument("--eval-windows", type=int, default=24, help="10-s windows drawn from --eval-motions")
     tr.set_defaults(func=cmd_train)
@@ -109,14 +117,18 @@ def register(sub) -> None:
 
 def cmd_train(args) -> int:
     from textop.overrides import apply_overrides
-    from textop.tracker.config import bootstrap_residual, preset
+    from textop.tracker.config import bootstrap_residual, finetune_wbt, preset
     from textop.tracker.train import train
 
     cfg = None
     if not args.resume:
         cfg = preset(args.preset)
+        if args.bootstrap == "residual" and args.init_from:
+            raise ValueError("--bootstrap residual and --init-from wbt are different starts; choose one")
         if args.bootstrap == "residual":
             bootstrap_residual(cfg)
+        if args.init_from == "wbt":
+            finetune_wbt(cfg)
         cfg.seed = args.seed
         if args.num_envs:
             cfg.env.num_envs = args.num_envs
@@ -130,6 +142,13 @@ def cmd_train(args) -> int:
 
     evaluator = PeriodicEval(args.eval_motions, args.eval_every, max_windows=args.eval_windows) \
         if args.eval_motions else None  # fmt: skip
+    if args.skill_eval:
+        if evaluator is not None:
+            raise ValueError("--eval-motions and --skill-eval are two evaluations; choose one")
+        from textop.tracker.skills import SkillEval
+
+        corpus = None if args.skill_eval == "saved" else args.skill_eval
+        evaluator = SkillEval.for_run(args.out, corpus, args.eval_every, per_skill=args.skill_clips)
     ckpt = train(args.motions, args.out, cfg, resume=args.resume, iterations=args.iterations,
                  progress=not args.no_progress, init=args.init, evaluator=evaluator)  # fmt: skip
     log.info("last checkpoint: %s", ckpt)

@@ -190,8 +190,23 @@ def wbt_step(policy, dof_pos, dof_vel, base_quat, base_ang_vel, ref_root_quat, r
     command, ref_torso = (m["command"], m["ref_torso"]) if lag else (command_now, torso_now)
     terms = wbt_terms(dof_pos, dof_vel, base_quat, base_ang_vel, command, ref_torso, memory, layout)
     action = xp.clip(policy(wbt_observation(terms, order)), -ACTION_CLIP, ACTION_CLIP)
-    new_memory = xp.concat([action, command_now, torso_now, m["yaw_offset"]], axis=-1)
-    return action_targets(action), action, new_memory
+    return action_targets(action), action, advance_memory(action, ref_root_quat, ref_dof_pos, ref_dof_vel, memory)
+
+
+def advance_memory(action, ref_root_quat, ref_dof_pos, ref_dof_vel, memory):
+    """The memory after a tick that sent the clipped ``action`` while the reference was at the given frame: what
+    the next tick sees as its (lagged) reference. The training env calls it between its physics steps."""
+    xp = array_namespace(action)
+    command_now = xp.concat([ref_dof_pos, ref_dof_vel], axis=-1)
+    torso_now = torso_quat(ref_root_quat, ref_dof_pos)
+    return xp.concat([action, command_now, torso_now, split_memory(memory)["yaw_offset"]], axis=-1)
+
+
+def memory_observation(dof_pos, dof_vel, base_quat, base_ang_vel, memory):
+    """(N, 154) the actor's input of a tick under the contract (the memory's lagged reference): what ``wbt_step``
+    feeds the policy, for the training env, which runs the policy outside the step."""
+    m = split_memory(memory)
+    return wbt_observation(wbt_terms(dof_pos, dof_vel, base_quat, base_ang_vel, m["command"], m["ref_torso"], memory))
 
 
 # ---------------------------------------------------------------------------------------------- runners

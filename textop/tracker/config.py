@@ -36,6 +36,10 @@ class ObsConfig:
     anchor_body: str = "pelvis"  # the paper's table tracks the reference pelvis
     noise: bool = True  # additive uniform noise on actor observations (BeyondMimic ranges)
     privileged_actor: bool = False  # actor sees the critic's 557-d input (the data-filtering tracker)
+    # "tracker": the paper's 431-d actor input (textop.tracker.observations); "wbt": holosoma's whole-body policy's
+    # 154-d input built by textop.control.wbt (one-step reference lag, yaw-aligned torso orientation), for a run
+    # fine-tuned from that policy. The critic keeps the privileged tracker terms either way.
+    actor: str = "tracker"
     noise_anchor_pos: float = 0.25
     noise_anchor_ori: float = 0.05
     noise_gravity: float = 0.05
@@ -180,6 +184,12 @@ class EnvConfig:
     def __post_init__(self):
         from textop.config import ConfigError
 
+        if self.obs.actor not in ("tracker", "wbt"):
+            raise ConfigError(f"env.obs.actor must be 'tracker' or 'wbt', got {self.obs.actor!r}")
+        if self.obs.actor == "wbt" and (self.base != "none" or self.arm_feedforward or self.body_feedforward
+                                        or self.obs.privileged_actor):  # fmt: skip
+            raise ConfigError("env.obs.actor 'wbt' maps actions by the wbt rule alone: no base, feed-forward or "
+                              "privileged actor")
         if self.base not in ("none", "hybrid"):
             raise ConfigError(f"env.base must be 'none' or 'hybrid', got {self.base!r}")
         if self.base != "none" and (self.arm_feedforward or self.body_feedforward):
@@ -207,6 +217,9 @@ class PPOConfig:
     # Iterations at the start of a run during which only the critic learns (the actor is put back after each
     # update): a bootstrapped actor is already good, and a random critic's advantages would undo it.
     critic_warmup: int = 0
+    # "wbt": a new run's actor starts as holosoma's whole-body tracking policy (its MLP and frozen input
+    # normaliser, textop.tracker.wbt_export); "": random weights.
+    actor_init: str = ""
     zero_init_actor: bool = False  # output layer at zero: a residual starts at exactly its base controller
 
 
@@ -219,6 +232,7 @@ class TrackerConfig:
     ppo: PPOConfig = field(default_factory=PPOConfig)
     max_iterations: int = 50_000
     save_interval: int = 50  # iterations between checkpoints
+    save_every_s: float = 0.0  # also checkpoint when this much training time passed since the last one (0: off)
     keep_checkpoints: int = 3
     seed: int = 0
     torch_threads: int = 1
@@ -277,6 +291,32 @@ def bootstrap_residual(cfg: TrackerConfig) -> TrackerConfig:
     cfg.ppo.zero_init_actor = True
     cfg.ppo.init_std = 0.3
     cfg.ppo.critic_warmup = 20
+    return cfg
+
+
+def finetune_wbt(cfg: TrackerConfig) -> TrackerConfig:
+    """Make ``cfg`` a run fine-tuned from holosoma's whole-body tracking policy (``textop track train --init-from
+    wbt``): its actor (154-d input, 512-256-128 ELU) and action rule; the policy already balances and follows
+    whole-body references, so no assist; small exploration noise (std 0.08 action units = 6-44 mrad, wbt's actions
+    are scaled by 0.25 effort/kp) and no entropy bonus, which would widen it; a fixed rate of 1e-4 (the adaptive KL
+    schedule, with the KL summed over 29 dims of std 0.08, fell to its 1e-5 floor in the first update, which also
+    starves the fresh critic that shares the optimiser; PPO's ratio clip already bounds each update's move to a
+    fraction of the small std); the critic warmed up with the actor frozen; a checkpoint every 3 minutes at most."""
+    cfg.env.obs.actor = "wbt"
+    cfg.env.base = "none"
+    cfg.env.arm_feedforward = cfg.env.body_feedforward = 0.0
+    cfg.env.obs.privileged_actor = False
+    cfg.env.assist.enabled = False
+    cfg.ppo.actor_init = "wbt"
+    cfg.ppo.actor_hidden = (512, 256, 128)
+    cfg.ppo.activation = "elu"
+    cfg.ppo.init_std = 0.08
+    cfg.ppo.entropy_coef = 0.0
+    cfg.ppo.schedule = "fixed"
+    cfg.ppo.learning_rate = 1.0e-4
+    cfg.ppo.critic_warmup = 30
+    cfg.ppo.zero_init_actor = False
+    cfg.save_every_s = 180.0
     return cfg
 
 

@@ -33,6 +33,39 @@ def _smooth(y: np.ndarray, n: int) -> np.ndarray:
     return np.concatenate([y[: n - 1] * 0 + out[0], out])
 
 
+def skill_names(data: list[list[dict]]) -> list[str]:
+    """Skills with a per-skill evaluation (``eval_<skill>_succ``, textop.tracker.skills) in any run, in log order."""
+    names = {}
+    for rows in data:
+        for row in rows:
+            for k in row:
+                if k.startswith("eval_") and k.endswith("_succ") and k != "eval_succ":
+                    names[k[5:-5]] = None
+    return list(names)
+
+
+def _plot_skills(ax, data, labels, metric: str, skills: list[str]) -> None:
+    """One line per skill (and per run, dashed after the first) of ``eval_<skill>_<metric>`` against samples."""
+    import matplotlib
+
+    cmap = matplotlib.colormaps["tab10"]
+    last = []
+    for k, (rows, label) in enumerate(zip(data, labels, strict=True)):
+        for j, skill in enumerate(skills):
+            key = f"eval_{skill}_{metric}"
+            pts = [(r["steps"], r[key]) for r in rows if key in r]
+            if not pts:
+                continue
+            x, y = np.array(pts, dtype=float).T
+            tag = skill if len(data) == 1 else f"{label} {skill}"
+            ax.plot(x, y, "o-" if k == 0 else "s--", color=cmap(j % 10), lw=1.5, ms=3, label=tag)
+            last.append(f"{skill} {y[-1]:.3g}")
+    unit = "Succ" if metric == "succ" else "MPJPE (mm)"
+    ax.set_title(f"{unit} per skill on the fixed clips (DR on)   (last: {', '.join(last)})", loc="left", fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="best", ncol=3)
+
+
 def plot_curves(run, out: str | os.PathLike, width: int = 1200, panel_h: int = 260, labels=None) -> Path:
     """One panel per logged quantity against samples: raw (light) and a 20-iteration running mean; the periodic
     evaluations as points. ``run`` may be a list of runs (e.g. bootstrapped vs from scratch), one colour each."""
@@ -42,12 +75,18 @@ def plot_curves(run, out: str | os.PathLike, width: int = 1200, panel_h: int = 2
     labels = list(labels) if labels else [Path(r).name for r in runs]
     data = [read_metrics(r) for r in runs]
     panels = [(k, t) for k, t in PANELS if any(k in row for rows in data for row in rows)]
+    skills = skill_names(data)
+    if skills:  # the per-skill evaluation: Succ and MPJPE panels, one line per skill
+        panels += [("skill_succ", ""), ("skill_mpjpe", "")]
     plt = pyplot()
     dpi = 100
     fig, axes = plt.subplots(len(panels), 1, figsize=(width / dpi, panel_h * len(panels) / dpi), squeeze=False,
                              sharex=True)  # fmt: skip
     colours = [("#b4c8e6", "#143ca0"), ("#f2c4a6", "#c0501c"), ("#bfe0bf", "#2a7a2a"), ("#ddd", "#444")]
     for ax, (key, title) in zip(axes[:, 0], panels, strict=True):
+        if key.startswith("skill_"):
+            _plot_skills(ax, data, labels, key[6:], skills)
+            continue
         last = []
         for k, (rows, label) in enumerate(zip(data, labels, strict=True)):
             light, dark = colours[k % len(colours)]

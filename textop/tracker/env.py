@@ -29,6 +29,7 @@ from textop.robot import (
     body_index,
     joint_limits,
 )  # fmt: skip
+from textop.control import wbt as W
 from textop.tracker import observations as O
 from textop.tracker import terms as T
 from textop.tracker.config import EnvConfig
@@ -56,11 +57,22 @@ class ObsLayout:
 
 
 def obs_layout(future_steps: int = 5, num_key_bodies: int = len(KEY_BODIES),
-               privileged_actor: bool = False) -> ObsLayout:  # fmt: skip
-    """Names and sizes from the observation table (textop.tracker.observations)."""
+               privileged_actor: bool = False, actor: str = "tracker") -> ObsLayout:  # fmt: skip
+    """Names and sizes from the observation table (textop.tracker.observations), or, with ``actor="wbt"``, the
+    actor terms of the wbt contract (textop.control.wbt.OBS_TERMS)."""
     critic = O.layout(O.CRITIC_TERMS, future_steps, num_key_bodies)
-    actor = critic if privileged_actor else O.layout(O.ACTOR_TERMS, future_steps, num_key_bodies)
-    return ObsLayout(actor, critic)
+    if actor == "wbt":
+        return ObsLayout(W.OBS_TERMS, critic)
+    actor_terms = critic if privileged_actor else O.layout(O.ACTOR_TERMS, future_steps, num_key_bodies)
+    return ObsLayout(actor_terms, critic)
+
+
+def wbt_noise_scale(obs_config) -> np.ndarray:
+    """(154,) half-width of the training noise on the wbt actor input: the tracker's ranges for the same
+    quantities (gyro, joints, reference orientation); none on the last action and the reference command."""
+    fields = {"base_ang_vel": "noise_ang_vel", "dof_pos": "noise_joint_pos", "dof_vel": "noise_joint_vel",
+              "motion_ref_ori_b": "noise_anchor_ori"}  # fmt: skip
+    return np.concatenate([np.full(w, getattr(obs_config, fields[n]) if n in fields else 0.0) for n, w in W.OBS_TERMS])
 
 
 def feedforward_gain(arm: float, body: float = 0.0) -> np.ndarray:
@@ -100,7 +112,9 @@ class TrackingEnv:
         self.sim = BatchSim(n, cfg.sim)
         self.sampler = AdaptiveSampler(library, cfg.sampling.mode, cfg.sampling.bin_s, cfg.sampling.ema,
                                        cfg.sampling.uniform_ratio)  # fmt: skip
-        self.layout = obs_layout(cfg.obs.future_steps, privileged_actor=cfg.obs.privileged_actor)
+        self.layout = obs_layout(cfg.obs.future_steps, privileged_actor=cfg.obs.privileged_actor, actor=cfg.obs.actor)
+        self.wbt = cfg.obs.actor == "wbt"
+        self.wbt_memory = np.zeros((n, W.MEMORY_DIM))  # per robot: last action, lagged reference, start yaws
         self.key_idx = body_index(KEY_BODIES)
         self.anchor_idx = int(body_index([cfg.obs.anchor_body])[0])
         self.ee_idx = body_index(END_EFFECTORS)
@@ -155,12 +169,34 @@ class TrackingEnv:
 
     def step(self, actions: torch.Tensor):
         a = np.clip(np.asarray(actions.detach().cpu(), dtype=np.float64), -self.cfg.action_clip, self.cfg.action_clip)
+        if self.wbt:
+            return self._advance_wbt(a)
         if self.base is not None:
             return self._advance(a, self.base.targets(self) + self.cfg.residual_scale * ACTION_SCALE * a)
         if self.cfg.arm_feedforward or self.cfg.body_feedforward:
             ref_q = self.lib.dof_pos[self.lib.rows(self.clip, self.frame)].astype(np.float64)
             a = a + feedforward_action(ref_q, self.cfg.arm_feedforward, self.cfg.body_feedforward)
         return self._advance(a, self.default_pos + ACTION_SCALE * a)
+
+    def _advance_wbt(self, a: np.ndarray):
+        """wbt's action rule (clip, default + a * scale, on this robot's randomised default pose) and its memory:
+        the frame the robots move toward now is what the policy sees as its reference at the next tick."""
+        a = np.clip(a, -W.ACTION_CLIP, W.ACTION_CLIP)
+        ref = self.lib.frame(self.lib.rows(self.clip, self.frame))
+        self.wbt_memory = W.advance_memory(a, ref["body_quat"][:, 0], ref["dof_pos"], ref["dof_vel"], self.wbt_memory)
+        return self._advance(a, W.action_targets(a) + (self.default_pos - W.WBT_DEFAULT_DOF_POS))
+
+    def _reset_wbt_memory(self, ids: np.ndarray, clip: np.ndarray, frame: np.ndarray) -> None:
+        """The deploy side's first-tick memory (``initial_memory``) for robots just placed on their reference."""
+        q = self.sim.qpos[ids]
+        ref = self.lib.frame(self.lib.rows(clip, frame))
+        self.wbt_memory[ids] = W.initial_memory(q[:, 3:7], q[:, 7:], ref["body_quat"][:, 0], ref["dof_pos"],
+                                                ref["dof_vel"])  # fmt: skip
+
+    def wbt_observation(self, s) -> np.ndarray:
+        """(N, 154) the wbt actor input, by the deploy contract's own function (no noise)."""
+        return W.memory_observation(s.dof_pos, s.dof_vel, s.root_quat, T.obs_base_ang_vel(s.root_quat, s.root_ang_vel),
+                                    self.wbt_memory)  # fmt: skip
 
     def step_targets(self, targets: np.ndarray):
         """Step with joint position targets (N,29) from another controller (evaluation of the hybrid); the
@@ -267,6 +303,8 @@ class TrackingEnv:
             v[ids] = 0.0
         self._sample_push_timer(ids)
         self.randomize(ids)
+        if self.wbt:
+            self._reset_wbt_memory(ids, clip, frame)
         if self.base is not None:
             self.base.reset(self, ids)
 
@@ -334,6 +372,8 @@ class TrackingEnv:
         )  # fmt: skip
         actor = O.observe(O.ACTOR_TERMS, inputs)
         critic = np.concatenate([actor, O.observe(O.PRIVILEGED_TERMS, inputs)], axis=-1)
+        if self.wbt:
+            actor = self.wbt_observation(s)
         if oc.noise:
             actor = actor + self._noise_scale * self.rng.uniform(-1, 1, actor.shape)
         if oc.privileged_actor:
@@ -345,7 +385,8 @@ class TrackingEnv:
     @property
     def _noise_scale(self) -> np.ndarray:
         if not hasattr(self, "_noise_vec"):
-            self._noise_vec = O.noise_scale(O.ACTOR_TERMS, self.cfg.obs, self.cfg.obs.future_steps)
+            self._noise_vec = (wbt_noise_scale(self.cfg.obs) if self.wbt else
+                               O.noise_scale(O.ACTOR_TERMS, self.cfg.obs, self.cfg.obs.future_steps))  # fmt: skip
         return self._noise_vec
 
     def reward_terms(self, s, ref, target) -> dict[str, np.ndarray]:

@@ -111,14 +111,15 @@ class ResidualDriver:
 
 class WbtDriver:
     """Drives the env with holosoma's whole-body tracking policy fed the clips, batched over the envs (the same
-    ``wbt_step`` as at run time)."""
+    ``wbt_step`` as at run time). ``policy``: another actor with its input (N, 154) -> (N, 29), e.g. a
+    fine-tuning run's (``actor_driver``); default the shipped ONNX."""
 
     name = "wbt"
 
-    def __init__(self):
+    def __init__(self, policy=None):
         from textop.control.wbt import WbtPolicy
 
-        self.policy = WbtPolicy()
+        self.policy = policy if policy is not None else WbtPolicy()
         self.memory = None
 
     def _inputs(self, env: TrackingEnv):
@@ -138,6 +139,42 @@ class WbtDriver:
         state, ref = self._inputs(env)
         targets, _, self.memory = wbt_step(self.policy, *state, *ref, self.memory)
         return env.step_targets(targets)
+
+
+class TorchActorPolicy:
+    """A training run's rsl-rl actor (deterministic) as a numpy function of the wbt input, for WbtDriver."""
+
+    def __init__(self, actor):
+        self.actor = actor
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        from tensordict import TensorDict
+
+        x = torch.from_numpy(np.asarray(obs, dtype=np.float32))
+        with torch.inference_mode():
+            return self.actor(TensorDict({"actor": x}, batch_size=[len(x)])).double().numpy()
+
+
+def actor_driver(actor, cfg):
+    """The driver that evaluates a run's actor as it deploys: through the wbt contract (``wbt_step``, as the
+    runtime runs it) for a ``--init-from wbt`` run, else in the run's own env kind."""
+    if cfg.env.obs.actor == "wbt":
+        return WbtDriver(TorchActorPolicy(actor))
+    return ActorDriver(actor, cfg.env.base, cfg.env.obs.future_steps)
+
+
+class ExportedWbtDriver(ResidualDriver):
+    """Drives the env with a ``textop-wbt-1`` file (the shipped policy's export or a fine-tuned run's) through the
+    deploy-side controller, one per robot."""
+
+    name = "tracker"
+
+    def __init__(self, path: Path):
+        from textop.control.wbt import ExportedWbtController
+
+        self.path = path
+        self.make = lambda: ExportedWbtController(path)
+        self.controllers = []
 
 
 def make_driver(controller: str = "tracker", policy: str | os.PathLike | None = None, hybrid=None):
@@ -160,6 +197,8 @@ def make_driver(controller: str = "tracker", policy: str | os.PathLike | None = 
 
     if file_format(path) == "textop-residual-1":
         return ResidualDriver(path)
+    if file_format(path) == "textop-wbt-1":
+        return ExportedWbtDriver(path)
     return PolicyDriver(OnnxPolicy(path))
 
 

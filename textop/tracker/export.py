@@ -124,7 +124,11 @@ def export_onnx(run: str | os.PathLike, out: str | os.PathLike, int8: bool = Fal
     """Export the last checkpoint of a run folder (or a given .pt) to ``out``."""
     from textop.tracker.train import load_policy
 
-    actor, cfg, _ = load_policy(run)
+    actor, cfg, state = load_policy(run)
+    if cfg.env.obs.actor == "wbt":
+        if int8:
+            raise ValueError("--int8 is for the plain tracker; a wbt fine-tuning run exports in float32 like wbt")
+        return export_wbt_run(actor, cfg, out, str(run), state.get("iter", -1), state.get("stats", {}))
     if cfg.env.base == "hybrid":
         if int8:
             raise ValueError("--int8 is for the plain tracker; a residual run exports with its prior as shipped")
@@ -192,3 +196,18 @@ def export_residual(actor, cfg, out: str | os.PathLike, run_path: str = "") -> P
                 "residual_scale": f"{cfg.env.residual_scale:g}", "inputs": ",".join(names),
                 "outputs": ",".join(outputs), "hybrid_config": json.dumps(dataclasses.asdict(hcfg))}  # fmt: skip
     return export_with_metadata(module, example, out, names, outputs, metadata, _float32_inverse_trig())
+
+
+def export_wbt_run(actor, cfg, out: str | os.PathLike, run_path: str = "", iteration: int = -1,
+                   stats: dict | None = None) -> Path:  # fmt: skip
+    """A ``--init-from wbt`` run's actor as a ``textop-wbt-1`` file (the wbt controller's whole graph: observation
+    building, lag, action rule; its fine-tuned weights), which ``--controller tracker --policy FILE`` runs through
+    the deploy-side ``textop.control.wbt.ExportedWbtController``."""
+    from textop.tracker.wbt_export import export_wbt, wbt_actor_from_model
+
+    stats = stats or {}
+    meta = {"run_path": run_path, "preset": cfg.preset, "fine_tuned_from": "wbt", "iteration": str(iteration),
+            "samples": str(int(stats.get("steps", 0))), "train_hours": f"{stats.get('wall_s', 0.0) / 3600:.3f}",
+            "embedded_policy": "fine-tuned by PPO (textop track train --init-from wbt) from the actor of "
+                               "holosoma_inference/models/wbt/ppo_g1_29dof_dancing.onnx"}  # fmt: skip
+    return export_wbt(out, wbt_actor_from_model(actor), meta)

@@ -63,6 +63,18 @@ class TrackerPolicy:
     """ONNX tracker at 50 Hz: ``targets = policy.step(reference_window, robot_state)``."""
 
     def __init__(self, path: str | os.PathLike, threads: int = 1):
+        from textop.onnx_io import file_format
+
+        self.wbt = None
+        if Path(path).is_file() and file_format(path) == "textop-wbt-1":
+            # A tracker fine-tuned from the wbt policy deploys in wbt's own format: its deploy-side controller runs it.
+            from textop.control.wbt import ExportedWbtController
+
+            self.wbt = ExportedWbtController(path, threads=threads)
+            self.future_steps, self.dt = self.wbt.window, 0.02
+            self.stiffness, self.damping = self.wbt.kp, self.wbt.kd
+            self.reset()
+            return
         self.onnx = OnnxPolicy(path, threads=threads)
         meta = self.onnx.meta
         if self.onnx.privileged:
@@ -79,6 +91,8 @@ class TrackerPolicy:
 
     def reset(self) -> None:
         self.last_action = np.zeros(29)
+        if self.wbt is not None:
+            self.wbt.reset(None, None)  # its first tick rebuilds the memory from that tick's state and reference
 
     def observation(self, ref: ReferenceWindow, robot: RobotState) -> np.ndarray:
         if len(ref.dof_pos) != self.future_steps:
@@ -87,6 +101,10 @@ class TrackerPolicy:
 
     def step(self, ref: ReferenceWindow, robot: RobotState) -> np.ndarray:
         """Joint position targets (29,) in JOINT_NAMES order for the PD controller."""
+        if self.wbt is not None:
+            q = self.wbt.act(robot, ref).q
+            self.last_action = self.wbt.action
+            return q
         action = self.onnx(self.observation(ref, robot)[None])[0].astype(np.float64)
         self.last_action = action
         return self.default_dof_pos + self.action_scale * action

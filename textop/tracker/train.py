@@ -243,12 +243,17 @@ class PeriodicEval:
 
     def __call__(self, alg, cfg: TrackerConfig) -> dict:
         from textop.tracker import metrics as M
-        from textop.tracker.evaluate import ActorDriver, run_policy
+        from textop.tracker.evaluate import actor_driver, run_policy
 
-        driver = ActorDriver(alg.actor, cfg.env.base, cfg.env.obs.future_steps)
+        driver = actor_driver(alg.actor, cfg)
         results, _, _ = run_policy(driver, self.clips, dr=True, seed=self.seed)
         o = M.summarize([M.clip_metrics(p, r, fell) for _, p, r, fell in results])
         return {"eval_succ": float(o["succ"]), "eval_mpjpe": float(o["mpjpe"]), "eval_falls": int(o["falls"])}
+
+
+def _eval_summary(row: dict) -> str:
+    keys = [k for k in row if k.startswith("eval_") and k.endswith(("_succ", "_mpjpe")) and k != "eval_s"]
+    return "  ".join(f"{k[5:]} {row[k]:.3g}" for k in keys)
 
 
 def train(motions, out: str | os.PathLike, cfg: TrackerConfig | None = None, resume: bool = False,
@@ -286,6 +291,10 @@ def train(motions, out: str | os.PathLike, cfg: TrackerConfig | None = None, res
     lib = MotionLibrary.from_paths(motions)
     env = TrackingEnv(cfg.env, lib, seed=cfg.seed + rank, device="cpu")
     alg = build_ppo(env, cfg, device, multi)
+    if cfg.env.obs.actor == "wbt":
+        from textop.tracker.wbt_export import freeze_normalizer
+
+        freeze_normalizer(alg.actor)
     start_it, stats = 0, {"steps": 0, "wall_s": 0.0}
     ckpt = run.latest() if resume else None
     if ckpt is not None:
@@ -305,6 +314,13 @@ def train(motions, out: str | os.PathLike, cfg: TrackerConfig | None = None, res
         alg.actor.load_state_dict(src["actor_state_dict"])
         alg.critic.load_state_dict(src["critic_state_dict"])
         log.info("initialised from %s (iteration %d of its run)", init, src.get("iter", -1))
+    if cfg.ppo.actor_init == "wbt" and ckpt is None and init is None:
+        from textop.tracker.wbt_export import load_into_model
+
+        load_into_model(alg.actor)  # the warm start: holosoma's whole-body tracking policy, exactly
+        log.info("actor initialised from the wbt policy (%s)", cfg.ppo.actor_init)
+    elif cfg.ppo.actor_init not in ("", "wbt"):
+        raise ValueError(f"ppo.actor_init must be '' or 'wbt', got {cfg.ppo.actor_init!r}")
     if cfg.ppo.zero_init_actor and ckpt is None and init is None:
         with torch.no_grad():  # a residual's first action is zero: the run starts as its base controller
             alg.actor.mlp[-1].weight.zero_()
@@ -327,6 +343,13 @@ def train(motions, out: str | os.PathLike, cfg: TrackerConfig | None = None, res
                 fresh = _merge_normalizer(model.obs_normalizer, old)
                 with torch.no_grad():  # inputs the source never saw vary start with no effect
                     model.mlp[0].weight[:, fresh] = 0.0
+    if evaluator is not None and main_rank and ckpt is None:  # the starting point of the curves (zero-shot)
+        t3 = time.perf_counter()
+        row = {"it": -1, "steps": 0, "wall_s": 0.0, **evaluator(alg, cfg), "eval_s": 0.0}
+        row["eval_s"] = round(time.perf_counter() - t3, 1)
+        metrics.write(json.dumps(row) + "\n")
+        metrics.flush()
+        log.info("evaluation before training: %s", _eval_summary(row))
     alg.train_mode()
     bar = tqdm(range(start_it, total), initial=start_it, total=total, disable=not (progress and main_rank),
                dynamic_ncols=True,
@@ -334,6 +357,7 @@ def train(motions, out: str | os.PathLike, cfg: TrackerConfig | None = None, res
     n_per_it = cfg.ppo.steps_per_env * env.num_envs * (multi["world_size"] if multi else 1)
     obs = obs.to(device)
     last = None
+    last_save = time.perf_counter()
     stop = _StopFlag()
     try:
         for it in bar:
@@ -385,6 +409,7 @@ def train(motions, out: str | os.PathLike, cfg: TrackerConfig | None = None, res
                 t3 = time.perf_counter()
                 row.update(evaluator(alg, cfg))
                 row["eval_s"] = round(time.perf_counter() - t3, 1)
+                log.info("it %d (%d samples) evaluation: %s", it, row["steps"], _eval_summary(row))
             for k, v in row.items():
                 if k != "it":
                     writer.add_scalar(f"train/{k}", v, it)
@@ -396,8 +421,10 @@ def train(motions, out: str | os.PathLike, cfg: TrackerConfig | None = None, res
                 log.info("it %d  steps %d  reward %.4f  ep_len %.1f  success %.2f  assist %.3f  fps %.0f  lr %.1e", it,
                          row["steps"], row["reward"], row["ep_len"], row["success"], row["assist"], row["fps"],
                          row["lr"])  # fmt: skip
-            if main_rank and ((it + 1) % cfg.save_interval == 0 or it == total - 1 or stop.requested):
+            timed = cfg.save_every_s > 0 and time.perf_counter() - last_save >= cfg.save_every_s
+            if main_rank and ((it + 1) % cfg.save_interval == 0 or it == total - 1 or stop.requested or timed):
                 last = save_checkpoint(run, alg, env, it, stats, cfg.keep_checkpoints)
+                last_save = time.perf_counter()
             if stop.requested:
                 log.warning("stopped by signal after iteration %d; checkpoint %s (resume with --resume)", it, last)
                 break
@@ -423,7 +450,7 @@ def load_policy(run_or_ckpt: str | os.PathLike):
 
     from textop.tracker.env import obs_layout
 
-    lay = obs_layout(cfg.env.obs.future_steps, privileged_actor=cfg.env.obs.privileged_actor)
+    lay = obs_layout(cfg.env.obs.future_steps, privileged_actor=cfg.env.obs.privileged_actor, actor=cfg.env.obs.actor)
     dummy = TensorDict({"actor": torch.zeros(1, lay.actor_dim), "critic": torch.zeros(1, lay.critic_dim)},
                        batch_size=[1])  # fmt: skip
     acfg = rsl_cfg(cfg)["actor"]

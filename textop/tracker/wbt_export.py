@@ -192,9 +192,45 @@ def wbt_metadata() -> dict[str, str]:
     }
 
 
-def export_wbt(out: str | os.PathLike) -> Path:
-    """Write the wbt controller's single-file ONNX graph (atomically) with its metadata."""
+def export_wbt(out: str | os.PathLike, actor: WbtActor | None = None, metadata: dict[str, str] | None = None) -> Path:
+    """Write the wbt controller's single-file ONNX graph (atomically) with its metadata: holosoma's actor, or a
+    fine-tuned ``actor`` (``textop track export RUN`` of a ``--init-from wbt`` run) with ``metadata`` added."""
     from textop.onnx_io import export_with_metadata
 
-    module = WbtGraph(build_wbt_actor()).eval()
-    return export_with_metadata(module, example_inputs(), out, INPUTS, OUTPUTS, wbt_metadata(), _float32_inverse_trig())
+    module = WbtGraph(actor if actor is not None else build_wbt_actor()).eval()
+    meta = {**wbt_metadata(), **(metadata or {})}
+    return export_with_metadata(module, example_inputs(), out, INPUTS, OUTPUTS, meta, _float32_inverse_trig())
+
+
+# ---------------------------------------------------------------------------------------------- fine-tuning
+def load_into_model(model, params: dict | None = None) -> None:
+    """Make rsl-rl's actor ``model`` (MLPModel, 154 -> 512-256-128 ELU -> 29, with an observation normaliser)
+    compute the WBT actor: its MLP weights copied, the normaliser set to the file's mean and divisor and frozen
+    (``freeze_normalizer``; the network was trained on those statistics)."""
+    wbt = WbtActor(params or wbt_actor_params(None))
+    try:
+        model.mlp.load_state_dict(wbt.net.state_dict())
+    except RuntimeError as e:
+        raise ValueError(f"the run's actor is not the WBT network (154 -> 512-256-128 ELU -> 29): {e}") from None
+    norm = model.obs_normalizer
+    with torch.no_grad():
+        norm._mean.copy_(wbt.obs_mean[None])
+        norm._std.copy_(wbt.obs_div[None] - norm.eps)  # forward divides by _std + eps
+        norm._var.copy_(norm._std**2)
+    freeze_normalizer(model)
+
+
+def freeze_normalizer(model) -> None:
+    """No statistics updates from here on (``until`` = 0 stops EmpiricalNormalization.update); not saved in the
+    state dict, so the trainer calls it again on resume."""
+    model.obs_normalizer.until = 0
+
+
+def wbt_actor_from_model(model) -> WbtActor:
+    """A WbtActor (what export_wbt embeds) equal to a fine-tuned rsl-rl actor's deterministic output."""
+    norm = model.obs_normalizer
+    layers = [m for m in model.mlp if isinstance(m, nn.Linear)]
+    params = {"mean": norm._mean.detach().reshape(-1).numpy().copy(),
+              "div": (norm._std + norm.eps).detach().reshape(-1).numpy().copy(),
+              "layers": [(m.weight.detach().numpy().copy(), m.bias.detach().numpy().copy()) for m in layers]}  # fmt: skip
+    return WbtActor(params)
