@@ -6,9 +6,12 @@ Run: .venv/bin/python bench/hybrid.py [--prior ppo fastsac] [--seeds 0-5] [--kic
          [--script "stand:2, walk forward:4, turn left:3, wave right hand:4, walk forward:3, stand:2"]
          [--set arm_observation=reference ...] [--model runs/x/model.pt] [--max-speed 0]
      .venv/bin/python bench/hybrid.py --speed-ceiling [--prior ppo fastsac]
+     .venv/bin/python bench/hybrid.py --envelope [--prior ppo fastsac]
 A kick adds a horizontal pelvis velocity of that size (random direction) every 3 s of simulated time.
 --speed-ceiling: how fast the hybrid walks behind straight references of 0.6 / 0.9 / 1.2 m/s (the TrackingEnv,
 DR off) with the prior's forward command capped at 1 (its training range), 1.5 and 2.
+--envelope: the speed it keeps up with by direction (forward, backward, left, right, diagonals) behind straight
+references at the envelope the runtime paces the reference to (textop.runtime.loco.ENVELOPE) and 1.25x it.
 """
 
 from __future__ import annotations
@@ -104,6 +107,48 @@ def speed_ceiling(prior: str, speeds=(0.6, 0.9, 1.2), caps=(1.0, 1.5, 2.0), seco
         print(f"{prior:8s} command cap {cap:.1f}: {cells}", flush=True)
 
 
+def envelope(prior: str, seconds: float = 12.0) -> None:
+    """Robot speed behind straight references along each direction at the envelope's limit and 25 % above it."""
+    from textop.motion import Motion
+    from textop.robot import DEFAULT_DOF_POS, DEFAULT_ROOT_HEIGHT
+    from textop.runtime.hybrid import HybridConfig
+    from textop.runtime.loco import ENVELOPE
+    from textop.tracker.env import TrackingEnv
+    from textop.tracker.evaluate import eval_env_config
+    from textop.tracker.motion_lib import MotionLibrary
+    from textop.tracker.residual import HybridBase
+
+    n = int(seconds * 50)
+    t = np.arange(n) / 50.0
+    env_limit = ENVELOPE[prior]
+    cases = [(f * env_limit.limit(a), a) for f in (1.0, 1.25) for a in np.radians([0, 180, 90, -90, 45, 135])]
+
+    def straight(v, a):  # 1 s of standing, then v m/s along direction a (the heading stays +x)
+        s = np.where(t < 1.0, 0.0, v * (t - 1.0))
+        return Motion(fps=50.0, root_pos=np.stack([s * np.cos(a), s * np.sin(a), np.full(n, DEFAULT_ROOT_HEIGHT)], -1),
+                      root_quat=np.tile([1.0, 0, 0, 0], (n, 1)), dof_pos=np.tile(DEFAULT_DOF_POS, (n, 1)))  # fmt: skip
+
+    k = len(cases)
+    env = TrackingEnv(eval_env_config(None, k, False, seconds + 1.0),
+                      MotionLibrary([(f"{v:.2f}@{a:.2f}", straight(v, a)) for v, a in cases]), seed=0)  # fmt: skip
+    env.auto_reset = False
+    env.reset(np.arange(k), clip=np.arange(k), frame=np.zeros(k, dtype=np.int64))
+    base = HybridBase(k, HybridConfig(prior=prior))
+    base.reset(env, np.arange(k))
+    fell, start = np.zeros(k, dtype=bool), n // 2  # measured over the second half, after the start-up
+    for step in range(n - 2):
+        _, _, done, extras = env.step_targets(base.targets(env))
+        fell |= done.numpy() & ~extras["time_outs"].numpy()
+        if step == start:
+            xy0 = env.sim.qpos[:, :2].copy()
+    vel = (env.sim.qpos[:, :2] - xy0) / ((n - 2 - start) / 50.0)
+    env.close()
+    print(f"{prior}: envelope {env_limit}")
+    for (v, a), d, f in zip(cases, vel, fell, strict=True):
+        print(f"  reference {v:.2f} m/s at {np.degrees(a):+4.0f} deg -> robot {np.hypot(*d):.2f} m/s at "
+              f"{np.degrees(np.arctan2(d[1], d[0])):+4.0f} deg{' (fell)' if f else ''}")  # fmt: skip
+
+
 def main() -> None:
     import dataclasses
 
@@ -121,11 +166,12 @@ def main() -> None:
                     help="the runtime's reference speed cap, m/s (default: the prior's top speed, as `textop run`; "
                          "0: off)")  # fmt: skip
     ap.add_argument("--speed-ceiling", action="store_true", help="walking speed behind fast straight references")
+    ap.add_argument("--envelope", action="store_true", help="walking speed by direction at the paced envelope")
     args = ap.parse_args()
     logging.basicConfig(level=logging.ERROR)
-    if args.speed_ceiling:
+    if args.speed_ceiling or args.envelope:
         for prior in args.prior:
-            speed_ceiling(prior)
+            (envelope if args.envelope else speed_ceiling)(prior)
         return
     print(f"script: {args.script}")
     for prior in args.prior:

@@ -32,7 +32,7 @@ def one_seed(args: tuple) -> tuple[list[dict], dict]:
 
     results, summary = run_script(read_vocabulary(path), seed=seed, controller=controller, seconds=seconds, gap=gap,
                                   model=model, policy=policy)  # fmt: skip
-    return as_dicts(results), {"controller": summary["controller"], "wall_s": summary["wall_s"], "falls": summary["falls"]}
+    return as_dicts(results), {k: summary[k] for k in ("controller", "wall_s", "falls")}
 
 
 def main() -> None:
@@ -87,7 +87,8 @@ def main() -> None:
         from dataclasses import asdict
 
         doc = {"vocabulary": args.vocabulary, "seeds": args.seeds, "controller": controller, "seconds": args.seconds,
-               "gap": args.gap, "table": summary, "falls": [dict(seed=seed, **f) for seed, f in falls], "commands": [asdict(r) for r in results]}  # fmt: skip
+               "gap": args.gap, "table": summary, "falls": [dict(seed=seed, **f) for seed, f in falls],
+               "commands": [asdict(r) for r in results]}  # fmt: skip
         with open(args.out, "w") as f:
             json.dump(doc, f, indent=1)
 

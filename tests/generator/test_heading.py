@@ -11,6 +11,7 @@ from textop.generator.config import cpu_config
 from textop.generator.heading import META_KEY, data_heading_rates, data_in_place, fit_heading_bias, heading_bias
 from textop.generator.model import MotionGenerator
 from textop.generator.stream import StreamingGenerator
+from textop.geometry import quat_yaw
 from textop.motion.features import DPOS, DYAW
 
 
@@ -53,7 +54,8 @@ def test_in_place_texts_are_those_whose_data_barely_travel():
 
 
 def test_an_in_place_text_keeps_its_place_while_the_model_keeps_its_steps(model):
-    """The emitted path of an in-place text has no net travel per primitive; the features (the model's history)
+    """The emitted path of an in-place text has no net travel per primitive and a held heading; the features (the
+    model's history)
     are what it sampled, so the next primitive is the same with or without."""
 
     def run(calibrated, text="bow"):
@@ -70,6 +72,9 @@ def test_an_in_place_text_keeps_its_place_while_the_model_keeps_its_steps(model)
         start = [p.motion.root_pos[0, :2] for p in pinned]
         np.testing.assert_allclose(start, [start[0]] * 3, atol=1e-9)  # each primitive starts where the last did
         assert np.linalg.norm(free[-1].motion.root_pos[0, :2] - free[0].motion.root_pos[0, :2]) > 0.01
+        yaw = lambda prims: np.unwrap(np.concatenate([quat_yaw(p.motion.root_quat) for p in prims]))  # noqa: E731
+        np.testing.assert_allclose(yaw(pinned), yaw(pinned)[0], atol=1e-9)  # its heading is held too
+        assert np.ptp(yaw(free)) > 1e-3
         walk_on, walk_off = run(True, "walk"), run(False, "walk")
         np.testing.assert_allclose(walk_on[-1].motion.root_pos, walk_off[-1].motion.root_pos, atol=1e-6)
     finally:

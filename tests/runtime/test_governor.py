@@ -83,3 +83,23 @@ def test_the_worker_caps_what_reaches_the_buffer_also_after_a_restart():
 def test_the_cap_must_be_positive():
     with pytest.raises(ValueError, match="max_speed"):
         SpeedGovernor(0.0)
+
+
+def _walk(direction: float, speed: float = 1.0, n: int = 11) -> Motion:
+    """Frames walking at ``speed`` along ``direction`` (rad from the heading +x), heading fixed."""
+    t = np.arange(n)[:, None] / 50.0
+    pos = np.concatenate([speed * t * [np.cos(direction), np.sin(direction)], np.full((n, 1), 0.76)], axis=1)
+    return Motion(50.0, pos, np.tile([1.0, 0, 0, 0], (n, 1)), np.tile(DEFAULT_DOF_POS, (n, 1)))
+
+
+@pytest.mark.parametrize("direction, limit", [(0.0, 0.55), (np.pi, 0.30), (np.pi / 2, 0.20), (-np.pi / 2, 0.20)])
+def test_the_envelope_limits_each_direction_to_what_the_controller_walks(direction, limit):
+    from textop.runtime.governor import SpeedEnvelope
+
+    gov = SpeedGovernor(0.55, SpeedEnvelope(forward=0.55, backward=0.30, sideways=0.20))
+    clip = _walk(direction)
+    gov.reset(clip.slice(0, 3))
+    out = gov(clip.slice(3, 11))
+    step = out.root_pos[-1, :2] - clip.root_pos[2, :2]
+    assert np.linalg.norm(step) * 50 / 8 == pytest.approx(limit, rel=1e-6)
+    assert np.degrees(np.arctan2(step[1], step[0])) == pytest.approx(np.degrees(direction), abs=1e-6)

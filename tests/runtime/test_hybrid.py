@@ -312,3 +312,34 @@ def test_a_busy_machine_slows_a_real_time_run_but_never_destabilises_it():
     assert summary["safety_trips"] == [] and summary["min_pelvis_height_m"] > 0.7
     assert 0.2 < summary["realtime_factor"] < 0.7
     assert "x real time" in summary_text(summary)
+
+
+def test_a_held_raise_reaches_the_references_wrist_height():
+    """The left arm held forward and up: the PD alone sags (the shoulder's kp is ~14 N m/rad against ~4 N m of
+    gravity); with the gravity feed-forward and the lean correction the wrist is within 0.05 m of the reference's."""
+    import dataclasses
+
+    from textop.robot import JOINT_NAMES, wrist_heights
+    from textop.runtime.sim import MujocoBackend, MujocoConfig
+    from textop.tracker.config import SimConfig
+    from textop.tracker.sim import build_model
+
+    raised = DEFAULT_DOF_POS.copy()
+    raised[JOINT_NAMES.index("left_shoulder_pitch_joint")] = -1.3
+    raised[JOINT_NAMES.index("left_elbow_joint")] = 0.3
+
+    def wrist_error(cfg: HybridConfig) -> float:
+        sim = MujocoBackend(MujocoConfig(realtime=False), model=build_model(SimConfig()))
+        sim.start()
+        ctrl, ref = HybridController(cfg), _window(0.0, dof=raised)
+        ctrl.reset(sim.read_state(), ref)
+        for _ in range(150):
+            sim.send(ctrl.act(sim.read_state(), ref))
+            sim.advance(0.02)
+        s = sim.read_state()
+        robot = wrist_heights(s.root_pos[None], s.base_quat[None], s.dof_pos[None])[0, 0]
+        return float(robot - wrist_heights(ref.root_pos[:1], ref.root_quat[:1], raised[None])[0, 0])
+
+    fixed = wrist_error(HybridConfig())
+    plain = wrist_error(dataclasses.replace(HybridConfig(), arm_gravity=False, arm_lean=False))
+    assert abs(fixed) < 0.05 and plain < -0.08, (fixed, plain)

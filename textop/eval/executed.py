@@ -52,7 +52,8 @@ def schedule(rows: list[tuple[str, str]], seconds: float, gap: float) -> list[tu
 
 
 def run_script(rows: list[tuple[str, str]], seed: int = 0, controller: str = "auto", seconds: float = 5.0,
-               gap: float = 3.0, model: str | None = None, policy: str | None = None) -> tuple[list[Executed], dict]:  # fmt: skip
+               gap: float = 3.0, model: str | None = None,
+               policy: str | None = None) -> tuple[list[Executed], dict]:  # fmt: skip
     """Type ``rows`` (behaviour, phrase) into one lock-step simulated run -> (one Executed per row, run summary
     with ``falls``: every fall, the stands between the phrasings included)."""
     from textop.runtime.app import RunOptions, Session

@@ -209,10 +209,10 @@ class Session:
 
             envelope = getattr(self.controller, "envelope", None) if opts.max_speed is None else None
             governor = SpeedGovernor(self.max_speed, envelope)
-            log.info("reference speed limited to %s (%s; --max-speed 0 lifts it)",
-                     f"{self.max_speed:.2f} m/s" if envelope is None else
-                     f"{envelope.forward:.2f} m/s forward, {envelope.backward:.2f} backward, {envelope.sideways:.2f} "
-                     "sideways", "the controller's top walking speed" if opts.max_speed is None else "--max-speed")  # fmt: skip
+            limit = (f"{self.max_speed:.2f} m/s" if envelope is None else f"{envelope.forward:.2f} m/s forward, "
+                     f"{envelope.backward:.2f} backward, {envelope.sideways:.2f} sideways")  # fmt: skip
+            why = "the controller's measured envelope" if opts.max_speed is None else "--max-speed"
+            log.info("reference speed limited to %s (%s; --max-speed 0 lifts it)", limit, why)
         self.worker = GeneratorWorker(self.generator, self.buffer, self.board, seed=opts.seed, governor=governor)
         self.loop = ControlLoop(self.worker, self.controller, self.robot,
                                 LoopConfig(realtime=opts.realtime, seed=opts.seed, reanchor=self.physics),

@@ -23,16 +23,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from textop.geometry import quat_yaw, rotate_z
-from textop.geometry.rotations import array_namespace, wrap_angle
 from textop.control.gravity import GravityFeedForward
-from textop.robot import ARM_JOINTS, DAMPING, STIFFNESS
+from textop.geometry import quat_to_euler, quat_yaw, rotate_z
+from textop.geometry.rotations import array_namespace, wrap_angle
+from textop.robot import ARM_JOINTS, DAMPING, JOINT_NAMES, STIFFNESS
 from textop.robot.state import JointCommand, ReferenceWindow, RobotState
 from textop.runtime import loco
 
 log = logging.getLogger(__name__)
 
 LEG_WAIST = ~ARM_JOINTS  # joints the prior drives
+WAIST_PITCH = JOINT_NAMES.index("waist_pitch_joint")
+SHOULDER_PITCH = np.array(["shoulder_pitch" in n for n in JOINT_NAMES], dtype=np.float64)
 
 
 @dataclass
@@ -64,6 +66,10 @@ class HybridConfig:
     # Gravity feed-forward torque on the arms (textop.control.gravity): their PD alone held a raised hand 0.16 m
     # below the reference's wrist height.
     arm_gravity: bool = True
+    # Shoulder pitch targets shifted by how much more the robot's torso leans forward than the reference's (pelvis +
+    # waist pitch): the prior stands 2-5 deg forward where the reference leans 5-10 deg back, and with the arms'
+    # joints right the raised wrists were still 0.06-0.11 m low.
+    arm_lean: bool = True
     dt: float = 0.02
 
     @classmethod
@@ -160,7 +166,13 @@ def hybrid_step(cfg: HybridConfig, policy, dof_pos, dof_vel, base_quat, base_ang
     command = xp.clip(xp.where(moving, command, command * 0.0), command_low, command_high)
     phase, standing = loco.advance_gait_clock(m["phase"], m["standing"], command, cfg.dt)
     # The arms: the reference's angles, with the robot's PD gains.
-    arm_target = ref_dof_pos[:, min(cfg.arm_lead, k - 1)]
+    lead = min(cfg.arm_lead, k - 1)
+    arm_target = ref_dof_pos[:, lead]
+    if cfg.arm_lean:
+        robot_lean = quat_to_euler(base_quat)[1] + dof_pos[:, WAIST_PITCH]
+        lean = robot_lean - (quat_to_euler(ref_root_quat[:, lead])[1] + ref_dof_pos[:, lead, WAIST_PITCH])
+        pitch = xp.asarray(SHOULDER_PITCH) if xp is np else xp.as_tensor(SHOULDER_PITCH, dtype=dof_pos.dtype)
+        arm_target = arm_target - lean[:, None] * pitch
     arm = xp.asarray(ARM_JOINTS) if xp is np else xp.as_tensor(ARM_JOINTS)
     default = xp.asarray(loco.LOCO_DEFAULT_DOF_POS) if xp is np else xp.as_tensor(loco.LOCO_DEFAULT_DOF_POS,
                                                                                   dtype=dof_pos.dtype)  # fmt: skip

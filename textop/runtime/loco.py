@@ -27,9 +27,9 @@ from textop.runtime.governor import SpeedEnvelope
 PACKAGE = "holosoma-inference==0.1.3"
 LICENSE = "Apache-2.0 (holosoma-inference 0.1.3, Amazon FAR; https://pypi.org/project/holosoma-inference/)"
 PRIORS = {"ppo": "ppo_g1_29dof.onnx", "fastsac": "fastsac_g1_29dof.onnx"}
-# m/s the hybrid walks behind a straight reference, by direction (session 21, /tmp-free: bench/hybrid.py
-# --envelope): forward at the prior's top command (reference-facts §9), backward and sideways the fastest reference
-# it still keeps pace with. The runtime limits the reference to this envelope (textop.runtime.governor).
+# m/s the hybrid walks behind a straight reference, by direction (bench/hybrid.py --envelope): forward at the
+# prior's top command (reference-facts §9), backward and sideways the fastest reference it still keeps pace with.
+# The runtime limits the reference to this envelope (textop.runtime.governor).
 ENVELOPE = {"ppo": SpeedEnvelope(forward=0.55, backward=0.30, sideways=0.20),
             "fastsac": SpeedEnvelope(forward=0.73, backward=0.35, sideways=0.25)}  # fmt: skip
 TOP_SPEED = {name: e.forward for name, e in ENVELOPE.items()}
