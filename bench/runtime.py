@@ -1,10 +1,11 @@
-"""Runtime figures: text-encode, generator-step and tracker-step latency (mean / p99), and the
-command -> motion onset with buffer underruns over a real-time headless run.
+"""Runtime figures: text-encode, generator-step and controller-step latency (mean / p99), and the
+command -> motion onset of every command with buffer underruns over a real-time headless run.
 
-Run: .venv/bin/python bench/runtime.py [--seconds 60] [--policy P.onnx|none] [--gen-backend onnx|torch]
-Controller step latency is printed for every installed controller (tracker, hybrid) on the same machine first.
-The tracker is the bundled policy unless --policy names another; with none (--policy none, or nothing
-bundled) the run uses the kinematic preview and the tracker row is skipped.
+Run: .venv/bin/python bench/runtime.py [--seconds 60] [--controller auto|hybrid|tracker|wbt] [--policy P.onnx|none]
+         [--gen-backend onnx|torch]
+Controller step latency is printed for every installed controller on the same machine first. The real-time run
+drives the runtime's default controller (``auto``) unless --controller / --policy say otherwise (--policy none: the
+kinematic preview), and types SCRIPT's commands evenly over --seconds.
 """
 
 from __future__ import annotations
@@ -14,6 +15,11 @@ import time
 import uuid
 
 import numpy as np
+
+
+# Ten commands of every kind (walks, stands, gestures, a turn, a bow, a run), typed evenly over the run.
+SCRIPT = ["walk forward", "stand", "wave left hand", "turn left", "raise both hands", "walk backwards", "stand still",
+          "bow", "run", "stand"]  # fmt: skip
 
 
 def stats(ms) -> str:
@@ -66,7 +72,8 @@ def main() -> None:
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--seconds", type=float, default=60.0)
-    ap.add_argument("--policy", default=None, help="tracker ONNX (default: the bundled one; 'none': kinematic)")
+    ap.add_argument("--controller", default="auto", help="the real-time run's controller (default: the runtime's)")
+    ap.add_argument("--policy", default=None, help="a controller file for the run ('none': the kinematic preview)")
     ap.add_argument("--gen-backend", default="onnx", choices=["torch", "onnx"])
     args = ap.parse_args()
     torch.set_num_threads(1)
@@ -98,15 +105,12 @@ def main() -> None:
     for name, ms in controller_latency().items():
         print(f"{name + ' step':<27}{stats(ms)}   (lock-step, walking reference)")
 
-    from textop.runtime.controller import bundled_policy_path
-
-    if args.policy is None and bundled_policy_path().exists():
-        args.policy = str(bundled_policy_path())
-    args.policy = None if args.policy == "none" else args.policy
-    opts = RunOptions(duration=args.seconds, headless=True, policy=args.policy,
-                      physics="on" if args.policy else "off", backend=args.gen_backend)  # fmt: skip
+    kinematic = args.policy == "none"
+    opts = RunOptions(duration=args.seconds, headless=True, policy=None if kinematic else args.policy,
+                      controller=args.controller, physics="off" if kinematic else "auto",
+                      backend=args.gen_backend)  # fmt: skip
     session = Session(opts)
-    texts = ["walk forward", "stand", "wave left hand", "turn left", "run", "stand"]
+    texts = SCRIPT
     period = args.seconds / (len(texts) + 1)
 
     sent = set()
@@ -121,12 +125,14 @@ def main() -> None:
     session.start_interfaces()
     stats_ = session.loop.run(duration_s=args.seconds, until=until)
     session.close()
-    if args.policy:
-        print(f"tracker step               {stats(stats_.tracker_ms)}")
-    else:
-        print("tracker step               skipped (no policy: kinematic preview)")
+    print(f"controller: {session.controller_name} (--controller {args.controller})")
+    print(f"{session.controller_name + ' step in the loop':<27}{stats(stats_.tracker_ms)}")
     on = np.array(stats_.onsets_s)
-    print(f"command -> motion onset    mean {on.mean() * 1e3:7.1f} ms   max {on.max() * 1e3:7.1f} ms   (n={len(on)})")
+    for text, s in zip(stats_.onset_texts, on, strict=True):
+        print(f"  onset {s * 1e3:6.1f} ms  {text!r}")
+    missing = len(texts) - len(on)
+    print(f"command -> motion onset    mean {on.mean() * 1e3:7.1f} ms   max {on.max() * 1e3:7.1f} ms   (n={len(on)} of "
+          f"{len(texts)} commands{f'; {missing} without an onset' if missing else ''})")  # fmt: skip
     b = session.buffer.stats()
     tick_p99 = np.percentile(stats_.tick_ms, 99)
     under = f"{b['underruns']} buffer underruns ({b['synthetic_frames']} frames)"

@@ -46,10 +46,13 @@ def test_report_writes_every_table_plot_and_file(tmp_path, labelled_dir, tiny_po
 
     caplog.set_level(logging.INFO, logger="textop.eval.report")
     torch.manual_seed(0)
+    vocabulary = tmp_path / "vocabulary.tsv"
+    vocabulary.write_text("# two phrasings\nstill\tstand still\nleft_hand_up\traise your left hand\n")
     cfg = ReportConfig(
         out=str(tmp_path / "rep"),
         data=str(labelled_dir),
         policy=str(tiny_policy),
+        vocabulary=str(vocabulary),
         ablation=[],
         replications=2,
         max_segments=6,
@@ -62,7 +65,7 @@ def test_report_writes_every_table_plot_and_file(tmp_path, labelled_dir, tiny_po
     page = run_report(cfg, argv=["eval", "report", "--out", cfg.out])
     out = page.parent
     stages = [r.getMessage() for r in caplog.records if r.getMessage().startswith("stage ")]
-    assert stages[0] == "stage 1/4: generation" and stages[-1].startswith("stage 4/4 (writing the report) took")
+    assert stages[0] == "stage 1/5: generation" and stages[-1].startswith("stage 5/5 (writing the report) took")
     for f in (
         "report.html",
         "report.md",
@@ -87,6 +90,9 @@ def test_report_writes_every_table_plot_and_file(tmp_path, labelled_dir, tiny_po
     assert res["tracking_dataset"]["windows"] == 3
     assert set(res["tracking_dataset"]["controllers"]["hybrid"]["dr_on"]["feet"]) >= {"swing clr.", "skate"}
     assert set(res["tracking_dataset"]["controllers"]["tracker"]["dr_off"]["categories"]) <= {"walk", "run", "stand"}
+    executed = res["executed"]["controllers"]
+    assert set(executed) == {"tracker", "hybrid"} and executed["hybrid"]["table"]["all"]["n"] == 4  # 2 x 2 seeds
+    assert set(executed["hybrid"]["table"]) == {"still", "left_hand_up", "all"}
     md = (out / "report.md").read_text()
     for title in (
         "Generation and representation ablation",
@@ -95,6 +101,8 @@ def test_report_writes_every_table_plot_and_file(tmp_path, labelled_dir, tiny_po
         "paper: TextOp",
         "paper: TextOp-M+G",
         "hybrid: all (DR on)",
+        "Executed commands",
+        "hybrid: left_hand_up",
         "feet swing clr.",
     ):
         assert title in md

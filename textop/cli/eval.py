@@ -49,6 +49,9 @@ def register(sub) -> None:
     rp.add_argument("--stream-seconds", type=float, default=20.0, help="length of each generated text stream")
     rp.add_argument("--streams", type=int, default=8, help="generated text streams per seed")
     rp.add_argument("--threads", type=int, default=2)
+    rp.add_argument("--vocabulary", default=None, metavar="FILE",
+                    help="behaviour<TAB>phrase file for the executed-commands table (default: "
+                         "bench/vocabulary_heldout.tsv of the checkout; 'none': no such table)")  # fmt: skip
     rp.add_argument("--quick", action="store_true",
                     help="the same tables from less: 1 replication, 16 segments, 8 windows, 2 streams, no ablation "
                          "rows (a few minutes instead of 20-30)")  # fmt: skip
@@ -73,7 +76,8 @@ def cmd_report(args) -> int:
                        ablation=[] if args.ablation == ["none"] else args.ablation,
                        replications=args.replications, seed=args.seed,
                        max_segments=args.max_segments, window_s=args.window, max_windows=args.max_windows,
-                       stream_s=args.stream_seconds, streams=args.streams, threads=args.threads)  # fmt: skip
+                       stream_s=args.stream_seconds, streams=args.streams, threads=args.threads,
+                       vocabulary="" if args.vocabulary == "none" else args.vocabulary)  # fmt: skip
     if cfg.replications < 1 or cfg.streams < 1 or cfg.max_segments < 2:
         log.error("--replications and --streams must be >= 1, --max-segments >= 2")
         return 2

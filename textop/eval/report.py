@@ -53,6 +53,9 @@ class ReportConfig:
     stream_s: float = 20.0
     streams: int = 8
     threads: int = 2
+    # behaviour<TAB>phrase file typed into the runtime per controller ("executed commands"); None: the repository's
+    # bench/vocabulary_heldout.tsv when it is there; "" : no such section
+    vocabulary: str | None = None
 
 
 # --- data -------------------------------------------------------------------------------------------
@@ -360,8 +363,8 @@ def run_report(cfg: ReportConfig, argv: list[str] | None = None) -> Path:
         except (FileNotFoundError, ValueError, AssetNotFoundError) as e:
             log.warning("no tracking rows for the %s controller: %s", name, e)
             results.setdefault("tracking_note", []).append(f"{name}: {e}")
-    stages = Stages(["generation", *(["tracking on dataset motions", "tracking on generated motions"] if drivers
-                                      else []), "writing the report"])  # fmt: skip
+    stages = Stages(["generation", *(["tracking on dataset motions", "tracking on generated motions",
+                                      "executed commands"] if drivers else []), "writing the report"])  # fmt: skip
     stages.next()
     results["generation"] = generation_section(models, evaluator, val, cfg)
     if drivers:
@@ -371,6 +374,10 @@ def run_report(cfg: ReportConfig, argv: list[str] | None = None) -> Path:
         results["tracking_dataset"] = tracking_dataset_section(drivers, train + val, cfg)
         stages.next()
         results["tracking_generated"] = tracking_generated_section(drivers, ours, evaluator, train, val, cfg)
+        stages.next()
+        executed = executed_section(cfg, list(drivers))
+        if executed is not None:
+            results["executed"] = executed
     stages.next()
     results["seconds"] = round(time.perf_counter() - t_start, 1)
     text = json.dumps(results, indent=1, default=float)
@@ -379,6 +386,34 @@ def run_report(cfg: ReportConfig, argv: list[str] | None = None) -> Path:
     stages.close()
     log.info("report in %s (%.1f min)", out, results["seconds"] / 60)
     return out / "report.html"
+
+
+def default_vocabulary() -> Path | None:
+    """The held-out phrasings of the robot benchmark (bench/vocabulary_heldout.tsv), when run from a checkout."""
+    path = Path(__file__).resolve().parents[2] / "bench" / "vocabulary_heldout.tsv"
+    return path if path.is_file() else None
+
+
+def executed_section(cfg: ReportConfig, controllers: list[str]) -> dict | None:
+    """What the robot executes of typed phrasings, per runtime controller, next to its reference (as bench/robot.py:
+    textop.eval.executed), seeds 0..replications-1."""
+    from textop.eval.behaviour import read_vocabulary
+    from textop.eval.executed import run_script, table
+
+    path = default_vocabulary() if cfg.vocabulary is None else (Path(cfg.vocabulary) if cfg.vocabulary else None)
+    if path is None:
+        return None
+    rows = read_vocabulary(path)
+    out: dict = {"vocabulary": str(path), "phrasings": len(rows), "seeds": cfg.replications, "controllers": {}}
+    for name in controllers:
+        results, falls = [], 0
+        for seed in range(cfg.replications):
+            res, summary = run_script(rows, seed=cfg.seed + seed, controller=name, model=cfg.generator,
+                                      policy=cfg.policy if name == "tracker" else None)  # fmt: skip
+            results += res
+            falls += len(summary["falls"])
+        out["controllers"][name] = {"table": table(results), "falls_in_run": falls}
+    return out
 
 
 def _command(argv) -> str:

@@ -122,6 +122,22 @@ def tables(results: dict) -> list[tuple[str, list[str], list[list[str]], str]]:
                 "foot figures (as in the generation table) of the executed motion per text span.",
             )
         )
+    if "executed" in results:
+        e = results["executed"]
+        rows = []
+        for ctrl, res in e["controllers"].items():
+            for behaviour, r in res["table"].items():
+                rows.append([f"{ctrl}: {behaviour}", str(r["n"]), f"{100 * r['robot']:.1f}", f"{100 * r['reference']:.1f}",
+                             str(r["falls"]), _fmt(r["travel_median_m"], 2), _fmt(r["travel_max_m"], 2),
+                             _fmt(r["wrist_error_median_m"], 3)])  # fmt: skip
+        out.append(("Executed commands", ["Controller: behaviour", "n", "robot %", "reference %", "falls",
+                                          "travel median m", "travel max m", "wrist err m"], rows,
+                    f"{e['phrasings']} phrasings of {e['vocabulary']} typed into one scripted run per seed "
+                    f"({e['seeds']} seeds), 5 s each after 3 s of stand, judged on the simulated robot and on its "
+                    "reference (textop.eval.behaviour; bench/robot.py prints the same table); travel: the robot's "
+                    "during stationary commands; wrist err: held gesture wrist height, robot minus reference; falls in "
+                    "each whole run, the stands between included: " + ", ".join(f"{c} {r['falls_in_run']}" for c, r in
+                                                         e["controllers"].items()) + "."))  # fmt: skip
     return out
 
 

@@ -126,6 +126,7 @@ class LoopStats:
     tick_ms: list[float] = field(default_factory=list)
     overruns: int = 0
     onsets_s: list[float] = field(default_factory=list)
+    onset_texts: list[str] = field(default_factory=list)  # the command of each onset
 
     def summary(self) -> dict:
         def pct(x, q):
@@ -241,4 +242,5 @@ class ControlLoop:
         cmd = self.board.current()
         if cmd.seq > self._onset_seq and ref.seqs[0] == cmd.seq and not ref.synthetic[0]:
             self.stats.onsets_s.append(time.monotonic() - cmd.submitted)
+            self.stats.onset_texts.append(cmd.text)
             self._onset_seq = cmd.seq
