@@ -5,7 +5,8 @@
 Prints policy steps/s of (1) plain mj_step over the same env states on one thread and that x the
 thread count (the physics limit), (2) BatchSim alone (mujoco.rollout + kinematics), (3) the full
 TrackingEnv step with every observation/reward/termination/DR term on; then single-sample policy
-latency of torch vs ONNX Runtime for the cpu and paper network sizes.
+latency of torch vs ONNX Runtime for the cpu and paper network sizes; and whole PPO iterations (rollout +
+update) as samples/h, from scratch and fine-tuning from wbt.
 """
 
 from __future__ import annotations
@@ -140,6 +141,43 @@ def bench_policy(reps: int = 2000) -> None:
                       f"(int8 max |action err| {err:.4f})")  # fmt: skip
 
 
+def bench_ppo(num_envs: int, iterations: int, threads: int) -> None:
+    """Samples/h of whole PPO iterations (rollout + update, both cores: physics threads and torch threads), from
+    scratch (cpu preset) and fine-tuning from wbt (its 154-d observation by the contract, frozen actor normaliser),
+    on the same motions; the first iteration (warm-up, allocation) is not counted."""
+    import json
+    import os
+    import tempfile
+
+    from textop.tracker.config import finetune_wbt, preset
+    from textop.tracker.train import train
+
+    lib = _lib()
+    with tempfile.TemporaryDirectory() as tmp:
+        from textop.motion import Motion, save_motion
+
+        os.makedirs(f"{tmp}/motions")
+        for c in lib.clips:  # the bench motions as files, what train() reads
+            rows = slice(c.start, c.start + c.length)
+            save_motion(Motion(fps=lib.fps, root_pos=lib.body_pos[rows, 0].astype(float),
+                               root_quat=lib.body_quat[rows, 0].astype(float),
+                               dof_pos=lib.dof_pos[rows].astype(float)), f"{tmp}/motions/{c.name}.npz")  # fmt: skip
+        for name, make in (("scratch (cpu preset)", lambda: preset("cpu")),
+                           ("fine-tune from wbt", lambda: finetune_wbt(preset("cpu")))):  # fmt: skip
+            cfg = make()
+            cfg.env.num_envs, cfg.env.sim.nthread, cfg.torch_threads = num_envs, threads, threads
+            cfg.env.assist.enabled = False
+            cfg.ppo.critic_warmup = 0
+            out = f"{tmp}/run_{len(name)}"
+            train(f"{tmp}/motions", out, cfg, iterations=iterations + 1, progress=False)
+            rows = [json.loads(line) for line in open(f"{out}/metrics.jsonl")][1:]
+            steps, wall = sum(cfg.ppo.steps_per_env * num_envs for _ in rows), sum(r["collect_s"] + r["learn_s"]
+                                                                                     for r in rows)  # fmt: skip
+            learn = sum(r["learn_s"] for r in rows) / wall
+            print(f"  PPO {name:22s} {num_envs} envs x {cfg.ppo.steps_per_env} steps, {threads} threads: "
+                  f"{steps / wall * 3600:10.3g} samples/h with updates ({learn:.0%} of the time in the update)")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--envs", type=int, default=192)
@@ -147,6 +185,8 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--skip-env", action="store_true")
     ap.add_argument("--skip-policy", action="store_true")
+    ap.add_argument("--skip-ppo", action="store_true")
+    ap.add_argument("--ppo-iterations", type=int, default=4, help="PPO iterations timed per row")
     args = ap.parse_args()
     import warnings
 
@@ -154,6 +194,9 @@ def main() -> None:
     torch.set_num_threads(1)
     if not args.skip_env:
         bench_env(args.envs, args.steps, args.threads)
+    if not args.skip_ppo:
+        print("PPO training throughput:")
+        bench_ppo(args.envs, args.ppo_iterations, args.threads)
     if not args.skip_policy:
         print("policy latency (batch 1):")
         bench_policy()
