@@ -90,6 +90,8 @@ class SkillEval:
     all clips (``eval_succ``, ``eval_mpjpe``, ``eval_falls``) and per skill (``eval_<skill>_succ``,
     ``eval_<skill>_mpjpe``), DR on with a fixed seed, the actor driven as it deploys (``actor_driver``)."""
 
+    baseline = True  # the trainer also evaluates a new run before its first update (it -1: e.g. the zero-shot wbt)
+
     def __init__(self, clips: list[tuple[str, str, Motion]], every: int, seed: int = 0):
         if not clips:
             raise ValueError("SkillEval needs clips")

@@ -343,7 +343,7 @@ def train(motions, out: str | os.PathLike, cfg: TrackerConfig | None = None, res
                 fresh = _merge_normalizer(model.obs_normalizer, old)
                 with torch.no_grad():  # inputs the source never saw vary start with no effect
                     model.mlp[0].weight[:, fresh] = 0.0
-    if evaluator is not None and main_rank and ckpt is None:  # the starting point of the curves (zero-shot)
+    if getattr(evaluator, "baseline", False) and main_rank and ckpt is None:  # the curves' start (e.g. zero-shot)
         t3 = time.perf_counter()
         row = {"it": -1, "steps": 0, "wall_s": 0.0, **evaluator(alg, cfg), "eval_s": 0.0}
         row["eval_s"] = round(time.perf_counter() - t3, 1)
