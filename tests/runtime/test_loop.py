@@ -98,11 +98,10 @@ def test_text_change_reaches_the_robot_within_a_primitive():
         return False
 
     loop.run(duration_s=1.0, until=switch)
-    from textop.runtime.buffer import BufferConfig
-
     first = texts.index("wave left hand")
-    # after the frames kept on a text change (the tracker window + 3 ticks of slack), within two primitives
-    assert 25 + BufferConfig().keep_on_text_change <= first <= 25 + BufferConfig().keep_on_text_change + 1 <= 25 + 16
+    # after the frames kept on a text change (those the controller reads), within one primitive (8 frames)
+    assert loop.worker.keep == Follow.window and loop.buffer.underruns == 0
+    assert first == 25 + Follow.window + 1 <= 25 + 8
 
 
 def test_dead_generator_underruns_to_standing_without_jumps():
@@ -134,3 +133,31 @@ def test_realtime_run_measures_onset():
 
     stats = loop.run(duration_s=0.6, until=switch)
     assert stats.ticks == 30 and len(stats.onsets_s) == 1 and 0 < stats.onsets_s[0] < 0.25
+
+
+def test_a_command_in_mid_primitive_replaces_it_without_a_jump():
+    """The bundled generator in the runtime, commands typed every 1.0-1.3 s (mid-primitive): the largest joint step
+    around a switch is no larger than where the stream itself switches texts at primitive boundaries."""
+    import logging
+
+    from textop.generator.model import MotionGenerator, bundled_model_path
+    from textop.generator.schedule import generate_schedule
+    from textop.generator.stream import StreamingGenerator
+    from textop.runtime.app import RunOptions, Session
+
+    logging.getLogger("textop").setLevel(logging.WARNING)
+    texts = ["walk forward", "wave right hand", "turn left", "raise both hands", "stand", "walk backwards", "bow"]
+    runtime, stream = [], []
+    for seed in (0, 1):
+        session = Session(RunOptions(realtime=False, headless=True, physics="off", seed=seed))
+        session.schedule = [(t, 1.0 + 0.05 * i) for i, t in enumerate(texts)]
+        q, seq = [], []
+        session.loop.hooks.append(lambda info, q=q, seq=seq: (q.append(info["ref"].dof_pos[0]),
+                                                              seq.append(info["ref"].seqs[0])))  # fmt: skip
+        session.run()
+        step = np.abs(np.diff(np.array(q), axis=0)).max(axis=1)
+        runtime += [step[max(0, i - 2) : i + 12].max() for i in np.flatnonzero(np.diff(seq) != 0)]
+        gen = StreamingGenerator(MotionGenerator.load(bundled_model_path()), seed=seed)
+        motion, _ = generate_schedule(gen, [(t, 1.12) for t in texts])
+        stream.append(np.abs(np.diff(motion.dof_pos, axis=0)).max())
+    assert len(runtime) >= 2 * (len(texts) - 1) and max(runtime) <= max(stream) + 1e-9, (max(runtime), stream)

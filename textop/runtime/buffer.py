@@ -25,9 +25,10 @@ class BufferConfig:
     fps: float = 50.0
     hold_s: float = 0.2  # on underrun: hold the last frame this long...
     ease_s: float = 0.6  # ...then ease to standing over this long (standing within hold + ease <= 1 s)
-    # Queued frames kept when the text changes: the tracker window (5 + 1) plus 3 ticks (60 ms) for the new
-    # primitive to arrive; with 5 a generator call that missed one tick was an underrun (onset ~0.2 s).
-    keep_on_text_change: int = 8
+    # Queued frames kept when the text changes, unless the worker says otherwise (it keeps the controller's window:
+    # the new primitive then has two ticks to arrive, and the command moves the robot (keep + 2) ticks after it
+    # was typed).
+    keep_on_text_change: int = 5
     max_past: int = 500  # past frames kept for history/recording access
 
 
@@ -114,18 +115,24 @@ class MotionBuffer:
             return self.current
 
     def window(self, n: int = 5) -> ReferenceWindow:
-        """Frames [current, current + n), synthesising the missing ones (+1 for the last velocity)."""
+        """Frames [current, current + n), synthesising the missing ones. Joint velocities by central differences,
+        one-sided at the oldest frame held and at the newest (whose successor need not have arrived: waiting for
+        it cost every command a tick of onset)."""
         with self._lock:
-            self._ensure(self.current + n)
+            self._ensure(self.current + n - 1)
             a = self.current - self._start
             sl = slice(a, a + n)
             dof = np.array(self._dof[sl])
-            # central differences, one-sided at the oldest frame held (as the tracker's motion library)
-            nxt = np.array(self._dof[a + 1 : a + n + 1])
+            held = len(self._dof) - a  # frames from the current one on
+            nxt = np.array(self._dof[a + 1 : a + n + 1]).reshape(-1, dof.shape[1])
+            if held <= n:  # the newest frame's successor is not here yet
+                nxt = np.concatenate([nxt, dof[-1:]])
             prv = np.array(self._dof[max(a - 1, 0) : a + n - 1]) if a > 0 else np.concatenate([dof[:1], dof[:-1]])
             span = np.full((n, 1), 2.0 / self.config.fps)
             if a == 0:
                 span[0] = 1.0 / self.config.fps
+            if held <= n:
+                span[-1] = 1.0 / self.config.fps
             return ReferenceWindow(
                 index=self.current,
                 root_pos=np.array(self._pos[sl]),

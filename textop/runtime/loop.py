@@ -55,10 +55,13 @@ class GeneratorWorker:
     """Keeps the buffer ``lead_frames`` ahead under the current command; restarts on text or tail change."""
 
     def __init__(self, generator: Generator, buffer: MotionBuffer, board: CommandBoard, lead_frames: int = 16,
-                 seed: int = 0, governor: SpeedGovernor | None = None):  # fmt: skip
-        """``governor`` limits the reference's speed to what the controller can walk (None: as generated)."""
+                 seed: int = 0, governor: SpeedGovernor | None = None, keep: int | None = None):  # fmt: skip
+        """``governor`` limits the reference's speed to what the controller can walk (None: as generated);
+        ``keep``: queued frames kept when the text changes (None: the buffer's default; the loop sets the
+        controller's window)."""
         self.generator, self.buffer, self.board = generator, buffer, board
         self.governor = governor
+        self.keep = keep
         self.lead_frames = lead_frames
         self.seed = seed
         self._seq = board.current().seq
@@ -67,6 +70,8 @@ class GeneratorWorker:
         self.errors = 0
         self.alive = True
         self._stop = threading.Event()
+        self._wake = threading.Event()  # a new command: produce now, not at the next poll
+        board.listeners.append(lambda cmd: self._wake.set())
         self._thread: threading.Thread | None = None
 
     def produce(self) -> bool:
@@ -74,7 +79,7 @@ class GeneratorWorker:
         cmd = self.board.current()
         if cmd.seq != self._seq:  # new text: drop what was queued under the old one
             self._seq = cmd.seq
-            self.buffer.drop_queued()
+            self.buffer.drop_queued(self.keep)
         if self.buffer.ahead() >= self.lead_frames and self._epoch == self.buffer.epoch:
             return False
         try:
@@ -110,11 +115,13 @@ class GeneratorWorker:
     def _run(self) -> None:
         while not self._stop.is_set():
             if not self.produce():
-                self._stop.wait(0.004 if not self.errors else 0.1)
+                self._wake.wait(0.004 if not self.errors else 0.1)
+                self._wake.clear()
         self.alive = False
 
     def stop(self) -> None:
         self._stop.set()
+        self._wake.set()
         if self._thread is not None:
             self._thread.join(timeout=2.0)
 
@@ -158,6 +165,8 @@ class ControlLoop:
         self._stop = threading.Event()
         self._onset_seq = 0  # the last command whose onset was measured
         self.anchor = ReferenceAnchor() if self.config.reanchor else None
+        if worker.keep is None:  # a new command keeps just the frames the controller reads
+            worker.keep = controller.window
 
     def reference(self, state: RobotState) -> ReferenceWindow:
         """The controller's window of the buffer, mapped onto the robot (when re-anchoring)."""
