@@ -12,10 +12,8 @@ from __future__ import annotations
 
 import argparse
 import time
-import uuid
 
 import numpy as np
-
 
 # Ten commands of every kind (walks, stands, gestures, a turn, a bow, a run), typed evenly over the run.
 SCRIPT = ["walk forward", "stand", "wave left hand", "turn left", "raise both hands", "walk backwards", "stand still",
@@ -78,22 +76,45 @@ def main() -> None:
     args = ap.parse_args()
     torch.set_num_threads(1)
 
-    enc = get_encoder("minilm")
-    enc.encode(["warm up"])
-    fresh = []
-    for i in range(30):
-        t0 = time.perf_counter()
-        enc.encode([f"walk forward {uuid.uuid4().hex[:6]} {i}"])
-        fresh.append((time.perf_counter() - t0) * 1e3)
-    cached = []
-    for _ in range(200):
-        t0 = time.perf_counter()
-        enc.encode(["walk forward 0"])
-        cached.append((time.perf_counter() - t0) * 1e3)
-    print(f"text encode (new text)     {stats(fresh)}")
-    print(f"text encode (cached)       {stats(cached)}")
+    from textop.generator.stream import model_vocabulary
+    from textop.text.minilm import MiniLMEncoder
 
-    gen = StreamingGenerator(MotionGenerator.load(bundled_model_path()), backend=args.gen_backend)
+    enc = get_encoder("minilm")
+    model = MotionGenerator.load(bundled_model_path())
+    vocab = model_vocabulary(model, enc)
+    slow = MiniLMEncoder(backend="torch")
+    from pathlib import Path
+
+    from textop.eval.behaviour import read_vocabulary
+
+    # What people type, each text new to the encoder's cache when it is understood (as a command the stream has
+    # not seen): the phrasings of both robot-benchmark files.
+    bench = Path(__file__).resolve().parent
+    typed = list(dict.fromkeys(p for f in ("vocabulary.tsv", "vocabulary_heldout.tsv")
+                               for _, p in read_vocabulary(bench / f)))  # fmt: skip
+    for e in (enc, slow):
+        e.encode(["warm up"])
+
+    def understand_new(text):
+        enc._cache.pop(" ".join(text.split()), None)
+        vocab.understand(text)
+
+    parts = {
+        "text tokenizer": lambda t: enc.tokenize([t]),
+        f"text model ({enc.backend}, 1 thr)": lambda t: enc._embed([t]),
+        "text model (torch, 1 thr)": lambda t: slow._embed([t]),
+        "new text understood": understand_new,  # encode + nearest phrasing + spelling fix (+ its encode)
+        "text encode (cached)": lambda t: enc.encode([typed[0]]),
+    }
+    for name, fn in parts.items():
+        ms = []
+        for text in typed:
+            t0 = time.perf_counter()
+            fn(text)
+            ms.append((time.perf_counter() - t0) * 1e3)
+        print(f"{name:<27}{stats(ms)}")
+
+    gen = StreamingGenerator(model, backend=args.gen_backend)
     gen.reset()
     steps = []
     for i in range(60):

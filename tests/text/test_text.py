@@ -53,13 +53,24 @@ def test_minilm_embeddings(minilm):
     np.testing.assert_array_equal(again, e[2])
 
 
-def test_minilm_onnx_matches_torch(minilm, tmp_path, monkeypatch):
+def test_minilm_onnx_matches_torch(tmp_path, monkeypatch):
+    """The runtime's ONNX path (the default 'minilm') against the torch forward, one text at a time as commands
+    arrive, on every phrasing of both robot-benchmark vocabularies: the same embeddings to 1e-5."""
+    from pathlib import Path
+
+    from textop.eval.behaviour import read_vocabulary
     from textop.text.minilm import MiniLMEncoder
 
     monkeypatch.setenv("TEXTOP_CACHE", str(tmp_path))
     onnx = MiniLMEncoder(backend="onnx", threads=1)
-    texts = ["a person walks forward slowly", "jump", "turn around and sit down on the floor"]
-    np.testing.assert_allclose(onnx.encode(texts), minilm.encode(texts), atol=1e-4)
+    torch_ = MiniLMEncoder(backend="torch")
+    bench = Path(__file__).resolve().parents[2] / "bench"
+    texts = ["a person walks forward slowly", "jump", "turn around and sit down on the floor"] + [
+        p for f in ("vocabulary.tsv", "vocabulary_heldout.tsv") for _, p in read_vocabulary(bench / f)]
+    assert len(texts) > 250
+    fast = np.concatenate([onnx.encode([t]) for t in texts])
+    np.testing.assert_allclose(fast, torch_.encode(texts), atol=1e-5)
+    assert get_encoder("minilm").backend == "onnx"
 
 
 def test_clip_needs_local_weights(monkeypatch, tmp_path):
@@ -73,3 +84,23 @@ def test_clip_needs_local_weights(monkeypatch, tmp_path):
 def test_unknown_encoder():
     with pytest.raises(TextEncoderError, match="unknown text encoder"):
         get_encoder("nope")
+
+
+def test_the_fast_encoder_understands_every_benchmark_phrasing_alike():
+    """The bundled generator's vocabulary with the ONNX encoder and with the torch one: the same training text,
+    the same verdict, similarities within 1e-5, on every phrasing of both robot-benchmark files."""
+    from pathlib import Path
+
+    from textop.eval.behaviour import read_vocabulary
+    from textop.generator.model import MotionGenerator, bundled_model_path
+    from textop.generator.stream import model_vocabulary
+    from textop.text.minilm import MiniLMEncoder
+
+    model = MotionGenerator.load(bundled_model_path())
+    fast, slow = model_vocabulary(model, get_encoder("minilm")), model_vocabulary(model, MiniLMEncoder("torch"))
+    bench = Path(__file__).resolve().parents[2] / "bench"
+    for f in ("vocabulary.tsv", "vocabulary_heldout.tsv"):
+        for _, phrase in read_vocabulary(bench / f):
+            a, b = fast.understand(phrase), slow.understand(phrase)
+            assert (a.known, a.understood, a.unsupported) == (b.known, b.understood, b.unsupported), phrase
+            assert abs(a.similarity - b.similarity) < 1e-5, phrase

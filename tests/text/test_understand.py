@@ -119,3 +119,13 @@ def test_a_pace_never_outweighs_the_direction(encoder):
                          ("slowly turn to the left", "turn left"), ("walk forward slowly", "walk"),
                          ("walk fast", "walk"), ("slow down", "walk slowly")):  # fmt: skip
         assert vocab.understand(typed).known == known, typed
+
+
+def test_a_bounded_edit_distance_is_exact_up_to_its_bound():
+    words = ["backwards", "bakwards", "walk", "wlak", "talks", "rightwards", "right", "raise", "riase", "", "ab"]
+    for a in words:
+        for b in words:
+            d = edit_distance(a, b)
+            for bound in (1, 2):
+                assert edit_distance(a, b, bound) == (d if d <= bound else bound + 1) or (
+                    d > bound and edit_distance(a, b, bound) > bound), (a, b, bound)

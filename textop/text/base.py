@@ -79,13 +79,17 @@ def _builtin() -> None:
         from textop.text.clip import ClipEncoder
         from textop.text.minilm import MiniLMEncoder
 
-        register_encoder("minilm", MiniLMEncoder)
-        register_encoder("minilm-onnx", lambda **kw: MiniLMEncoder(backend="onnx", **kw))
+        # ONNX Runtime on one thread: a new command's text in 2.3 ms (torch: 5.8 ms, and 15 ms on a busy machine),
+        # the same embeddings to < 1e-5 (tests/text/test_text.py); "minilm-torch" keeps the torch forward.
+        register_encoder("minilm", lambda **kw: MiniLMEncoder(**{"backend": "onnx", "threads": 1, **kw}))
+        register_encoder("minilm-onnx", lambda **kw: MiniLMEncoder(**{"backend": "onnx", "threads": 1, **kw}))
+        register_encoder("minilm-torch", MiniLMEncoder)
         register_encoder("clip", ClipEncoder)
 
 
 def get_encoder(name: str = "minilm", **kwargs) -> TextEncoder:
-    """Process-wide encoder instance by name ('minilm', 'minilm-onnx', 'clip'); kwargs only on first use."""
+    """Process-wide encoder instance by name ('minilm' = 'minilm-onnx', 'minilm-torch', 'clip'); kwargs only on
+    first use."""
     _builtin()
     with _LOCK:
         if name not in _INSTANCES or kwargs:

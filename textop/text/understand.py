@@ -117,8 +117,12 @@ class Vocabulary:
             word = m.group(0)
             if len(word) < 3 or word in self._lexicon:
                 return word
-            near = min(self._words, key=lambda w: (edit_distance(word, w), -self._words[w], w), default=None)
-            if near is not None and edit_distance(word, near) <= (1 if len(word) <= 5 else 2):
+            limit = 1 if len(word) <= 5 else 2
+            # Only words within ``limit`` letters of its length can be within ``limit`` edits: the same answer
+            # as searching them all, ~10x sooner (a long typo cost 4 ms of a new command's budget).
+            near = min((w for w in self._words if abs(len(w) - len(word)) <= limit),
+                       key=lambda w: (edit_distance(word, w, limit), -self._words[w], w), default=None)  # fmt: skip
+            if near is not None and edit_distance(word, near) <= limit:
                 return near
             splits = (f"{word[:i]} {word[i:]}" for i in range(2, len(word) - 1)
                       if word[:i] in self._words and word[i:] in self._words)  # fmt: skip
@@ -155,8 +159,9 @@ class Vocabulary:
         return self.target[self.phrases[i]], sim, self.phrases[i], nearer
 
 
-def edit_distance(a: str, b: str) -> int:
-    """Optimal-string-alignment distance: insertions, deletions, substitutions and swaps of adjacent letters."""
+def edit_distance(a: str, b: str, bound: int | None = None) -> int:
+    """Optimal-string-alignment distance: insertions, deletions, substitutions and swaps of adjacent letters.
+    With ``bound``, any distance above it may be returned as ``bound + 1`` (the rows stop once all exceed it)."""
     prev2, prev = None, list(range(len(b) + 1))
     for i in range(1, len(a) + 1):
         cur = [i] + [0] * len(b)
@@ -164,6 +169,8 @@ def edit_distance(a: str, b: str) -> int:
             cur[j] = min(prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] != b[j - 1]))
             if i > 1 and j > 1 and a[i - 1] == b[j - 2] and a[i - 2] == b[j - 1]:
                 cur[j] = min(cur[j], prev2[j - 2] + 1)
+        if bound is not None and min(cur) > bound and min(prev) > bound:  # (a swap reaches back two rows)
+            return bound + 1
         prev2, prev = prev, cur
     return prev[-1]
 
