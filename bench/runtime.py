@@ -104,11 +104,13 @@ def main() -> None:
         f"text model ({enc.backend}, 1 thr)": lambda t: enc._embed([t]),
         "text model (torch, 1 thr)": lambda t: slow._embed([t]),
         "new text understood": understand_new,  # encode + nearest phrasing + spelling fix (+ its encode)
+        "  of which not known": understand_new,  # the same, on the texts that are not a known phrasing verbatim
         "text encode (cached)": lambda t: enc.encode([typed[0]]),
     }
+    unknown = [t for t in typed if t not in vocab.target]
     for name, fn in parts.items():
         ms = []
-        for text in typed:
+        for text in unknown if name.endswith("not known") else typed:
             t0 = time.perf_counter()
             fn(text)
             ms.append((time.perf_counter() - t0) * 1e3)
