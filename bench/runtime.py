@@ -28,12 +28,11 @@ def stats(ms) -> str:
 def controller_latency(ticks: int = 500) -> dict[str, np.ndarray]:
     """ms per ``act`` of every installed controller, each driving the simulated G1 for ``ticks`` lock-step ticks
     of a walking reference (one thread, same machine, same run)."""
+    from textop.control.sim_model import SimConfig, build_model
     from textop.robot import DEFAULT_DOF_POS
     from textop.robot.state import ReferenceWindow
     from textop.runtime.controller import available_controllers, make_controller
     from textop.runtime.sim import MujocoBackend, MujocoConfig
-    from textop.tracker.config import SimConfig
-    from textop.tracker.sim import build_model
 
     out = {}
     for name in available_controllers():

@@ -157,6 +157,8 @@ def test_hybrid_walks_with_a_walking_reference_and_stands_with_a_standing_one():
 
 def test_the_runtime_controllers_import_no_torch():
     code = ("import sys; import textop.runtime.controller, textop.runtime.hybrid, textop.runtime.loco; "
+            "import textop.control.hybrid, textop.control.tracker_policy, textop.control.sim_model; "
+            "import textop.runtime.app, textop.motion.default_pose; "
             "from textop.runtime.controller import make_controller; "
             "make_controller('hybrid'); make_controller('tracker'); "
             "bad = [m for m in ('torch', 'tensordict', 'rsl_rl', 'textop.tracker.env') if m in sys.modules]; "
@@ -175,9 +177,9 @@ def test_the_single_file_export_matches_the_python_controller(tmp_path):
     import onnx
 
     from textop.runtime.hybrid import ExportedHybridController
-    from textop.runtime.hybrid_export import export_hybrid
     from textop.runtime.sim import MujocoBackend, MujocoConfig
     from textop.tracker.config import SimConfig
+    from textop.tracker.hybrid_export import export_hybrid
     from textop.tracker.sim import build_model
 
     path = export_hybrid(tmp_path / "hybrid.onnx")

@@ -127,3 +127,24 @@ def test_a_prior_that_is_not_a_plain_mlp_runs_through_its_onnx_file(library):
         assert base.targets(env).shape == (2, 29)
     finally:
         env.close()
+
+
+def test_a_residual_run_records_its_hybrid_config_and_the_export_rebuilds_that_one(tmp_path, motion_dir):
+    """The base a residual run trains on is part of its config.json; the export embeds that base, not a default."""
+    from textop.onnx_io import metadata, session
+    from textop.tracker.config import bootstrap_residual, preset
+    from textop.tracker.export import export_onnx
+    from textop.tracker.train import RunDir, train
+
+    cfg = bootstrap_residual(preset("cpu"))
+    cfg.env.num_envs, cfg.env.sim.nthread, cfg.ppo.steps_per_env = 4, 1, 4
+    cfg.ppo.actor_hidden = cfg.ppo.critic_hidden = (16, 16)
+    cfg.env.hybrid.speed_gain, cfg.env.hybrid.arm_lead = 1.1, 2  # not the defaults (1.3, 1)
+    run = tmp_path / "r"
+    train(motion_dir, run, cfg, iterations=1, progress=False)
+    saved = json.loads((run / "config.json").read_text())["env"]["hybrid"]
+    assert saved["speed_gain"] == 1.1 and saved["arm_lead"] == 2
+    assert RunDir(run).config().env.hybrid == cfg.env.hybrid
+    path = export_onnx(run, tmp_path / "residual.onnx")
+    embedded = json.loads(metadata(session(path))["hybrid_config"])
+    assert embedded == dataclasses.asdict(cfg.env.hybrid)

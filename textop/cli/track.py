@@ -162,7 +162,7 @@ def cmd_export(args) -> int:
             raise ValueError(f"--controller {args.controller} takes no run folder and no --int8 (its policy ships "
                              "as is)")  # fmt: skip
         if args.controller == "hybrid":
-            from textop.runtime.hybrid_export import export_hybrid
+            from textop.tracker.hybrid_export import export_hybrid
 
             out = export_hybrid(args.out)
         else:
@@ -189,9 +189,9 @@ def cmd_bundle(args) -> int:
 
 
 def cmd_eval(args) -> int:
+    from textop.control.hybrid import HybridConfig
     from textop.motion.motion import atomic_write
     from textop.runtime.controller import resolve_controller
-    from textop.runtime.hybrid import HybridConfig
     from textop.tracker.evaluate import evaluate
 
     names = [n.strip() for n in args.controller.split(",") if n.strip()]

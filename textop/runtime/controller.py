@@ -1,8 +1,8 @@
 """The controllers that turn (robot state, reference window) into joint commands at 50 Hz, and the one
 switch between them (``--controller auto|tracker|hybrid|wbt``).
 
-- ``tracker``: the paper's universal tracking policy (textop.tracker.policy), one ONNX file.
-- ``hybrid``: legs + waist from a pretrained G1 walking policy, arms on the reference (textop.runtime.hybrid).
+- ``tracker``: the paper's universal tracking policy (textop.control.tracker_policy), one ONNX file.
+- ``hybrid``: legs + waist from a pretrained G1 walking policy, arms on the reference (textop.control.hybrid).
 - ``wbt``: a pretrained whole-body tracking policy fed the reference (textop.control.wbt).
 - ``auto``: whichever of the installed ones scored best on the tracking benchmark
   (``textop/assets/controllers/ranking.json``, written by ``textop track eval --controller tracker,hybrid --rank``).
@@ -37,7 +37,7 @@ class TrackerController:
     max_speed = None  # it follows the reference's own speed
 
     def __init__(self, policy: str | Path | None = None, threads: int = 1):
-        from textop.tracker.policy import TrackerPolicy
+        from textop.control.tracker_policy import TrackerPolicy
 
         path = Path(policy) if policy else bundled_policy_path()
         if not path.exists():

@@ -12,22 +12,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from textop.config import Presets, from_dict
+from textop.control.hybrid import HybridConfig
+from textop.control.sim_model import SimConfig  # the simulated G1's settings: part of the training config
 from textop.tracker.rewards import REWARD_TERMS
-
-
-@dataclass
-class SimConfig:
-    sim_dt: float = 0.005  # 200 Hz physics
-    decimation: int = 4  # 50 Hz policy
-    nthread: int = 2  # mujoco.rollout thread pool
-    iterations: int = 10  # Newton solver iterations (mjlab's tracking setting)
-    ls_iterations: int = 20
-    self_collisions: bool = True
-    foot_friction: float = 0.6  # nominal foot friction (mjlab); DR overrides it per env
-
-    @property
-    def policy_dt(self) -> float:
-        return self.sim_dt * self.decimation
 
 
 @dataclass
@@ -180,6 +167,9 @@ class EnvConfig:
     # hybrid targets + residual_scale * ACTION_SCALE * action. "none": the paper (default + ACTION_SCALE * action).
     base: str = "none"
     residual_scale: float = 0.25
+    # The hybrid controller a "hybrid" base runs (its prior, gains, tolerances): recorded in the run's config.json,
+    # so ``textop track export`` rebuilds the base this run was trained on, not the current default.
+    hybrid: HybridConfig = field(default_factory=HybridConfig)
 
     def __post_init__(self):
         from textop.config import ConfigError

@@ -14,6 +14,8 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
+from textop.control import observations as O
+from textop.control import wbt as W
 from textop.geometry import quat_from_euler, quat_mul, quat_rotate_inverse
 from textop.robot import (
     ACTION_SCALE,
@@ -29,8 +31,6 @@ from textop.robot import (
     body_index,
     joint_limits,
 )  # fmt: skip
-from textop.control import wbt as W
-from textop.tracker import observations as O
 from textop.tracker import terms as T
 from textop.tracker.config import EnvConfig
 from textop.tracker.motion_lib import AdaptiveSampler, MotionLibrary
@@ -58,7 +58,7 @@ class ObsLayout:
 
 def obs_layout(future_steps: int = 5, num_key_bodies: int = len(KEY_BODIES),
                privileged_actor: bool = False, actor: str = "tracker") -> ObsLayout:  # fmt: skip
-    """Names and sizes from the observation table (textop.tracker.observations), or, with ``actor="wbt"``, the
+    """Names and sizes from the observation table (textop.control.observations), or, with ``actor="wbt"``, the
     actor terms of the wbt contract (textop.control.wbt.OBS_TERMS)."""
     critic = O.layout(O.CRITIC_TERMS, future_steps, num_key_bodies)
     if actor == "wbt":
@@ -146,7 +146,7 @@ class TrackingEnv:
         if cfg.base == "hybrid":
             from textop.tracker.residual import HybridBase
 
-            self.base = HybridBase(n)
+            self.base = HybridBase(n, cfg.hybrid)
         self.reset(np.arange(n))
         self._obs = self.compute_observations()
 

@@ -15,13 +15,13 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from textop.control.tracker_policy import OnnxPolicy
 from textop.motion import Motion
 from textop.robot import DEFAULT_DOF_POS, DEFAULT_ROOT_HEIGHT
 from textop.tracker import metrics as M
 from textop.tracker.config import EnvConfig, ResetConfig
 from textop.tracker.env import TrackingEnv
 from textop.tracker.motion_lib import MotionLibrary, read_motion_paths
-from textop.tracker.policy import OnnxPolicy
 
 log = logging.getLogger(__name__)
 
@@ -65,7 +65,7 @@ class HybridDriver:
     name = "hybrid"
 
     def __init__(self, config=None):
-        from textop.runtime.hybrid import HybridConfig
+        from textop.control.hybrid import HybridConfig
 
         self.config = config or HybridConfig()
         self.base = None
@@ -86,7 +86,7 @@ class ResidualDriver:
     name = "tracker"
 
     def __init__(self, path: Path):
-        from textop.runtime.hybrid import ExportedResidualController
+        from textop.control.hybrid import ExportedResidualController
 
         self.path = path
         self.make = lambda: ExportedResidualController(path)

@@ -175,19 +175,18 @@ def export_residual(actor, cfg, out: str | os.PathLike, run_path: str = "") -> P
     import json
 
     from textop.onnx_io import export_with_metadata
-    from textop.runtime.hybrid import HybridConfig
-    from textop.runtime.hybrid_export import (
+    from textop.tracker.env import obs_layout
+    from textop.tracker.hybrid_export import (
         INPUTS,
         _float32_inverse_trig,
         example_inputs,
         hybrid_graph,
         hybrid_metadata,
     )
-    from textop.tracker.env import obs_layout
 
     if cfg.env.base != "hybrid":
         raise ValueError(f"{run_path} is not a residual run (env.base = {cfg.env.base!r}); use the plain export")
-    hcfg = HybridConfig()
+    hcfg = cfg.env.hybrid  # the base this run was trained on (runs written before it was recorded: the default)
     module = ResidualGraph(hybrid_graph(hcfg), NormalizedPolicy(actor), cfg.env.residual_scale).eval()
     example = (*example_inputs(hcfg), torch.zeros(1, obs_layout(cfg.env.obs.future_steps).actor_dim))
     names = [*INPUTS, "obs"]

@@ -6,32 +6,18 @@ targets are ``hybrid(state, reference) + residual_scale * ACTION_SCALE * action`
 layer starts at zero, so training begins exactly at the hybrid controller and PPO (the paper's rewards,
 terminations and DR) learns only the correction.
 
-The PPO prior runs here as a numpy MLP (its ONNX weights, the same the hybrid export re-embeds), one matrix
-product per layer for all robots instead of one ONNX call per robot; a prior that is not a plain MLP (FastSAC)
-runs through its ONNX file.
+The PPO prior runs here as ``textop.control.loco.PriorMLP`` (its ONNX weights; the hybrid export traces the
+same object), one matrix product per layer for all robots instead of one ONNX call per robot; a prior that is
+not a plain MLP (FastSAC) runs through its ONNX file.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from textop.runtime import loco
-from textop.runtime.hybrid import MEMORY_DIM, HybridConfig, hybrid_step, initial_memory
-
-
-class PriorMLP:
-    """The prior's Gemm/ELU stack in float32, batched: (N, 100) -> (N, 29)."""
-
-    def __init__(self, name: str = "ppo"):
-        self.layers = loco.prior_weights(name)
-
-    def __call__(self, obs: np.ndarray) -> np.ndarray:
-        x = np.asarray(obs, dtype=np.float32)
-        for i, (w, b) in enumerate(self.layers):
-            if i:
-                x = np.where(x > 0, x, np.expm1(np.minimum(x, 0.0)))  # ELU
-            x = x @ w.T + b
-        return x.astype(np.float64)
+from textop.control import loco
+from textop.control.hybrid import MEMORY_DIM, HybridConfig, hybrid_step, initial_memory
+from textop.control.loco import PriorMLP
 
 
 class HybridBase:

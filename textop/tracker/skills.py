@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import json
 import logging
-import re
 import os
+import re
 from pathlib import Path
 
 import numpy as np

@@ -1,4 +1,7 @@
-"""Observation, reward and termination terms: one small pure function per row of the paper's tables.
+"""Reward and termination terms: one small pure function per row of the paper's tables.
+
+The observation rows are the deploy layer's (textop.control.observations, re-exported here): training and the
+robot build the actor input with the same functions.
 
 Every term takes batched numpy arrays (N envs) of the robot state and the reference and returns
 (N, dim) observations, (N,) rewards or (N,) booleans. Frames: "base" is the robot anchor body
@@ -9,73 +12,21 @@ from __future__ import annotations
 
 import numpy as np
 
-from textop.geometry import (
-    matrix_to_6d,
-    quat_angle,
-    quat_conj,
-    quat_mul,
-    quat_rotate,
-    quat_rotate_inverse,
-    quat_to_matrix,
-    quat_yaw,
-    yaw_quat,
-)  # fmt: skip
-
-GRAVITY_DIR = np.array([0.0, 0.0, -1.0])
-
-
-def _rel_6d(base_quat: np.ndarray, quat: np.ndarray) -> np.ndarray:
-    """6D (first two matrix columns) of R_base^T R, for quat (N,...,4) against base (N,4)."""
-    rb = quat_to_matrix(base_quat)
-    r = quat_to_matrix(quat)
-    shape = (rb.shape[0],) + (1,) * (r.ndim - 3) + (3, 3)
-    rel = np.swapaxes(rb.reshape(shape), -1, -2) @ r
-    return matrix_to_6d(rel)
+from textop.control.observations import (  # noqa: F401  (the observation rows live in the deploy layer)
+    GRAVITY_DIR,
+    obs_base_ang_vel,
+    obs_base_lin_vel,
+    obs_key_body_ori_b,
+    obs_key_body_pos_b,
+    obs_projected_gravity,
+    obs_ref_anchor_ori_b,
+    obs_ref_anchor_pos_b,
+)
+from textop.geometry import quat_angle, quat_conj, quat_mul, quat_rotate, quat_yaw, yaw_quat
 
 
 def _expand(q: np.ndarray, like: np.ndarray) -> np.ndarray:
     return q.reshape((q.shape[0],) + (1,) * (like.ndim - 2) + (q.shape[-1],))
-
-
-# ---------------------------------------------------------------------------------------------------
-# Observations (actor: 431; critic adds 126)
-# ---------------------------------------------------------------------------------------------------
-def obs_ref_anchor_pos_b(base_pos, base_quat, ref_anchor_pos) -> np.ndarray:
-    """Reference pelvis positions (N,K,3) in the robot base frame -> (N, 3K)."""
-    rel = quat_rotate_inverse(base_quat[:, None, :], ref_anchor_pos - base_pos[:, None, :])
-    return rel.reshape(rel.shape[0], -1)
-
-
-def obs_ref_anchor_ori_b(base_quat, ref_anchor_quat) -> np.ndarray:
-    """Reference pelvis orientations (N,K,4) in the robot base frame, 6D -> (N, 6K)."""
-    rel = _rel_6d(base_quat, ref_anchor_quat)
-    return rel.reshape(rel.shape[0], -1)
-
-
-def obs_projected_gravity(root_quat) -> np.ndarray:
-    return quat_rotate_inverse(root_quat, np.broadcast_to(GRAVITY_DIR, root_quat[:, 1:].shape))
-
-
-def obs_base_lin_vel(root_quat, root_lin_vel_w) -> np.ndarray:
-    """Pelvis linear velocity in the pelvis frame (3)."""
-    return quat_rotate_inverse(root_quat, root_lin_vel_w)
-
-
-def obs_base_ang_vel(root_quat, root_ang_vel_w) -> np.ndarray:
-    """Pelvis angular velocity in the pelvis frame (3)."""
-    return quat_rotate_inverse(root_quat, root_ang_vel_w)
-
-
-def obs_key_body_pos_b(base_pos, base_quat, body_pos) -> np.ndarray:
-    """Robot key-body positions (N,B,3) in the base frame -> (N, 3B) (privileged)."""
-    rel = quat_rotate_inverse(base_quat[:, None, :], body_pos - base_pos[:, None, :])
-    return rel.reshape(rel.shape[0], -1)
-
-
-def obs_key_body_ori_b(base_quat, body_quat) -> np.ndarray:
-    """Robot key-body orientations (N,B,4) in the base frame, 6D -> (N, 6B) (privileged)."""
-    rel = _rel_6d(base_quat, body_quat)
-    return rel.reshape(rel.shape[0], -1)
 
 
 # ---------------------------------------------------------------------------------------------------

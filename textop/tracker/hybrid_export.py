@@ -10,7 +10,7 @@ ref_root_quat (1,K,4), ref_dof_pos (1,K,29): the next K reference frames; memory
 outputs: joint_targets (1,29) for PD with the metadata's kp/kd; command (1,3) the prior's vx, vy, yaw rate;
 memory (1,M) to feed back next tick.
 
-Torch is imported here, never on the deploy path (textop.runtime.hybrid runs the file with onnxruntime).
+Torch is imported here, never on the deploy path (textop.control.hybrid runs the file with onnxruntime).
 """
 
 from __future__ import annotations
@@ -25,9 +25,9 @@ import numpy as np
 import torch
 from torch import nn
 
+from textop.control import loco
+from textop.control.hybrid import MEMORY_DIM, HybridConfig, hybrid_step, reset_memory
 from textop.robot import DAMPING, JOINT_NAMES, STIFFNESS
-from textop.runtime import loco
-from textop.runtime.hybrid import MEMORY_DIM, HybridConfig, hybrid_step, initial_memory
 
 INPUTS = ("dof_pos", "dof_vel", "base_quat", "base_ang_vel", "root_pos", "pos_known", "ref_root_pos",
           "ref_root_quat", "ref_dof_pos", "memory", "reset")  # fmt: skip
@@ -35,35 +35,18 @@ OUTPUTS = ("joint_targets", "command", "memory_out")
 FORMAT = "textop-hybrid-1"
 
 
-class PriorMLP(nn.Module):
-    """The prior's Gemm/ELU stack in float32, as its own ONNX file computes it."""
-
-    def __init__(self, name: str):
-        super().__init__()
-        layers = []
-        for i, (w, b) in enumerate(loco.prior_weights(name)):
-            lin = nn.Linear(w.shape[1], w.shape[0])
-            lin.weight.data, lin.bias.data = torch.from_numpy(w.copy()), torch.from_numpy(b.copy())
-            layers += [lin] if i == 0 else [nn.ELU(), lin]
-        self.net = nn.Sequential(*layers)
-
-    def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        return self.net(obs.float()).double()
-
-
 class HybridGraph(nn.Module):
     def __init__(self, config: HybridConfig, command_low: np.ndarray, command_high: np.ndarray):
         super().__init__()
         self.config = config
-        self.prior = PriorMLP(config.prior)
+        self.prior = loco.PriorMLP(config.prior)  # traced: its weights are embedded as the graph's constants
         self.register_buffer("low", torch.tensor(command_low, dtype=torch.float64)[None])
         self.register_buffer("high", torch.tensor(command_high, dtype=torch.float64)[None])
 
     def forward(self, dof_pos, dof_vel, base_quat, base_ang_vel, root_pos, pos_known, ref_root_pos, ref_root_quat,
                 ref_dof_pos, memory, reset):  # fmt: skip
-        fresh = initial_memory(base_quat, root_pos * pos_known + ref_root_pos[:, 0] * (1 - pos_known), ref_root_pos,
-                               ref_root_quat, self.config.dt)  # fmt: skip
-        memory = torch.where(reset > 0.5, fresh, memory)
+        memory = reset_memory(memory, reset, base_quat, root_pos, pos_known, ref_root_pos, ref_root_quat,
+                              self.config.dt)  # fmt: skip
         return hybrid_step(self.config, self.prior, dof_pos, dof_vel, base_quat, base_ang_vel, root_pos, pos_known,
                            ref_root_pos, ref_root_quat, ref_dof_pos, memory, self.low, self.high)  # fmt: skip
 
