@@ -23,6 +23,22 @@ def shared_data() -> Path:
 
 
 @pytest.fixture(scope="session")
+def walking_clip():
+    """100 s of G1 walking (with turns and stands) from the bundled generator, seeded: a long realistic clip every
+    checkout has, for the tests that need motion data but not a particular mocap clip."""
+    from textop.generator.model import MotionGenerator, bundled_model_path
+    from textop.generator.schedule import generate_schedule
+    from textop.generator.stream import StreamingGenerator
+
+    gen = StreamingGenerator(MotionGenerator.load(bundled_model_path()), seed=7, backend="onnx")
+    plan = [("walk", 30.0), ("turn left", 4.0), ("walk", 25.0), ("stand", 3.0), ("walk backwards", 6.0),
+            ("walk", 32.0)]  # fmt: skip
+    motion, _ = generate_schedule(gen, plan)
+    motion.labels, motion.source = [], "bundled generator walk (seed 7)"
+    return motion
+
+
+@pytest.fixture(scope="session")
 def lafan_walk(shared_data):
     """walk2_subject1 from LAFAN1-G1, imported to 50 Hz (a real walking clip)."""
     from textop.motion.io import read_motions

@@ -34,3 +34,49 @@ def standing_human(frames: int = 40, sway: float = 0.0, walk: float = 0.0, turn:
     quat[:, 0] = hips
     return HumanMotion(fps=50.0, joint_names=list(BANDAI_JOINTS), parents=list(BANDAI_PARENTS), positions=pos,
                        orientations=quat, skeleton="bandai", source="synthetic-stand")  # fmt: skip
+
+
+def bandai_bvh(path, frames: int = 150, walk: float = 0.0, raise_arm: str = "", degrees: float = 160.0):
+    """Write a Bandai-named BVH (y-up, cm, gzip when ``path`` ends in .gz) of the standing skeleton above: the
+    root walking ``walk`` m/s along +x, and ``raise_arm`` ('left'/'right') swung up sideways over the first
+    second to ``degrees`` at the shoulder. Every other rotation is zero, so the rest offsets are the pose."""
+    import gzip
+    from pathlib import Path
+
+    base = np.array([_STAND[j] if j in _STAND else _STAND[j.replace("_R", "_L")] for j in BANDAI_JOINTS], float)
+    base[[j.endswith("_R") for j in BANDAI_JOINTS], 1] *= -1
+    to_bvh = lambda p: 100.0 * np.stack([p[..., 0], p[..., 2], -p[..., 1]], -1)  # noqa: E731  z-up m -> y-up cm
+    children = {i: [k for k, p in enumerate(BANDAI_PARENTS) if p == i] for i in range(len(BANDAI_JOINTS))}
+    lines = ["HIERARCHY"]
+
+    def joint(i: int, depth: int) -> None:
+        pad = "  " * depth
+        off = to_bvh(base[i] - base[BANDAI_PARENTS[i]]) if BANDAI_PARENTS[i] >= 0 else np.zeros(3)
+        chans = "6 Xposition Yposition Zposition Zrotation Xrotation Yrotation" if depth == 0 else \
+            "3 Zrotation Xrotation Yrotation"  # fmt: skip
+        lines.extend([f"{pad}{'ROOT' if depth == 0 else 'JOINT'} {BANDAI_JOINTS[i]}", f"{pad}{{",
+                      f"{pad}  OFFSET {off[0]:.4f} {off[1]:.4f} {off[2]:.4f}", f"{pad}  CHANNELS {chans}"])  # fmt: skip
+        for k in children[i]:
+            joint(k, depth + 1)
+        if not children[i]:
+            lines.extend([f"{pad}  End Site", f"{pad}  {{", f"{pad}    OFFSET 0 4 0", f"{pad}  }}"])
+        lines.append(f"{pad}}}")
+
+    joint(0, 0)
+    t = np.arange(frames) / 50.0
+    arm = BANDAI_JOINTS.index(f"UpperArm_{raise_arm[0].upper()}") if raise_arm else -1
+    sign = 1.0 if raise_arm == "left" else -1.0  # mirror-symmetric swings (about the forward axis)
+    lines += ["MOTION", f"Frames: {frames}", "Frame Time: 0.02"]
+    for k in range(frames):
+        values = []
+        for i in range(len(BANDAI_JOINTS)):
+            if i == 0:
+                values += [*to_bvh(base[0] + [walk * t[k], 0.0, 0.0]), 0.0, 0.0, 0.0]
+            else:
+                x = sign * degrees * min(1.0, t[k]) if i == arm else 0.0
+                values += [0.0, x, 0.0]
+        lines.append(" ".join(f"{v:.4f}" for v in values))
+    text = "\n".join(lines) + "\n"
+    path = Path(path)
+    path.write_bytes(gzip.compress(text.encode())) if path.suffix == ".gz" else path.write_text(text)
+    return path

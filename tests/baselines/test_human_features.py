@@ -74,14 +74,14 @@ def test_bad_input_is_reported():
         rep.decode(np.zeros((3, rep.dim)), None)
 
 
-def test_round_trip_on_a_real_bandai_clip(shared_data):
+def test_round_trip_on_a_bandai_bvh_file(tmp_path):
+    """Through the BVH reader, resampled from 50 Hz: a constructed Bandai-named file (tests/human_helpers.py)."""
+    from human_helpers import bandai_bvh
+
     from textop.baselines.human_data import bandai_subset, resample_human
     from textop.retarget.bvh import read_bvh
 
-    folder = shared_data / "human_bvh_bandai_namco" / "dataset-1"
-    if not folder.is_dir():
-        pytest.skip(f"Bandai-Namco BVH clips not found in {folder}")
-    raw = read_bvh(folder / "dataset-1_walk_normal_001.bvh.gz")
+    raw = read_bvh(bandai_bvh(tmp_path / "walk.bvh.gz", frames=120, walk=0.8, raise_arm="right"))
     human = bandai_subset(resample_human(raw))
     assert human.fps == 50.0 and human.num_frames == int(np.floor((raw.num_frames - 1) / raw.fps * 50 + 1e-9)) + 1
     _round_trip(get_representation("human_bandai"), human)

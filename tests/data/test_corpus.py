@@ -35,13 +35,26 @@ def _small_source(shared_data, tmp_path, wave="wave-left-hand"):
     return src
 
 
-def test_build_cache_and_mirror(shared_data, tmp_path):
-    src = _small_source(shared_data, tmp_path)
+def _constructed_source(tmp_path):
+    """A shared-data-shaped folder of constructed Bandai-named BVHs (tests/human_helpers.py): a wave and a walk."""
+    from human_helpers import bandai_bvh
+
+    bandai = tmp_path / "src" / "human_bvh_bandai_namco" / "dataset-2"
+    bandai.mkdir(parents=True)
+    bandai_bvh(bandai / "dataset-2_wave-left-hand_normal_002.bvh.gz", frames=160, raise_arm="left")
+    bandai_bvh(bandai / "dataset-2_walk_normal_002.bvh.gz", frames=200, walk=0.6)
+    return tmp_path / "src"
+
+
+def test_build_cache_and_mirror(tmp_path):
+    from human_helpers import bandai_bvh
+
+    src = _constructed_source(tmp_path)
     out = tmp_path / "corpus"
     jobs = discover(src)
-    assert {j.group for j in jobs} == {"bandai", "asap"} and len(jobs) == 3
+    assert {j.group for j in jobs} == {"bandai"} and len(jobs) == 2
     s1 = build_corpus(src, out, BuildConfig(), progress=False)
-    assert s1["files_rebuilt"] == 3 and s1["clips"] == 3 and not s1["errors"]
+    assert s1["files_rebuilt"] == 2 and s1["clips"] == 2 and not s1["errors"]
     manifest = json.loads((out / "manifest.json").read_text())
     wave = next(e for e in manifest if "wave" in e["name"])
     assert "wave left hand" in {lab[2] for lab in wave["labels"]}
@@ -56,14 +69,12 @@ def test_build_cache_and_mirror(shared_data, tmp_path):
     assert s1["label_hours"] and abs(sum(s1["label_hours"].values()) - s1["hours"]) < 1e-3
 
     s2 = build_corpus(src, out, BuildConfig(), progress=False)
-    assert s2["files_rebuilt"] == 0 and s2["clips"] == 3
+    assert s2["files_rebuilt"] == 0 and s2["clips"] == 2
 
     # A changed source: only it is redone, and the outputs of the removed one disappear.
     (src / "human_bvh_bandai_namco" / "dataset-2" / "dataset-2_wave-left-hand_normal_002.bvh.gz").unlink()
-    name = "dataset-2_wave-right-hand_normal_002.bvh.gz"
-    (src / "human_bvh_bandai_namco" / "dataset-2" / name).symlink_to(
-        shared_data / "human_bvh_bandai_namco" / "dataset-2" / name
-    )
+    bandai_bvh(src / "human_bvh_bandai_namco" / "dataset-2" / "dataset-2_wave-right-hand_normal_002.bvh.gz",
+               frames=160, raise_arm="right")  # fmt: skip
     s3 = build_corpus(src, out, BuildConfig(), progress=False)
     assert s3["files_rebuilt"] == 1
     assert not (out / wave["outputs"]["clip"]).exists()

@@ -93,7 +93,7 @@ def test_build_datasets_stats_and_summary(tmp_path):
         build_datasets([synthetic_motion(20, seed=i) for i in range(3)])
 
 
-def test_real_clips_make_samples(lafan_walk):
-    train = PrimitiveDataset([lafan_walk.slice(0, 500)], PrimitiveConfig(stride=8))
+def test_long_clips_make_samples(walking_clip):
+    train = PrimitiveDataset([walking_clip.slice(0, 500)], PrimitiveConfig(stride=8))
     x = np.stack([train[i]["features"] for i in range(len(train))])
     assert np.isfinite(x).all() and np.abs(x[..., 4]).max() < 0.5  # per-frame yaw change is small

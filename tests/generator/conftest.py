@@ -3,11 +3,11 @@ import torch
 
 
 @pytest.fixture(scope="session")
-def labelled_clips(lafan_walk):
-    """Three short labelled slices of a real walking clip (walk + stand + unlabelled gap)."""
+def labelled_clips(walking_clip):
+    """Three short labelled slices of a long walking clip (walk + stand + unlabelled gap)."""
     clips = []
     for i, start in enumerate((0, 2000, 4000)):
-        m = lafan_walk.slice(start, start + 900)
+        m = walking_clip.slice(start, start + 900)
         m.labels = [(0, 500, "walk"), (500, 800, "stand")]
         m.source = f"walk_slice_{i}"
         clips.append(m)

@@ -25,11 +25,11 @@ def test_generate_writes_labelled_motion(tmp_path):
     assert main(["generate", "--text", "walk:1", "--out", str(out), "--model", str(tmp_path / "nope.pt")]) == 1
 
 
-def test_label_takes(tmp_path, lafan_walk):
+def test_label_takes(tmp_path, walking_clip):
     from textop.motion.motion import save_motion
 
-    save_motion(lafan_walk.slice(0, 3000), tmp_path / "src" / "walk2_subject1.npz")
-    save_motion(lafan_walk.slice(0, 100), tmp_path / "src" / "unknown_clip.npz")
+    save_motion(walking_clip.slice(0, 3000), tmp_path / "src" / "walk2_subject1.npz")
+    save_motion(walking_clip.slice(0, 100), tmp_path / "src" / "unknown_clip.npz")
     assert main(["gen", "label-takes", str(tmp_path / "src"), "--out", str(tmp_path / "out")]) == 0
     m = load_motion(tmp_path / "out" / "walk2_subject1.npz")
     texts = {t for _, _, t in m.labels}

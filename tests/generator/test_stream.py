@@ -48,7 +48,7 @@ def test_step_shapes_and_validity(model):
     assert g.frame == 32 and g.history.shape == (2, 69)
 
 
-def test_seeded_and_global_pose_continuity(model, lafan_walk):
+def test_seeded_and_global_pose_continuity(model, walking_clip):
     from textop.geometry import quat_to_euler, rotate_z
 
     a, b, c = _gen(model, seed=1), _gen(model, seed=1), _gen(model, seed=2)
@@ -65,12 +65,12 @@ def test_seeded_and_global_pose_continuity(model, lafan_walk):
     got_yaw = quat_to_euler(pa[1].motion.root_quat[0])[2]
     assert np.cos(got_yaw - expect_yaw) == pytest.approx(1.0, abs=1e-9)
     # reset from a real motion: the stream continues from its last frame
-    init = lafan_walk.slice(100, 110)
+    init = walking_clip.slice(100, 110)
     a.reset(init)
     first = a.step("walk").motion
     np.testing.assert_allclose(first.root_pos[0, :2], init.root_pos[-1, :2], atol=1e-9)
     with pytest.raises(MotionError, match="frames"):
-        a.reset(lafan_walk.slice(0, 2))
+        a.reset(walking_clip.slice(0, 2))
 
 
 def test_onnx_matches_torch(model, tmp_path):
@@ -135,7 +135,7 @@ def test_reset_uses_the_default_pose_or_the_models_rest_pose(model, labelled_cli
         del model.meta["rest_history"]
 
 
-def test_canonical_side_streams_are_exact_mirror_images(lafan_walk):
+def test_canonical_side_streams_are_exact_mirror_images(walking_clip):
     """With data.canonical_side a left-side text is the mirror image of its right-side text from the
     mirrored state: same seed, mirrored start -> mirrored features, and the left text never reaches the model."""
     from textop.motion.features import mirror_features
@@ -152,7 +152,7 @@ def test_canonical_side_streams_are_exact_mirror_images(lafan_walk):
             seen.extend(texts)
             return super()._embed(texts)
 
-    start = lafan_walk.slice(500, 510)
+    start = walking_clip.slice(500, 510)
     a, b = StreamingGenerator(model, seed=4, text_encoder=Recording()), _gen(model, seed=4)
     a.reset(start)
     b.reset(mirror_motion(start))

@@ -33,8 +33,8 @@ def test_round_trip_synthetic_with_yaw_wrapping():
     assert np.abs(feats[:, F.DYAW]).max() < 0.1  # unwrapped: never a 2*pi jump
 
 
-def test_round_trip_real_clip(lafan_walk):
-    _assert_round_trip(lafan_walk.slice(0, 3000))
+def test_round_trip_long_walk(walking_clip):
+    _assert_round_trip(walking_clip.slice(0, 3000))
 
 
 def test_invariant_to_global_yaw_and_horizontal_translation():

@@ -27,8 +27,8 @@ def test_fk_of_mirror_is_reflected_fk():
     _assert_fk_reflected(synthetic_motion(100))
 
 
-def test_fk_of_mirror_is_reflected_fk_real(lafan_walk):
-    _assert_fk_reflected(lafan_walk.slice(0, 1000))
+def test_fk_of_mirror_is_reflected_fk_walk(walking_clip):
+    _assert_fk_reflected(walking_clip.slice(0, 1000))
 
 
 def test_contacts_swap():
@@ -52,10 +52,10 @@ def test_mirror_text(text, expected):
     assert mirror_text(mirror_text(text)) == text
 
 
-def test_mirror_features_are_the_features_of_the_mirror(lafan_walk):
+def test_mirror_features_are_the_features_of_the_mirror(walking_clip):
     from textop.motion.features import mirror_features, motion_to_features
 
-    m = lafan_walk.slice(1000, 1400)
+    m = walking_clip.slice(1000, 1400)
     f = motion_to_features(m)[0]
     np.testing.assert_allclose(mirror_features(f), motion_to_features(mirror_motion(m))[0], atol=1e-9)
     np.testing.assert_array_equal(mirror_features(mirror_features(f)), f)

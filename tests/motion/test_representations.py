@@ -143,9 +143,9 @@ def test_quaternion_features_stay_in_one_hemisphere():
 
 
 @pytest.mark.parametrize("name", NAMES)
-def test_round_trip_real_motion(name, lafan_walk):
+def test_round_trip_long_walk(name, walking_clip):
     rep = REPRESENTATIONS[name]
-    m = lafan_walk.slice(1000, 1200)
+    m = walking_clip.slice(1000, 1200)
     back = rep.decode(rep.encode(m), _start(m))
     n = back.num_frames
     np.testing.assert_allclose(back.root_pos, m.root_pos[:n], atol=EXACT)

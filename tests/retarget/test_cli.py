@@ -4,10 +4,10 @@ from textop.cli.main import main
 from textop.motion.motion import load_motion
 
 
-def test_retarget_command(shared_data, tmp_path):
-    src = shared_data / "human_bvh_bandai_namco/dataset-2/dataset-2_bow_normal_002.bvh.gz"
-    if not src.exists():  # the dev split keeps only some dataset-2 contents
-        src = next((shared_data / "human_bvh_bandai_namco/dataset-2").glob("*.bvh.gz"))
+def test_retarget_command(tmp_path):
+    from human_helpers import bandai_bvh
+
+    src = bandai_bvh(tmp_path / "dataset-2_wave-left-hand_normal_002.bvh.gz", raise_arm="left")  # Bandai-named
     out = tmp_path / "out"
     assert main(["retarget", str(src), "--out", str(out), "--skeleton", "bandai"]) == 0
     (clip,) = out.glob("*.npz")

@@ -15,14 +15,21 @@ def _wrist_heights(motion):
     return pos[:, left, 2], pos[:, right, 2]
 
 
-def test_wave_left_hand_raises_left_wrist(shared_data):
-    (r,) = retarget_file(shared_data / BANDAI / "dataset-2_wave-left-hand_normal_002.bvh.gz")
+def test_a_raised_hand_raises_that_wrist(tmp_path):
+    """A constructed Bandai-named BVH (tests/human_helpers.py): the file path end to end (reader, skeleton
+    detection, IK) puts the raised hand's wrist above the G1's shoulders and the other one down."""
+    from human_helpers import bandai_bvh
+
+    (r,) = retarget_file(bandai_bvh(tmp_path / "wave_left.bvh.gz", raise_arm="left"))
     left, right = _wrist_heights(r.motion)
     assert left.max() > 1.1  # above the shoulders (G1 shoulder ~1.08 m standing)
-    assert left.max() > right.max() + 0.3
-    (r2,) = retarget_file(shared_data / BANDAI / "dataset-2_wave-right-hand_normal_002.bvh.gz")
+    assert left.max() > right.max() + 0.3 and r.quality.limit_violations == 0
+    (r2,) = retarget_file(bandai_bvh(tmp_path / "wave_right.bvh", raise_arm="right"))
     left2, right2 = _wrist_heights(r2.motion)
     assert right2.max() > left2.max() + 0.3
+    (w,) = retarget_file(bandai_bvh(tmp_path / "walk.bvh", frames=200, walk=0.6))  # the root carried along
+    assert np.linalg.norm(w.motion.root_pos[0, :2]) < 0.1 and w.motion.root_pos[-1, 0] > 1.0
+    assert 0.6 < np.median(w.motion.root_pos[:, 2]) < 0.85
 
 
 def test_walk_quality_and_format(shared_data):

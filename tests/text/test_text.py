@@ -37,10 +37,8 @@ def test_bad_input_types():
 
 @pytest.fixture(scope="module")
 def minilm():
-    try:
-        return get_encoder("minilm")
-    except TextEncoderError as e:
-        pytest.skip(str(e))
+    """The installed MiniLM (scripts/setup installs its wheel): missing, it is a failure, not a skip."""
+    return get_encoder("minilm")
 
 
 def test_minilm_embeddings(minilm):

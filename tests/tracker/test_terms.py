@@ -134,15 +134,15 @@ def test_step_advances_reference_and_rewards_compare_next_frame(exact_env):
     assert np.all(r["body_pos"] > 0.9)  # one 20 ms step under PD toward the next frame stays close
 
 
-def test_real_walk_clip_on_reference(lafan_walk):
-    """A real LAFAN1 walk: the robot placed on random frames matches them (up to soft-limit clipping)."""
+def test_a_walk_clip_on_reference(walking_clip):
+    """A long generated walk: the robot placed on random frames matches them (up to soft-limit clipping)."""
     import dataclasses
 
     from textop.tracker.config import EnvConfig, ResetConfig
     from textop.tracker.env import TrackingEnv
     from textop.tracker.motion_lib import MotionLibrary
 
-    lib = MotionLibrary([("walk", lafan_walk.slice(0, 1500))])
+    lib = MotionLibrary([("walk", walking_clip.slice(0, 1500))])
     cfg = EnvConfig(num_envs=4)
     cfg.reset = ResetConfig(0.0, 0.0, 0.0, 0.0, (0.0,) * 6, 0.0)
     cfg.dr = dataclasses.replace(cfg.dr, enabled=False)

@@ -149,8 +149,8 @@ def test_finetune_run_critic_warmup_export_and_resume(tmp_path, motion_dir):
     policy = TorchActorPolicy(actor)
     from tests.tracker.conftest import moving_motion
     from textop.robot.state import window_from_motion
-    from textop.tracker.motion_lib import MotionLibrary
     from textop.tracker.env import TrackingEnv
+    from textop.tracker.motion_lib import MotionLibrary
 
     lib = MotionLibrary([("m", moving_motion(120))])
     env = TrackingEnv(_wbt_env_config(1), lib, seed=0)
@@ -187,6 +187,7 @@ def test_finetune_run_critic_warmup_export_and_resume(tmp_path, motion_dir):
 
 def _fake_corpus(tmp_path):
     from helpers import synthetic_motion
+
     from textop.motion import save_motion
 
     entries = []
@@ -225,6 +226,7 @@ def test_skill_eval_rows_and_curves(tmp_path):
     """The per-skill evaluation of the shipped wbt policy fills one Succ/MPJPE pair per skill; the curves draw a
     panel pair for them."""
     from helpers import synthetic_motion
+
     from textop.tracker.curves import plot_curves, skill_names
     from textop.tracker.evaluate import WbtDriver
     from textop.tracker.skills import SkillEval
