@@ -234,7 +234,8 @@ def test_skill_eval_rows_and_curves(tmp_path):
     clips = [("walk", "walk__a", synthetic_motion(60, seed=1, turn=0.2)),
              ("bow", "bow__b", synthetic_motion(60, seed=2, turn=0.2))]  # fmt: skip
     row = SkillEval(clips, every=1).run_driver(WbtDriver())
-    assert {"eval_succ", "eval_mpjpe", "eval_walk_succ", "eval_walk_mpjpe", "eval_bow_succ", "eval_bow_mpjpe"} <= set(row)
+    keys = {"eval_succ", "eval_mpjpe", "eval_walk_succ", "eval_walk_mpjpe", "eval_bow_succ", "eval_bow_mpjpe"}
+    assert keys <= set(row)
     assert all(np.isfinite(v) for v in row.values()) and row["eval_walk_mpjpe"] != row["eval_bow_mpjpe"]
     run = tmp_path / "run"
     run.mkdir()
