@@ -16,9 +16,12 @@ def test_missing_smpl_model_names_the_file(tmp_path, monkeypatch):
     assert model_file(tmp_path, "female").name == "SMPL_FEMALE.npz"
 
 
-def test_amass_npz_without_model(shared_data, monkeypatch):
+def test_amass_npz_without_model(tmp_path, monkeypatch):
+    """An AMASS-shaped file (trans, poses, betas, gender) needs the SMPL body model: the error names it."""
     monkeypatch.delenv("TEXTOP_SMPL_DIR", raising=False)
-    npz = next((shared_data / "g1_asap_23dof" / "smpl_source_npz").glob("*.npz"))
+    npz = tmp_path / "amass.npz"
+    np.savez(npz, trans=np.zeros((4, 3)), poses=np.zeros((4, 156)), betas=np.zeros(16), gender="neutral",
+             mocap_framerate=np.array(30.0))  # fmt: skip
     with pytest.raises(SkeletonError, match="SMPL_"):
         read_amass_npz(npz)
 
