@@ -37,7 +37,7 @@ import torch
 
 from textop.baselines.human_features import BANDAI_JOINTS, BANDAI_PARENTS, HumanBandai
 from textop.generator.model import MotionGenerator
-from textop.generator.stream import Primitive, PrimitiveSampler
+from textop.generator.sampler import Primitive, PrimitiveSampler
 from textop.geometry import quat_continuous, quat_mul, quat_to_euler, rotate_z, yaw_quat
 from textop.motion.motion import Motion, MotionError
 from textop.retarget.ik import IKConfig, Retargeter

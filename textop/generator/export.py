@@ -39,7 +39,7 @@ class SamplerGraph(nn.Module):
         self.model, self.mirror, self.parts = model, mirror, parts
 
     def forward(self, history, text, noises, cfg, *extra):
-        from textop.generator.stream import sample_future
+        from textop.generator.sampler import sample_future
 
         mirror = extra[0] if self.mirror else None
         weights = extra[-1] if self.parts > 1 else None

@@ -1,0 +1,48 @@
+"""The stationary hold: once a stationary command ("stand", "stop", "stay still"...) has run ``HOLD_AFTER_S``,
+the stream eases into the G1's standing pose and holds it instead of sampling (the model's own stand drifts)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from textop.motion.default_pose import default_pose_motion
+from textop.motion.features import CONTACTS, DDOF, DOF, DPOS, DYAW, HEIGHT, ROLL_PITCH, motion_to_features
+
+HOLD_AFTER_S = 2.0  # a stationary command samples the model this long, then holds (see StreamingGenerator)
+STATIONARY_TEXTS = frozenset({"stand", "stand still", "stand there", "stay still", "stop", "idle", "stay put",
+                              "hold still", "don't move", "do not move", "freeze", "wait", "halt"})  # fmt: skip
+
+
+class StationaryHold:
+    """The StreamingGenerator's hold (a mixin: it reads the stream's history, future length and vocabulary)."""
+
+    def is_stationary(self, text: str) -> bool:
+        """Whether ``text`` asks the robot to stay where it is (its nearest training text is a stand)."""
+        return text.strip().lower() in STATIONARY_TEXTS or self.understood_as(text) in STATIONARY_TEXTS
+
+    def _hold_features(self) -> np.ndarray:
+        """The next frames of a hold: from the last frame, ease (smoothstep over 1 s) into the standing pose of
+        ``_hold_target``, with no root motion at all."""
+        last = self.history[-1].astype(np.float64)
+        target = self._hold_target(last)
+        n = self.future_len
+        if self._hold_k == 0:
+            self._hold_from = last.copy()
+        start = self._hold_from
+        s = np.clip((self._hold_k + np.arange(1, n + 2)) / 50.0, 0.0, 1.0)  # 1 s of easing
+        w = s * s * (3 - 2 * s)
+        self._hold_k += n
+        out = np.repeat(start[None], n + 1, axis=0)
+        for sl in (ROLL_PITCH, HEIGHT, DOF):
+            out[:, sl] = (1 - w[:, None]) * start[sl] + w[:, None] * target[sl]
+        out[:, DYAW], out[:, DPOS], out[:, CONTACTS] = 0.0, 0.0, 1.0
+        out[:-1, DDOF] = np.diff(out[:, DOF], axis=0)
+        return out[:-1]
+
+    @staticmethod
+    def _hold_target(last: np.ndarray) -> np.ndarray:
+        """The feature frame a hold eases into: the G1 default pose, where the runtime starts the robot. Measured
+        (bundled model, seed 0, "stand:5, walk:3"): a walk after a hold in the default pose covers 1.66 m, after a
+        hold in the model's rest pose (a still moment of its data) 0.32 m."""
+        feats, _ = motion_to_features(default_pose_motion(2))
+        return feats[-1].astype(np.float64)
