@@ -124,11 +124,31 @@ def behaviour(model_path, data=None, seeds: int = 3, symmetric: bool = False, cf
               f"{' '.join(f'{t:+.0f}' for t in turns)})")  # fmt: skip
 
 
+def held_out(path) -> bool:
+    """Whether a vocabulary file declares itself held out: its first line begins "# Held out" (written after the
+    changes it could have shaped, used for nothing else). Any other file was run while the paraphrase grammar and
+    the generator's knobs were tuned, so every phrasing in it counts as taught."""
+    first = next((line for line in Path(path).read_text().splitlines() if line.strip()), "")
+    return first.lower().startswith("# held out")
+
+
+def taught_phrasings(path, rows, model_texts) -> tuple[set[str], set[str]]:
+    """(phrasings the paraphrase grammar or the model's training texts contain verbatim, the others any tuning saw:
+    all of a file that is not held out, none of one that is)."""
+    from textop.text.paraphrase import GRAMMAR, paraphrases
+
+    known = set(GRAMMAR) | {p for k in GRAMMAR for p in paraphrases(k)} | set(model_texts)
+    grammar = {p for _, p in rows if p in known}
+    tuned = set() if held_out(path) else {p for _, p in rows} - grammar
+    return grammar, tuned
+
+
 def vocabulary(model_path, path, seeds: int = 3, show_failures: int = 3, symmetric: bool = False,
                cfg: float | None = None, raw_heading: bool = False,
                onset_boost: float = ONSET_BOOST, gesture_temperature: float = GESTURE_TEMPERATURE) -> dict:  # fmt: skip
     """Share of phrasings whose generated motion passes its behaviour's kinematic rule (textop.eval.behaviour),
-    per behaviour and overall, each phrase after 1 s of "stand" for 4 s, on seeds 0..N-1."""
+    per behaviour and overall, each phrase after 1 s of "stand" for 4 s, on seeds 0..N-1; the headline is the
+    share of the unseen phrasings (``taught_phrasings``), then the taught ones' apart."""
     from textop.eval.behaviour import RULES, judge, read_vocabulary
     from textop.generator.compose import compositions
     from textop.generator.model import MotionGenerator, bundled_model_path
@@ -168,6 +188,18 @@ def vocabulary(model_path, path, seeds: int = 3, show_failures: int = 3, symmetr
           f"{f' (gesture temperature {gesture_temperature:g})' if gesture_temperature != GESTURE_TEMPERATURE else ''}: "
           f"{len(rows)} phrasings x {seeds} "
           f"seeds from {path}")  # fmt: skip
+    grammar, tuned = taught_phrasings(path, rows, model.meta.get("texts") or [])
+
+    def group_share(keep) -> tuple[int, float]:
+        runs = [ok for r in results.values() for p, _, ok in r if keep(p)]
+        return len(runs) // seeds, float(np.mean(runs)) if runs else float("nan")
+
+    unseen = group_share(lambda p: p not in grammar and p not in tuned)
+    if unseen[0]:
+        print(f"  unseen phrasings (in no grammar, seen by no tuning): {unseen[0]} of {len(rows)}, {unseen[1]:.1%}")
+    else:
+        print(f"  unseen phrasings: none in {path} (its header does not declare it held out: every phrasing was run "
+              "while the grammar and the knobs were tuned); bench/vocabulary_heldout.tsv holds unseen ones")
     for behaviour, r in results.items():
         share = np.mean([ok for *_, ok in r])
         failed = sorted({p for p, _, ok in r if not ok})
@@ -182,14 +214,12 @@ def vocabulary(model_path, path, seeds: int = 3, show_failures: int = 3, symmetr
             + "".join("+" if passed[ps[0], s] else "-" for s in range(seeds))
             for (text, _), ps in sorted(acted[behaviour].items(), key=lambda kv: -len(kv[1]))))  # fmt: skip
     print(f"  {'all':14s} {np.mean(total):6.1%}")
-    from textop.text.paraphrase import GRAMMAR, paraphrases
-
-    taught = set(GRAMMAR) | {p for k in GRAMMAR for p in paraphrases(k)} | set(model.meta.get("texts") or [])
-    inside = [ok for r in results.values() for p, _, ok in r if p in taught]
-    outside = [ok for r in results.values() for p, _, ok in r if p not in taught]
-    print(f"  phrasings the training paraphrases contain verbatim: {len(inside) // seeds}, pass "
-          f"{np.mean(inside) if inside else float('nan'):.1%}; the others ({len(outside) // seeds}): "
-          f"{np.mean(outside) if outside else float('nan'):.1%}")  # fmt: skip
+    taught = group_share(lambda p: p in grammar or p in tuned)
+    in_grammar, by_tuning = group_share(grammar.__contains__), group_share(tuned.__contains__)
+    more = f"{by_tuning[0]} more seen by tuning: {by_tuning[1]:.1%}" if by_tuning[0] else "no other seen by tuning"
+    print(f"  taught: {taught[0]} phrasings, {taught[1]:.1%} ({in_grammar[0]} the grammar or the model's texts contain "
+          f"verbatim: {in_grammar[1]:.1%}; {more})")
+    print(f"  unseen: {unseen[0]} phrasings" + (f", {unseen[1]:.1%}" if unseen[0] else ""))
     # The "understood as" threshold: refusing phrases below it trades commands refused for wrong motions avoided.
     print("threshold trade-off (similarity to the nearest training text; refused phrases change nothing):")
     print(f"  {'threshold':>9} {'refused':>8} {'pass of accepted':>17} {'wrong motions':>14}")

@@ -70,22 +70,28 @@ def test_the_diagonal_walk_goes_forward_and_to_that_side_upright(bundled, side):
         assert s.forward >= 0.5 and 0.2 <= sign * s.left < s.forward and s.lean < np.radians(30), (seed, s)
 
 
+# Seeds no knob was tuned on: the guidance onset was chosen on 100-117 (checked on 118-135), the gesture temperature
+# on 136-199 (checked on 200-263; textop/assets/generator/README.md). The thresholds below are one seed under what
+# these seeds give with the bundled model (measured when the tests moved here from seeds 100-111).
+FRESH_SEEDS = range(300, 312)
+
+
 def test_the_bow_begins_within_4_s_on_most_seeds(bundled):
     """At the plain guidance the model stands on for seconds before it bows; the guidance onset begins it, and the
-    gesture temperature keeps it from the shallow styled bows (seeds 100-111: 3 of 12 with neither, 10 with the
-    onset alone, 12 with both)."""
+    gesture temperature keeps it from the shallow styled bows (seeds 300-311: 5 of 12 with neither, 10 with the
+    onset alone, 12 with both; 35 of 36 on seeds 312-347)."""
     from textop.eval.behaviour import judge
 
-    passed = [judge("bow", m, m.labels[1][0]) for m in (_run(bundled, "stand:1, bow:4", s) for s in range(100, 112))]
+    passed = [judge("bow", m, m.labels[1][0]) for m in (_run(bundled, "stand:1, bow:4", s) for s in FRESH_SEEDS)]
     assert sum(passed) >= 11, passed
 
 
 def test_a_sprint_gets_going_from_a_stand(bundled):
-    """Its data start from a walk, and as itself the model's sprint barely got going from a stand (fast on 4 of
-    these seeds); composed with `run` it does (11)."""
+    """Its data start from a walk, and as itself the model's sprint barely gets going from a stand (fast on 5 of
+    seeds 300-311, uncomposed); composed with `run` it does (10 of 12; 34 of 36 on seeds 312-347)."""
     from textop.eval.behaviour import judge
 
-    runs = (_run(bundled, "stand:1, sprint:4", s) for s in range(100, 112))
+    runs = (_run(bundled, "stand:1, sprint:4", s) for s in FRESH_SEEDS)
     passed = [judge("fast", m, m.labels[1][0]) for m in runs]
     assert sum(passed) >= 9, passed
 
