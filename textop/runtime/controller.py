@@ -73,10 +73,16 @@ def available_controllers(policy: str | Path | None = None) -> list[str]:
 
 
 def ranking() -> dict:
-    """{controller: score} from the bundled benchmark ranking (empty when there is none)."""
+    """{controller: score} from the bundled benchmark ranking (empty when there is none): the tracking score of
+    ``textop track eval --rank`` (Succ, ties to the lower MPJPE) plus, where ``bench/robot.py --rank`` measured it,
+    the share of typed commands the robot executed (0-1 each, so both count alike)."""
     if not RANKING.is_file():
         return {}
-    return {k: float(v["score"]) for k, v in json.loads(RANKING.read_text())["controllers"].items()}
+    doc = json.loads(RANKING.read_text())
+    executed = (doc.get("executed") or {}).get("controllers", {})
+    names = set(doc.get("controllers", {})) | set(executed)
+    return {k: float(doc.get("controllers", {}).get(k, {}).get("score", 0.0)) + float(executed.get(k, {}).get(
+        "robot", 0.0)) for k in names}  # fmt: skip
 
 
 def resolve_controller(name: str, policy: str | Path | None = None) -> str:
@@ -128,24 +134,44 @@ def make_controller(name: str, policy: str | Path | None = None, threads: int = 
     raise ValueError(f"unknown controller {name!r}; choose from {CONTROLLERS}")
 
 
-def write_ranking(reports: dict, args) -> Path:
-    """Rank controllers by Succ (then lower MPJPE) from `textop track eval` reports; what ``auto`` reads."""
+def _commit() -> str:
     import subprocess
-    import sys
 
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                              cwd=Path(__file__).parent, check=False).stdout.strip()  # fmt: skip
+    except OSError:
+        return ""
+
+
+def _write_ranking_part(update: dict) -> Path:
+    """The ranking file with the keys of ``update`` replaced and the rest (the other benchmark's part) kept."""
     from textop.motion.motion import atomic_write
+
+    doc = json.loads(RANKING.read_text()) if RANKING.is_file() else {}
+    doc.update(update)
+    atomic_write(RANKING, lambda tmp: Path(tmp).write_text(json.dumps(doc, indent=1) + "\n"))
+    return RANKING
+
+
+def write_ranking(reports: dict, args) -> Path:
+    """Rank controllers by Succ (then lower MPJPE) from `textop track eval` reports; what ``auto`` reads (with the
+    executed commands of ``bench/robot.py --rank``, kept as they are)."""
+    import sys
 
     rows = {}
     for name, rep in reports.items():
         o = rep["overall"]
         rows[name] = {"score": round(float(o["succ"]) - 1e-6 * float(o["mpjpe"]), 6), "succ": o["succ"],
                       "mpjpe": o["mpjpe"], "falls": o["falls"], "clips": o["clips"]}  # fmt: skip
-    try:
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                                cwd=Path(__file__).parent, check=False).stdout.strip()  # fmt: skip
-    except OSError:
-        commit = ""
-    doc = {"command": "textop " + " ".join(sys.argv[1:]), "commit": commit, "dr": args.dr, "window_s": args.window,
-           "controllers": rows}  # fmt: skip
-    atomic_write(RANKING, lambda tmp: Path(tmp).write_text(json.dumps(doc, indent=1) + "\n"))
-    return RANKING
+    return _write_ranking_part({"command": "textop " + " ".join(sys.argv[1:]), "commit": _commit(), "dr": args.dr,
+                                "window_s": args.window, "controllers": rows})  # fmt: skip
+
+
+def write_executed_ranking(tables: dict, command: str, vocabulary: str, seeds: int) -> Path:
+    """The executed-commands part of the ranking (``bench/robot.py --rank``): per controller the robot's share of
+    the typed phrasings, its reference's, and the falls."""
+    rows = {name: {"robot": round(t["all"]["robot"], 4), "reference": round(t["all"]["reference"], 4),
+                   "falls": t["all"]["falls"]} for name, t in tables.items()}  # fmt: skip
+    return _write_ranking_part({"executed": {"command": command, "commit": _commit(), "vocabulary": vocabulary,
+                                             "seeds": seeds, "controllers": rows}})  # fmt: skip
