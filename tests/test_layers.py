@@ -67,3 +67,40 @@ def test_each_package_imports_only_the_layers_below_it():
     upward = sorted(f"{a} imports {b} ({f})" for a, deps in graph.items() if a in LAYERS for b, f in deps.items()
                     if b in LAYERS and LAYERS.index(b) > LAYERS.index(a))  # fmt: skip
     assert not upward, upward
+
+
+def _module_scope_imports() -> dict[str, set[str]]:
+    """{module: textop modules it imports at module scope} (deferred imports inside functions break no load)."""
+    files = {}
+    for path in ROOT.rglob("*.py"):
+        parts = ("textop",) + path.relative_to(ROOT).with_suffix("").parts
+        files[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = path
+    graph = {}
+    for name, path in files.items():
+        deps = set()
+        for node in ast.parse(path.read_text(), str(path)).body:
+            if isinstance(node, ast.Import):
+                deps |= {a.name for a in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                deps |= {node.module} | {f"{node.module}.{a.name}" for a in node.names}
+        graph[name] = {d for d in deps if d in files and d != name}
+    return graph
+
+
+def test_no_module_imports_itself_back_at_module_scope():
+    graph, done, path, cycles = _module_scope_imports(), set(), [], []
+
+    def visit(m):
+        path.append(m)
+        for d in graph[m]:
+            if d in path:
+                cycles.append(" -> ".join(path[path.index(d) :] + [d]))
+            elif d not in done:
+                visit(d)
+        path.pop()
+        done.add(m)
+
+    for m in graph:
+        if m not in done:
+            visit(m)
+    assert not cycles, cycles

@@ -20,7 +20,8 @@ def _common(p) -> None:
                         "default)")  # fmt: skip
     p.add_argument("--max-speed", type=float, default=None,
                    help="m/s cap on the reference's walking speed in every direction (default: the controller's "
-                        "measured envelope, the hybrid's 0.55 forward, 0.30 backward, 0.20 sideways; 0: none)")  # fmt: skip
+                        "measured envelope, the hybrid's 0.55 forward, 0.30 backward, 0.20 sideways; "
+                        "0: none)")  # fmt: skip
     p.add_argument("--generator", default=None, help="tcp://HOST:PORT of a `textop serve generator`")
     p.add_argument("--token", default=None, help="token for the remote generator / API beyond loopback")
     p.add_argument("--seed", type=int, default=0)

@@ -40,7 +40,8 @@ def register(sub) -> None:
     )
     tr.add_argument("--init-from", default=None, choices=["wbt"],
                     help="wbt: a new run's actor is holosoma's whole-body tracking policy (its 154-d input by the "
-                         "deploy contract, its action rule), fine-tuned by PPO with a fresh critic (new runs)")  # fmt: skip
+                         "deploy contract, its action rule), fine-tuned by PPO with a fresh critic "
+                         "(new runs)")  # fmt: skip
     tr.add_argument("--skill-eval", default=None, metavar="CORPUS",
                     help="every --eval-every iterations, log Succ and MPJPE (DR on) per skill (bow, squat, kick, jump, "
                          "walk, run) on fixed clips picked once from this corpus (data/corpus) and kept in the run "

@@ -2,4 +2,11 @@
 
 numpy + mujoco + onnxruntime only (never torch, never textop.tracker or textop.runtime): what is imported
 here is what a robot computer needs. The runtime and the tracker's training tooling both import it.
+
+- ``tracker_policy``: the tracker's ONNX runner (reference window + robot state -> joint targets).
+- ``observations``: the tracker's observation table and term functions, one builder for training and deployment.
+- ``hybrid`` / ``loco`` / ``envelope`` / ``gravity``: the locomotion-backed controller, its walking prior's
+  contract and MLP, its measured speed envelope, the arms' gravity feed-forward.
+- ``wbt``: holosoma's whole-body tracking policy's contract and runners.
+- ``sim_model``: the simulated G1 (``SimConfig``, ``build_model``) that training and the runtime's sim both run.
 """

@@ -232,5 +232,6 @@ def wbt_actor_from_model(model) -> WbtActor:
     layers = [m for m in model.mlp if isinstance(m, nn.Linear)]
     params = {"mean": norm._mean.detach().reshape(-1).numpy().copy(),
               "div": (norm._std + norm.eps).detach().reshape(-1).numpy().copy(),
-              "layers": [(m.weight.detach().numpy().copy(), m.bias.detach().numpy().copy()) for m in layers]}  # fmt: skip
+              "layers": [(m.weight.detach().numpy().copy(), m.bias.detach().numpy().copy())
+                         for m in layers]}  # fmt: skip
     return WbtActor(params)
