@@ -127,9 +127,9 @@ def tables(results: dict) -> list[tuple[str, list[str], list[list[str]], str]]:
         rows = []
         for ctrl, res in e["controllers"].items():
             for behaviour, r in res["table"].items():
-                rows.append([f"{ctrl}: {behaviour}", str(r["n"]), f"{100 * r['robot']:.1f}", f"{100 * r['reference']:.1f}",
-                             str(r["falls"]), _fmt(r["travel_median_m"], 2), _fmt(r["travel_max_m"], 2),
-                             _fmt(r["wrist_error_median_m"], 3)])  # fmt: skip
+                rows.append([f"{ctrl}: {behaviour}", str(r["n"]), f"{100 * r['robot']:.1f}",
+                             f"{100 * r['reference']:.1f}", str(r["falls"]), _fmt(r["travel_median_m"], 2),
+                             _fmt(r["travel_max_m"], 2), _fmt(r["wrist_error_median_m"], 3)])  # fmt: skip
         out.append(("Executed commands", ["Controller: behaviour", "n", "robot %", "reference %", "falls",
                                           "travel median m", "travel max m", "wrist err m"], rows,
                     f"{e['phrasings']} phrasings of {e['vocabulary']} typed into one scripted run per seed "
