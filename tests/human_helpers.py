@@ -80,3 +80,24 @@ def bandai_bvh(path, frames: int = 150, walk: float = 0.0, raise_arm: str = "", 
     path = Path(path)
     path.write_bytes(gzip.compress(text.encode())) if path.suffix == ".gz" else path.write_text(text)
     return path
+
+
+# SMPL's 24 body joints of a person standing at the origin facing +x (z up, m), in SMPL order.
+_SMPL_STAND = (
+    (0, 0, 0.93), (-0.01, 0.07, 0.84), (-0.01, -0.07, 0.84), (-0.02, 0, 1.04), (0, 0.09, 0.47), (0, -0.09, 0.47),
+    (-0.01, 0, 1.17), (-0.03, 0.09, 0.07), (-0.03, -0.09, 0.07), (-0.01, 0, 1.22), (0.09, 0.1, 0.02),
+    (0.09, -0.1, 0.02), (-0.02, 0, 1.45), (-0.02, 0.07, 1.38), (-0.02, -0.07, 1.38), (0.03, 0, 1.53),
+    (-0.02, 0.18, 1.38), (-0.02, -0.18, 1.38), (-0.03, 0.2, 1.12), (-0.03, -0.2, 1.12), (-0.02, 0.21, 0.88),
+    (-0.02, -0.21, 0.88), (-0.01, 0.21, 0.8), (-0.01, -0.21, 0.8),
+)  # fmt: skip
+
+
+def phc_pickle(path, frames: int = 60, walk: float = 0.0, fps: float = 30.0, zero: bool = False):
+    """Write a PHC/ASAP-style joblib pickle ({clip: {smpl_joints (T, 24, 3), fps}}) of the standing SMPL joints above,
+    the body carried along +x at ``walk`` m/s; ``zero``: the joints all zero, as in files that store none."""
+    import joblib
+
+    t = np.arange(frames)[:, None, None] / fps
+    joints = np.broadcast_to(np.array(_SMPL_STAND), (frames, 24, 3)) + t * np.array([walk, 0.0, 0.0])
+    joblib.dump({"clip": {"smpl_joints": 0 * joints if zero else joints, "fps": fps}}, path)
+    return path

@@ -33,18 +33,22 @@ def test_not_amass(tmp_path):
         read_amass_npz(p)
 
 
-def test_phc_pickles(shared_data):
-    f = shared_data / "g1_asap_23dof" / "0-motions_raw_tairantestbed_smpl_video_walk_level1_filter_amass.pkl"
-    (h,) = read_phc_pkl(f)
+def test_phc_pickles(tmp_path):
+    from human_helpers import phc_pickle
+
+    (h,) = read_phc_pkl(phc_pickle(tmp_path / "walk.pkl", walk=0.5))
     assert h.skeleton == "smpl" and h.positions.shape[1:] == (24, 3) and h.fps == 30
     assert h.joint("Head")[:, 2].mean() > h.joint("L_Ankle")[:, 2].mean() + 1.0  # z-up
     with pytest.raises(SkeletonError, match="all zero"):
-        read_phc_pkl(shared_data / "g1_pbhc_23dof" / "Hooks_punch.pkl")
+        read_phc_pkl(phc_pickle(tmp_path / "empty.pkl", zero=True))
 
 
-def test_phc_retarget(shared_data):
+def test_phc_retarget(tmp_path):
+    """A constructed PHC pickle through the file path: the SMPL skeleton detected, the IK on its targets."""
+    from human_helpers import phc_pickle
+
     from textop.retarget.pipeline import retarget_file
 
-    f = shared_data / "g1_asap_23dof" / "0-motions_raw_tairantestbed_smpl_video_walk_level1_filter_amass.pkl"
-    (r,) = retarget_file(f)
+    (r,) = retarget_file(phc_pickle(tmp_path / "walk.pkl", frames=90, walk=0.4))
     assert r.quality.limit_violations == 0 and r.quality.penetration_cm < 1.0 and r.quality.ee_error_cm < 5
+    assert r.motion.root_pos[-1, 0] - r.motion.root_pos[0, 0] > 0.5
