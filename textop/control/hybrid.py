@@ -70,6 +70,9 @@ class HybridConfig:
     # waist pitch): the prior stands 2-5 deg forward where the reference leans 5-10 deg back, and with the arms'
     # joints right the raised wrists were still 0.06-0.11 m low.
     arm_lean: bool = True
+    # ...by at most this much (rad): the prior pitches its waist forward when the arms go up, the correction then
+    # swings them further back, and the loop ran away to 34 deg before a fall (bench/robot.py, seed 0).
+    arm_lean_max: float = 0.25
     dt: float = 0.02
 
     @classmethod
@@ -181,6 +184,7 @@ def hybrid_step(cfg: HybridConfig, policy, dof_pos, dof_vel, base_quat, base_ang
     if cfg.arm_lean:
         robot_lean = quat_to_euler(base_quat)[1] + dof_pos[:, WAIST_PITCH]
         lean = robot_lean - (quat_to_euler(ref_root_quat[:, lead])[1] + ref_dof_pos[:, lead, WAIST_PITCH])
+        lean = xp.clip(lean, -cfg.arm_lean_max, cfg.arm_lean_max)
         pitch = xp.asarray(SHOULDER_PITCH) if xp is np else xp.as_tensor(SHOULDER_PITCH, dtype=dof_pos.dtype)
         arm_target = arm_target - lean[:, None] * pitch
     arm = xp.asarray(ARM_JOINTS) if xp is np else xp.as_tensor(ARM_JOINTS)
