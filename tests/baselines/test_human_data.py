@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import hashlib
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -18,8 +17,6 @@ from textop.baselines.human_data import (
 )
 from textop.data.primitives import split_by_source
 from textop.motion.motion import MotionError
-
-CORPUS = Path(__file__).resolve().parents[2] / "data" / "corpus"
 
 
 def test_resample_uses_the_retargeter_grid():
@@ -57,18 +54,25 @@ def test_val_fraction_reproduces_the_g1_split():
         matching_val_fraction(human, {last})
 
 
-def test_real_corpus_clips_match_their_g1_clips(tmp_path):
-    if not (CORPUS / "manifest.json").is_file():
-        pytest.skip(f"no corpus at {CORPUS} (textop data build --from ../shared/data --out data/corpus)")
+def test_corpus_clips_match_their_g1_clips(tmp_path):
+    """A corpus built from constructed Bandai-named BVHs (tests/human_helpers.py): each human clip is its G1 clip's
+    source, same frames, labels and name, and a second load comes from the cache."""
+    from human_helpers import bandai_bvh
+
+    from textop.data.corpus import BuildConfig, build_corpus
     from textop.motion.motion import load_motion
 
-    try:
-        clips = load_bandai_clips(CORPUS, cache=tmp_path, limit=2)
-    except FileNotFoundError as e:
-        pytest.skip(str(e))
-    again = load_bandai_clips(CORPUS, cache=tmp_path, limit=2)  # from the cache
+    bandai = tmp_path / "src" / "human_bvh_bandai_namco" / "dataset-2"
+    bandai.mkdir(parents=True)
+    bandai_bvh(bandai / "dataset-2_wave-left-hand_normal_002.bvh.gz", frames=160, raise_arm="left")
+    bandai_bvh(bandai / "dataset-2_walk_normal_002.bvh.gz", frames=200, walk=0.6)
+    corpus = tmp_path / "corpus"
+    build_corpus(tmp_path / "src", corpus, BuildConfig(mirror=False), progress=False)
+    clips = load_bandai_clips(corpus, cache=tmp_path / "cache", limit=2)
+    again = load_bandai_clips(corpus, cache=tmp_path / "cache", limit=2)  # from the cache
+    assert len(clips) == 2
     for c, d in zip(clips, again, strict=True):
-        g1 = load_motion(next((CORPUS / "clips").rglob(f"{c.meta['name']}.npz")))
+        g1 = load_motion(next((corpus / "clips").rglob(f"{c.meta['name']}.npz")))
         assert c.num_frames == g1.num_frames and c.labels == g1.labels and c.source == g1.source
         assert c.fps == 50.0 and len(c.joint_names) == 21
         np.testing.assert_allclose(d.positions, c.positions, atol=1e-5)
