@@ -52,9 +52,11 @@ class HybridConfig:
     pos_tolerance: float = 0.05  # m of position error the correction ignores (the pelvis sways while walking)
     yaw_tolerance: float = 0.05  # rad of heading error it ignores
     # ...and while the reference stands still: the standing prior turns ~0.025 rad/s by itself, and with the
-    # walking tolerances it stepped to correct that every ~5 s (0.36 m of shuffling in a 120-s stand).
+    # walking tolerances it stepped to correct that every ~5 s (0.36 m of shuffling in a 120-s stand). Holding both
+    # arms up it turns faster (~2.6 deg/s); at 0.25 rad the late, larger correction spun it off its feet in 3 of 11
+    # ten-minute scripts (a 40-s "raise both hands"), at 0.12 in none of 12, with 0.07 m in a 120-s stand.
     stand_pos_tolerance: float = 0.15
-    stand_yaw_tolerance: float = 0.25
+    stand_yaw_tolerance: float = 0.12
     max_correction: float = 0.5  # m/s and rad/s: cap of the P-correction
     arm_lead: int = 1  # the arms aim at this many frames ahead (the PD lags ~20 ms)
     # What the prior observes of the arms (position; their velocity always reads 0): "prior_target", where
