@@ -78,7 +78,7 @@ def main() -> None:
     from textop.generator.stream import model_vocabulary
     from textop.text.minilm import MiniLMEncoder
 
-    enc = get_encoder("minilm")
+    enc = get_encoder("minilm-onnx")  # what the runtime embeds commands with (textop.text.base.fast_encoder)
     model = MotionGenerator.load(bundled_model_path())
     vocab = model_vocabulary(model, enc)
     slow = MiniLMEncoder(backend="torch")

@@ -65,13 +65,17 @@ def test_geometric_loss_is_zero_on_identity():
     assert terms["dof"] > 0 and terms["body_trans"] > 0 and terms["contact"] > 0
 
 
-def test_ddp_two_processes(labelled_clips, tmp_path):
-    """torchrun, gloo on CPU, 2 processes: trains, checkpoints and resumes."""
+def test_ddp_two_processes(tmp_path):
+    """torchrun, gloo on CPU, 2 processes: trains, checkpoints and resumes (on small constructed clips: the DDP
+    mechanics, not what is learnt)."""
+    from helpers import synthetic_motion
+
     from textop.motion.motion import save_motion
 
     data = tmp_path / "data"
-    for m in labelled_clips:
-        save_motion(m, data / f"{m.source}.npz")
+    for i in range(3):
+        m = synthetic_motion(900, seed=i, turn=0.3, labels=[(0, 500, "walk"), (500, 800, "stand")])
+        save_motion(m, data / f"walk_slice_{i}.npz")
     sets = ["train.batch_size=4", "data.stride=64", "vae.net.d_model=32", "vae.net.ff_dim=64", "vae.net.layers=3",
             "vae.latent_dim=8", "denoiser.net.d_model=32", "denoiser.net.ff_dim=64", "denoiser.net.layers=2",
             "train.vae.steps=2", "train.ldm.steps=2", "train.checkpoint_every=1"]  # fmt: skip

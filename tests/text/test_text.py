@@ -68,7 +68,10 @@ def test_minilm_onnx_matches_torch(tmp_path, monkeypatch):
     assert len(texts) > 250
     fast = np.concatenate([onnx.encode([t]) for t in texts])
     np.testing.assert_allclose(fast, torch_.encode(texts), atol=1e-5)
-    assert get_encoder("minilm").backend == "onnx"
+    from textop.runtime.app import RunOptions
+    from textop.runtime.assemble import load_generator
+
+    assert load_generator(RunOptions()).text_encoder.backend == "onnx"  # the runtime's commands take the fast path
 
 
 def test_clip_needs_local_weights(monkeypatch, tmp_path):
@@ -95,7 +98,7 @@ def test_the_fast_encoder_understands_every_benchmark_phrasing_alike():
     from textop.text.minilm import MiniLMEncoder
 
     model = MotionGenerator.load(bundled_model_path())
-    fast, slow = model_vocabulary(model, get_encoder("minilm")), model_vocabulary(model, MiniLMEncoder("torch"))
+    fast, slow = model_vocabulary(model, get_encoder("minilm-onnx")), model_vocabulary(model, MiniLMEncoder("torch"))
     bench = Path(__file__).resolve().parents[2] / "bench"
     for f in ("vocabulary.tsv", "vocabulary_heldout.tsv"):
         for _, phrase in read_vocabulary(bench / f):

@@ -454,7 +454,13 @@ def train(config: GeneratorConfig, data, out, resume: bool = False, threads: int
           init=None, init_stage: str = "ldm") -> TrainResult:  # fmt: skip
     trainer = Trainer(config, data, out, resume=resume, threads=threads, motions=motions, overrides=overrides,
                       init=init, init_stage=init_stage)  # fmt: skip
-    return trainer.run(stop_after, progress)
+    result = trainer.run(stop_after, progress)
+    if torch.distributed.is_initialized():
+        # Ranks leave together and close the group: one that exited while the other still talked to it aborted in
+        # gloo's teardown ("terminate called without an active exception", SIGABRT; 1 in 4-5 DDP runs).
+        torch.distributed.barrier()
+        torch.distributed.destroy_process_group()
+    return result
 
 
 def model_from_checkpoint(path) -> MotionGenerator:

@@ -25,9 +25,12 @@ def load_generator(opts: RunOptions):
         # One thread: a primitive is a few small matmuls, and on a busy 2-core machine two OpenMP threads
         # thrash (measured 469 ms per primitive vs 19 ms with ONNX Runtime while a training job ran).
         torch.set_num_threads(1)
+    from textop.text.base import fast_encoder
+
     return StreamingGenerator(model, seed=opts.seed, cfg_scale=opts.cfg_scale, backend=opts.backend,
                               symmetric=opts.symmetric, onset_boost=opts.onset_boost,
-                              gesture_temperature=opts.gesture_temperature)  # fmt: skip
+                              gesture_temperature=opts.gesture_temperature,
+                              text_encoder=fast_encoder(model.config.text_encoder))  # fmt: skip
 
 
 def resolve_physics(opts: RunOptions) -> bool:

@@ -79,16 +79,17 @@ def _builtin() -> None:
         from textop.text.clip import ClipEncoder
         from textop.text.minilm import MiniLMEncoder
 
-        # ONNX Runtime on one thread: a new command's text in 2.3 ms (torch: 5.8 ms, and 15 ms on a busy machine),
-        # the same embeddings to < 1e-5 (tests/text/test_text.py); "minilm-torch" keeps the torch forward.
-        register_encoder("minilm", lambda **kw: MiniLMEncoder(**{"backend": "onnx", "threads": 1, **kw}))
-        register_encoder("minilm-onnx", lambda **kw: MiniLMEncoder(**{"backend": "onnx", "threads": 1, **kw}))
+        register_encoder("minilm", MiniLMEncoder)
         register_encoder("minilm-torch", MiniLMEncoder)
+        # ONNX Runtime on one thread: a new command's text in 1.8 ms (torch: 4.4-5.8 ms), the same embeddings to
+        # < 1e-5 (tests/text/test_text.py). What the runtime embeds commands with (fast_encoder); training keeps
+        # torch: a torchrun rank holding an ONNX Runtime session aborted at exit in 1 of 4 DDP runs.
+        register_encoder("minilm-onnx", lambda **kw: MiniLMEncoder(**{"backend": "onnx", "threads": 1, **kw}))
         register_encoder("clip", ClipEncoder)
 
 
 def get_encoder(name: str = "minilm", **kwargs) -> TextEncoder:
-    """Process-wide encoder instance by name ('minilm' = 'minilm-onnx', 'minilm-torch', 'clip'); kwargs only on
+    """Process-wide encoder instance by name ('minilm' = 'minilm-torch', 'minilm-onnx', 'clip'); kwargs only on
     first use."""
     _builtin()
     with _LOCK:
@@ -100,3 +101,8 @@ def get_encoder(name: str = "minilm", **kwargs) -> TextEncoder:
                 return enc
             _INSTANCES[name] = enc
         return _INSTANCES[name]
+
+
+def fast_encoder(name: str) -> TextEncoder:
+    """The encoder ``name`` as the runtime runs it, where each new command waits for it: MiniLM on ONNX Runtime."""
+    return get_encoder("minilm-onnx" if name == "minilm" else name)
