@@ -25,6 +25,7 @@ import numpy as np
 
 from textop.control import loco
 from textop.control.gravity import GravityFeedForward
+from textop.control.memory import split_fields
 from textop.geometry import quat_to_euler, quat_yaw, rotate_z
 from textop.geometry.rotations import array_namespace, wrap_angle
 from textop.robot import ARM_JOINTS, DAMPING, JOINT_NAMES, STIFFNESS
@@ -135,11 +136,7 @@ def reset_memory(memory, reset, base_quat, root_pos, pos_known, ref_root_pos, re
 
 
 def split_memory(memory) -> dict:
-    out, a = {}, 0
-    for name, width in MEMORY_FIELDS:
-        out[name] = memory[:, a : a + width]
-        a += width
-    return out
+    return split_fields(memory, MEMORY_FIELDS)
 
 
 def hybrid_step(cfg: HybridConfig, policy, dof_pos, dof_vel, base_quat, base_ang_vel, root_pos, pos_known,

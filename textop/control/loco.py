@@ -12,7 +12,6 @@ Contract (read from holosoma's policy code and checked by running it in our MuJo
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
 from functools import lru_cache
@@ -20,12 +19,12 @@ from pathlib import Path
 
 import numpy as np
 
+from textop.control import holosoma
 from textop.control.envelope import SpeedEnvelope
 from textop.geometry import quat_rotate_inverse
-from textop.robot import DEFAULT_DOF_POS, JOINT_NAMES, AssetNotFoundError
+from textop.robot import DEFAULT_DOF_POS, JOINT_NAMES
 
-PACKAGE = "holosoma-inference==0.1.3"
-LICENSE = "Apache-2.0 (holosoma-inference 0.1.3, Amazon FAR; https://pypi.org/project/holosoma-inference/)"
+PACKAGE, LICENSE = holosoma.PACKAGE, holosoma.LICENSE
 PRIORS = {"ppo": "ppo_g1_29dof.onnx", "fastsac": "fastsac_g1_29dof.onnx"}
 # m/s the hybrid walks behind a straight reference, by direction (bench/hybrid.py --envelope): forward at the
 # prior's top command (reference-facts §9), backward and sideways the fastest reference it still keeps pace with.
@@ -56,30 +55,15 @@ STAND_EPS = 0.01  # |command| below this on every component: stand still (gait c
 
 def prior_dir() -> Path:
     """Folder with the G1 loco ONNX files inside the installed holosoma-inference wheel (not imported)."""
-    spec = importlib.util.find_spec("holosoma_inference")
-    if spec is None or not spec.submodule_search_locations:
-        raise AssetNotFoundError(
-            f"the locomotion prior ships in the {PACKAGE} wheel, which is not installed; run scripts/setup, "
-            f"or: pip install --no-deps {PACKAGE}"
-        )
-    return Path(next(iter(spec.submodule_search_locations))) / "models" / "loco" / "g1_29dof"
+    return holosoma.models_dir("loco/g1_29dof", "the locomotion prior")
 
 
 def prior_path(name: str = "ppo") -> Path:
-    if name not in PRIORS:
-        raise ValueError(f"unknown locomotion prior {name!r}; choose from {sorted(PRIORS)}")
-    path = prior_dir() / PRIORS[name]
-    if not path.is_file():
-        raise AssetNotFoundError(f"{PACKAGE} is installed but {path} is missing")
-    return path
+    return holosoma.model_file(prior_dir(), name, PRIORS, "locomotion prior")
 
 
 def prior_available(name: str = "ppo") -> bool:
-    try:
-        prior_path(name)
-    except AssetNotFoundError:
-        return False
-    return True
+    return holosoma.installed(prior_path, name)
 
 
 def loco_observation(terms: dict, order=None):

@@ -20,19 +20,19 @@ weights re-embedded, so the single-file export computes what this module does.
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
 import numpy as np
 
+from textop.control import holosoma
+from textop.control.memory import split_fields
 from textop.geometry import quat_conj, quat_mul, quat_to_matrix, quat_yaw, yaw_quat
 from textop.geometry.rotations import array_namespace
-from textop.robot import ACTION_SCALE, DAMPING, DEFAULT_DOF_POS, JOINT_NAMES, STIFFNESS, AssetNotFoundError
+from textop.robot import ACTION_SCALE, DAMPING, DEFAULT_DOF_POS, JOINT_NAMES, STIFFNESS
 from textop.robot.state import JointCommand, ReferenceWindow, RobotState
 
-PACKAGE = "holosoma-inference==0.1.3"
-LICENSE = "Apache-2.0 (holosoma-inference 0.1.3, Amazon FAR; https://pypi.org/project/holosoma-inference/)"
+PACKAGE, LICENSE = holosoma.PACKAGE, holosoma.LICENSE
 POLICIES = {"ppo": "ppo_g1_29dof_dancing.onnx"}  # the FastSAC file falls in our sim on every clip: not offered
 SOURCE = "holosoma_inference/models/wbt/" + POLICIES["ppo"]
 
@@ -64,30 +64,15 @@ MEMORY_DIM = sum(w for _, w in MEMORY_FIELDS)
 
 def wbt_dir() -> Path:
     """Folder with the WBT ONNX files inside the installed holosoma-inference wheel (not imported)."""
-    spec = importlib.util.find_spec("holosoma_inference")
-    if spec is None or not spec.submodule_search_locations:
-        raise AssetNotFoundError(
-            f"the whole-body tracking policy ships in the {PACKAGE} wheel, which is not installed; run "
-            f"scripts/setup, or: pip install --no-deps {PACKAGE}"
-        )
-    return Path(next(iter(spec.submodule_search_locations))) / "models" / "wbt"
+    return holosoma.models_dir("wbt", "the whole-body tracking policy")
 
 
 def wbt_path(name: str = "ppo") -> Path:
-    if name not in POLICIES:
-        raise ValueError(f"unknown WBT policy {name!r}; choose from {sorted(POLICIES)}")
-    path = wbt_dir() / POLICIES[name]
-    if not path.is_file():
-        raise AssetNotFoundError(f"{PACKAGE} is installed but {path} is missing")
-    return path
+    return holosoma.model_file(wbt_dir(), name, POLICIES, "WBT policy")
 
 
 def wbt_available(name: str = "ppo") -> bool:
-    try:
-        wbt_path(name)
-    except AssetNotFoundError:
-        return False
-    return True
+    return holosoma.installed(wbt_path, name)
 
 
 # ---------------------------------------------------------------------------------------------- contract
@@ -148,11 +133,7 @@ def action_targets(action):
 
 
 def split_memory(memory) -> dict:
-    out, a = {}, 0
-    for name, width in MEMORY_FIELDS:
-        out[name] = memory[:, a : a + width]
-        a += width
-    return out
+    return split_fields(memory, MEMORY_FIELDS)
 
 
 def initial_memory(base_quat, dof_pos, ref_root_quat, ref_dof_pos, ref_dof_vel):

@@ -178,8 +178,8 @@ def export_residual(actor, cfg, out: str | os.PathLike, run_path: str = "") -> P
     from textop.tracker.env import obs_layout
     from textop.tracker.hybrid_export import (
         INPUTS,
-        _float32_inverse_trig,
         example_inputs,
+        float32_inverse_trig,
         hybrid_graph,
         hybrid_metadata,
     )
@@ -194,7 +194,7 @@ def export_residual(actor, cfg, out: str | os.PathLike, run_path: str = "") -> P
     metadata = {**policy_metadata(cfg, run_path), **hybrid_metadata(hcfg), "format": RESIDUAL_FORMAT,
                 "residual_scale": f"{cfg.env.residual_scale:g}", "inputs": ",".join(names),
                 "outputs": ",".join(outputs), "hybrid_config": json.dumps(dataclasses.asdict(hcfg))}  # fmt: skip
-    return export_with_metadata(module, example, out, names, outputs, metadata, _float32_inverse_trig())
+    return export_with_metadata(module, example, out, names, outputs, metadata, float32_inverse_trig())
 
 
 def export_wbt_run(actor, cfg, out: str | os.PathLike, run_path: str = "", iteration: int = -1,

@@ -52,9 +52,10 @@ class HybridGraph(nn.Module):
 
 
 @contextlib.contextmanager
-def _float32_inverse_trig():
+def float32_inverse_trig():
     """ONNX Runtime's CPU Atan/Asin take float32 only: trace those two in float32 (yaw then agrees with the
-    float64 Python controller to ~1e-7 rad) and everything else in float64."""
+    float64 Python controller to ~1e-7 rad) and everything else in float64. Every single-file controller export
+    (this one, textop.tracker.wbt_export) traces under it."""
     atan2, asin = torch.atan2, torch.asin
     torch.atan2 = lambda y, x: atan2(y.float(), x.float()).to(y.dtype)
     torch.asin = lambda x: asin(x.float()).to(x.dtype)
@@ -123,4 +124,4 @@ def export_hybrid(out: str | os.PathLike, config: HybridConfig | None = None) ->
         "hybrid_config": json.dumps(dataclasses.asdict(cfg)),
     }
 
-    return export_with_metadata(module, example, out, INPUTS, OUTPUTS, metadata, _float32_inverse_trig())
+    return export_with_metadata(module, example, out, INPUTS, OUTPUTS, metadata, float32_inverse_trig())

@@ -16,7 +16,6 @@ Torch is imported here, never on the deploy path (textop.control.wbt runs the fi
 
 from __future__ import annotations
 
-import contextlib
 import os
 from functools import lru_cache
 from pathlib import Path
@@ -27,6 +26,7 @@ from torch import nn
 
 from textop.control import wbt as W
 from textop.robot import JOINT_NAMES
+from textop.tracker.hybrid_export import float32_inverse_trig
 
 INPUTS = ("dof_pos", "dof_vel", "base_quat", "base_ang_vel", "ref_root_quat", "ref_dof_pos", "ref_dof_vel", "memory",
           "reset")  # fmt: skip
@@ -143,19 +143,6 @@ class WbtGraph(nn.Module):
                           memory)  # fmt: skip
 
 
-@contextlib.contextmanager
-def _float32_inverse_trig():
-    """ONNX Runtime's CPU Atan/Asin take float32 only: trace those two (the start yaws) in float32, the rest in
-    float64."""
-    atan2, asin = torch.atan2, torch.asin
-    torch.atan2 = lambda y, x: atan2(y.float(), x.float()).to(y.dtype)
-    torch.asin = lambda x: asin(x.float()).to(x.dtype)
-    try:
-        yield
-    finally:
-        torch.atan2, torch.asin = atan2, asin
-
-
 def example_inputs() -> tuple:
     z = lambda *s: torch.zeros(*s, dtype=torch.float64)  # noqa: E731
     quat = torch.tensor([[1.0, 0.0, 0.0, 0.0]], dtype=torch.float64)
@@ -199,7 +186,7 @@ def export_wbt(out: str | os.PathLike, actor: WbtActor | None = None, metadata: 
 
     module = WbtGraph(actor if actor is not None else build_wbt_actor()).eval()
     meta = {**wbt_metadata(), **(metadata or {})}
-    return export_with_metadata(module, example_inputs(), out, INPUTS, OUTPUTS, meta, _float32_inverse_trig())
+    return export_with_metadata(module, example_inputs(), out, INPUTS, OUTPUTS, meta, float32_inverse_trig())
 
 
 # ---------------------------------------------------------------------------------------------- fine-tuning
