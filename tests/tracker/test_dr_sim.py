@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import mujoco
 import numpy as np
 
@@ -84,3 +86,25 @@ def test_push_changes_root_velocity(make_env):
     assert np.all(np.abs(dv[[0, 2], :3]) <= [0.5, 0.5, 0.2]) and np.abs(dv[[0, 2]]).sum() > 0
     np.testing.assert_allclose(dv[[1, 3]], 0.0)
     assert np.all(env.push_timer[[0, 2]] >= 1.0)
+
+
+def test_dr_curriculum_starts_at_nominal_physics_and_widens_only_on_long_episodes(make_env):
+    env = make_env(8, dr=True)
+    env.cfg.dr = dataclasses.replace(env.cfg.dr, curriculum=True, curriculum_iterations=4, curriculum_hold_below=0.5)
+    env.dr_scale = 0.0
+    env.randomize(np.arange(8))
+    nominal = env._nominal["friction"][env._robot_geoms, 0].min()
+    np.testing.assert_allclose(env.dr_values["static_friction"], nominal)
+    np.testing.assert_allclose(env.dr_values["torso_com"], 0.0)
+    np.testing.assert_allclose(env.default_pos, np.tile(DEFAULT_DOF_POS, (8, 1)))
+    env.push_timer[:] = 0.0
+    before = env.sim.qvel[:, :6].copy()
+    env._push(np.ones(8, dtype=bool))
+    np.testing.assert_allclose(env.sim.qvel[:, :6], before)  # no push at scale 0
+    assert env.update_dr_scale(0.4 * env.max_episode_length) == 0.0  # short episodes: held
+    assert env.update_dr_scale(0.6 * env.max_episode_length) == 0.25
+    for _ in range(5):
+        env.update_dr_scale(env.max_episode_length)
+    assert env.dr_scale == 1.0
+    env.randomize(np.arange(8))
+    assert len(set(env.dr_values["static_friction"].round(6))) == 8  # the full ranges again

@@ -95,6 +95,14 @@ class DomainRandConfig:
     push_interval_s: tuple[float, float] = (1.0, 3.0)
     # Velocity kicks (BeyondMimic): x, y, z m/s; roll, pitch, yaw rad/s.
     push_vel: tuple[float, ...] = (0.5, 0.5, 0.2, 0.52, 0.52, 0.78)
+    # Curriculum: every randomised value and the reset noise are scaled by a factor that starts at
+    # ``curriculum_start`` (0: nominal physics, no pushes, reset on the reference) and rises by
+    # 1/``curriculum_iterations`` per iteration while the mean episode lasts >= ``curriculum_hold_below`` of the
+    # maximum. A pretrained policy that falls within ~2 s under full DR learns little from its episodes.
+    curriculum: bool = False
+    curriculum_start: float = 0.0
+    curriculum_iterations: int = 1000
+    curriculum_hold_below: float = 0.3
 
 
 @dataclass

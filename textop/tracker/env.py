@@ -141,6 +141,7 @@ class TrackingEnv:
         self.episode_sums = {k: np.zeros(n) for k in REWARD_TERMS}
         self.episode_return = np.zeros(n)
         self.assist = cfg.assist.start if cfg.assist.enabled else 0.0
+        self.dr_scale = cfg.dr.curriculum_start if cfg.dr.curriculum else 1.0
         self.auto_reset = True  # False: done envs keep running (evaluation decides what to do)
         self.base = None
         if cfg.base == "hybrid":
@@ -268,6 +269,14 @@ class TrackingEnv:
             self.assist = 0.0
         return self.assist
 
+    def update_dr_scale(self, mean_episode_length: float) -> float:
+        """One DR-curriculum step (per PPO iteration): widen while episodes last long enough; returns the factor."""
+        dr = self.cfg.dr
+        long_enough = mean_episode_length / self.max_episode_length >= dr.curriculum_hold_below
+        if dr.curriculum and self.dr_scale < 1.0 and long_enough:
+            self.dr_scale = min(1.0, self.dr_scale + 1.0 / max(1, dr.curriculum_iterations))
+        return self.dr_scale
+
     # --- resets, DR, pushes -------------------------------------------------------------------------
     def reset(self, ids: np.ndarray, clip: np.ndarray | None = None, frame: np.ndarray | None = None) -> None:
         """Reference state initialisation at adaptively sampled (or given) start frames + BeyondMimic noise."""
@@ -276,19 +285,20 @@ class TrackingEnv:
         if n == 0:
             return
         rc, rng = self.cfg.reset, self.rng
+        k = self.dr_scale  # reset noise grows with the DR curriculum
         if clip is None:
             clip, frame = self.sampler.sample(n, rng)
         clip = np.asarray(clip, dtype=np.int64)
         frame = np.zeros(n, dtype=np.int64) if frame is None else np.asarray(frame, dtype=np.int64)
         self.clip[ids], self.frame[ids] = clip, frame
         ref = self.lib.frame(self.lib.rows(clip, frame))
-        pos = ref["body_pos"][:, 0] + rng.uniform(-1, 1, (n, 3)) * [rc.pos_xy, rc.pos_xy, rc.pos_z]
-        rpy = rng.uniform(-1, 1, (n, 3)) * [rc.rot_rp, rc.rot_rp, rc.rot_yaw]
+        pos = ref["body_pos"][:, 0] + k * rng.uniform(-1, 1, (n, 3)) * [rc.pos_xy, rc.pos_xy, rc.pos_z]
+        rpy = k * rng.uniform(-1, 1, (n, 3)) * [rc.rot_rp, rc.rot_rp, rc.rot_yaw]
         quat = quat_mul(quat_from_euler(rpy[:, 0], rpy[:, 1], rpy[:, 2]), ref["body_quat"][:, 0])
-        vel = rng.uniform(-1, 1, (n, 6)) * np.asarray(rc.vel)
+        vel = k * rng.uniform(-1, 1, (n, 6)) * np.asarray(rc.vel)
         lin = ref["body_lin_vel"][:, 0] + vel[:, :3]
         ang = ref["body_ang_vel"][:, 0] + vel[:, 3:]
-        dof = np.clip(ref["dof_pos"] + rng.uniform(-rc.joint_pos, rc.joint_pos, (n, NUM_DOF)),
+        dof = np.clip(ref["dof_pos"] + k * rng.uniform(-rc.joint_pos, rc.joint_pos, (n, NUM_DOF)),
                       self.soft_limits[:, 0], self.soft_limits[:, 1])  # fmt: skip
         qpos = np.concatenate([pos, quat, dof], axis=-1)
         qvel = np.concatenate([lin, quat_rotate_inverse(quat, ang), ref["dof_vel"]], axis=-1)
@@ -315,13 +325,16 @@ class TrackingEnv:
         if not dr.enabled:
             self.default_pos[ids] = DEFAULT_DOF_POS
             return
-        rng = self.rng
-        static = rng.uniform(*dr.static_friction, n)
-        dynamic = rng.uniform(*dr.dynamic_friction, n)
-        rest = rng.uniform(*dr.restitution, n)
-        com = np.stack([rng.uniform(*dr.torso_com_x, n), rng.uniform(*dr.torso_com_y, n),
-                        rng.uniform(*dr.torso_com_z, n)], axis=-1)  # fmt: skip
-        self.default_pos[ids] = DEFAULT_DOF_POS + rng.uniform(*dr.joint_offset, (n, NUM_DOF))
+        rng, k = self.rng, self.dr_scale
+        nominal = float(self._nominal["friction"][self._robot_geoms, 0].min())
+        # Each value is drawn from its range, then moved toward nominal physics by the curriculum's factor.
+        toward = lambda lo_hi, centre, size: centre + k * (rng.uniform(*lo_hi, size) - centre)  # noqa: E731
+        static = toward(dr.static_friction, nominal, n)
+        dynamic = toward(dr.dynamic_friction, nominal, n)
+        rest = toward(dr.restitution, 0.0, n)
+        com = np.stack([toward(dr.torso_com_x, 0.0, n), toward(dr.torso_com_y, 0.0, n),
+                        toward(dr.torso_com_z, 0.0, n)], axis=-1)  # fmt: skip
+        self.default_pos[ids] = DEFAULT_DOF_POS + toward(dr.joint_offset, 0.0, (n, NUM_DOF))
         zeta = restitution_to_dampratio(rest)
         g = self._robot_geoms
         for j, i in enumerate(ids):
@@ -347,7 +360,7 @@ class TrackingEnv:
         ids = np.flatnonzero((self.push_timer <= 0) & alive)
         if len(ids) == 0:
             return
-        kick = self.rng.uniform(-1, 1, (len(ids), 6)) * np.asarray(self.cfg.dr.push_vel)
+        kick = self.dr_scale * self.rng.uniform(-1, 1, (len(ids), 6)) * np.asarray(self.cfg.dr.push_vel)
         qvel = self.sim.qvel
         quat = self.sim.qpos[ids, 3:7]
         qvel[ids, :3] += kick[:, :3]

@@ -178,7 +178,8 @@ def save_checkpoint(run: RunDir, alg, env: TrackingEnv, it: int, stats: dict, ke
     run.ckpt_dir.mkdir(parents=True, exist_ok=True)
     state = {
         **alg.save(), "iter": it, "stats": stats, "sampler": env.sampler.state_dict(), "rng": _rng_state(env),
-        "learning_rate": alg.learning_rate, "assist": env.assist, "clips": [c.name for c in env.lib.clips],
+        "learning_rate": alg.learning_rate, "assist": env.assist, "dr_scale": env.dr_scale,
+        "clips": [c.name for c in env.lib.clips],
     }  # fmt: skip
     path = run.ckpt_dir / f"model_{it}.pt"
     atomic_write(path, lambda tmp: torch.save(state, tmp, pickle_protocol=pickle.HIGHEST_PROTOCOL))
@@ -303,6 +304,7 @@ def train(motions, out: str | os.PathLike, cfg: TrackerConfig | None = None, res
         alg.learning_rate = state.get("learning_rate", alg.learning_rate)
         env.sampler.load_state_dict(state["sampler"])
         env.assist = state.get("assist", env.assist)
+        env.dr_scale = state.get("dr_scale", env.dr_scale)
         if rank == 0:
             torch.set_rng_state(state["rng"]["torch"])
             env.rng.bit_generator.state = state["rng"]["numpy_env"]
@@ -393,6 +395,8 @@ def train(motions, out: str | os.PathLike, cfg: TrackerConfig | None = None, res
             t2 = time.perf_counter()
             if env.assist > 0 and len(window["length"]) >= window["length"].maxlen // 2:
                 env.update_assist(float(np.mean(window["length"])))
+            if env.dr_scale < 1.0 and len(window["length"]) >= window["length"].maxlen // 2:
+                env.update_dr_scale(float(np.mean(window["length"])))
             stats["steps"] += n_per_it
             stats["wall_s"] += t2 - t0
             row = {
@@ -402,7 +406,8 @@ def train(motions, out: str | os.PathLike, cfg: TrackerConfig | None = None, res
                 "ep_len": float(np.mean(window["length"])) if window["length"] else 0.0,
                 "success": float(np.mean(window["success"])) if window["success"] else 0.0,
                 "fps": n_per_it / (t2 - t0), "collect_s": t1 - t0, "learn_s": t2 - t1, "lr": alg.learning_rate,
-                "assist": env.assist, "action_std": float(alg.get_policy().output_std.detach().mean()),
+                "assist": env.assist, "dr_scale": env.dr_scale,
+                "action_std": float(alg.get_policy().output_std.detach().mean()),
                 **{f"loss_{k}": v for k, v in losses.items()},
             }  # fmt: skip
             if evaluator is not None and main_rank and evaluator.due(it):
