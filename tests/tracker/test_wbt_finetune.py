@@ -16,11 +16,11 @@ from textop.control import wbt as W
 pytestmark = pytest.mark.skipif(not W.wbt_available(), reason="holosoma-inference (the wbt policy) not installed")
 
 
-def _wbt_env_config(n: int = 3):
+def _wbt_env_config(n: int = 3, anchored: bool = False):
     from tests.tracker.conftest import exact_config
 
     cfg = exact_config(n)
-    cfg.obs = dataclasses.replace(cfg.obs, actor="wbt")
+    cfg.obs = dataclasses.replace(cfg.obs, actor="wbt", wbt_anchor=anchored)
     return cfg
 
 
@@ -89,15 +89,19 @@ def test_env_actor_observation_is_what_the_deploy_controller_builds(library):
         env.close()
 
 
-def test_warm_start_actor_equals_the_onnx(library):
+@pytest.mark.parametrize("anchored", [False, True])
+def test_warm_start_actor_equals_the_onnx(library, anchored):
     """The training actor (rsl-rl's MLP + normaliser, loaded from the file) gives the ONNX's actions to 1e-5 on the
-    env's own observations, and its normaliser stays frozen when the trainer updates statistics."""
+    env's own observations, and its normaliser stays frozen when the trainer updates statistics. With the anchor
+    error appended (zero-initialised weights) it starts as the same policy, and the error is the planar offset of
+    the reference pelvis in the robot's heading frame."""
+    from textop.geometry import quat_yaw, rotate_z
     from textop.tracker.env import TrackingEnv
     from textop.tracker.train import build_ppo, update_normalizers
     from textop.tracker.wbt_export import load_into_model
 
     cfg = _tiny_cfg()
-    cfg.env = _wbt_env_config(4)
+    cfg.env = _wbt_env_config(4, anchored)
     cfg.env.reset = dataclasses.replace(cfg.env.reset, joint_pos=0.1, vel=(0.3,) * 6)  # off-reference states
     env = TrackingEnv(cfg.env, library, seed=3)
     try:
@@ -105,13 +109,21 @@ def test_warm_start_actor_equals_the_onnx(library):
         load_into_model(alg.actor)
         onnx = W.WbtPolicy()
         obs = env.get_observations()
-        seen = []
+        assert obs["actor"].shape[1] == W.OBS_DIM + 2 * anchored
+        seen, drift = [], 0.0
         for _ in range(5):
             with torch.no_grad():
                 mine = alg.actor(obs).numpy()
-            assert np.abs(mine - onnx(obs["actor"].numpy())).max() <= 1e-5
+            assert np.abs(mine - onnx(obs["actor"].numpy()[:, : W.OBS_DIM])).max() <= 1e-5
+            if anchored:
+                ref = env.lib.frame(env.lib.rows(env.clip, env.frame))["body_pos"][:, 0]
+                q = env.sim.qpos
+                want = rotate_z(-quat_yaw(q[:, 3:7]), ref - q[:, :3])[:, :2]
+                np.testing.assert_allclose(obs["actor"].numpy()[:, W.OBS_DIM :], want, atol=1e-5)
+                drift = max(drift, float(np.abs(want).max()))
             obs, _, _, _ = env.step(torch.from_numpy(mine))
             seen.append(obs)
+        assert drift > 1e-3 or not anchored
         mean = alg.actor.obs_normalizer._mean.clone()
         update_normalizers(alg, seen)
         assert torch.equal(alg.actor.obs_normalizer._mean, mean)
@@ -123,8 +135,9 @@ def test_warm_start_actor_equals_the_onnx(library):
 @pytest.mark.slow
 def test_finetune_run_critic_warmup_export_and_resume(tmp_path, motion_dir):
     """A --init-from wbt run: during the critic warm-up the actor stays the ONNX's; after it the actor moves; the
-    export (textop-wbt-1) computes the Python actor through the contract and --controller tracker runs it; resume
-    continues from the saved iteration with the optimiser's state."""
+    export (textop-wbt-1, with the anchor inputs) computes the Python actor through the contract and --controller
+    tracker runs it, with and without a measured base position; resume continues from the saved iteration with the
+    optimiser's state."""
     from textop.onnx_io import file_format
     from textop.robot.state import RobotState
     from textop.tracker.evaluate import TorchActorPolicy
@@ -138,7 +151,8 @@ def test_finetune_run_critic_warmup_export_and_resume(tmp_path, motion_dir):
     ckpts = {int(p.stem.split("_")[1]): torch.load(p, weights_only=False) for p in RunDir(run).checkpoints()}
     shipped = build_wbt_actor().state_dict()
     w0 = ckpts[0]["actor_state_dict"]["mlp.0.weight"]
-    assert torch.equal(w0, shipped["net.0.weight"])  # warm-up: actor frozen
+    assert torch.equal(w0[:, : W.OBS_DIM], shipped["net.0.weight"])  # warm-up: actor frozen
+    assert torch.equal(w0[:, W.OBS_DIM :], torch.zeros(w0.shape[0], 2))  # the anchor error starts unread
     assert not torch.equal(ckpts[1]["actor_state_dict"]["mlp.0.weight"], w0)  # then it learns
 
     actor, cfg, _ = load_policy(run)
@@ -162,12 +176,18 @@ def test_finetune_run_critic_warmup_export_and_resume(tmp_path, motion_dir):
             win = _window(env, 0)
             args = (state.dof_pos[None], state.dof_vel[None], state.base_quat[None], state.base_ang_vel[None],
                     win.root_quat, win.dof_pos, win.dof_vel)  # fmt: skip
+            shifted = dataclasses.replace(win, root_pos=win.root_pos + [0.2, -0.1, 0.0])  # a drifted robot
+            anchor = W.anchor_error(state.base_quat[None], state.root_pos[None], shifted.root_pos[:1])
             if memory is None:
                 memory = W.initial_memory(state.base_quat[None], state.dof_pos[None], *args[4:])
-            want, action, memory = W.wbt_step(policy, *args, memory)
-            got = ctrl.act(state, win).q
+                blind = dataclasses.replace(state, root_pos=None)  # no position estimate: zero error
+                zero = W.wbt_step(policy, *args, memory.copy(), anchor=np.zeros((1, 2)))[0]
+                np.testing.assert_allclose(W.ExportedWbtController(out).act(blind, shifted).q, zero[0], atol=1e-5)
+                assert np.abs(W.wbt_step(policy, *args, memory.copy(), anchor=anchor)[0] - zero).max() > 1e-4
+            want, action, memory = W.wbt_step(policy, *args, memory, anchor=anchor)
+            got = ctrl.act(state, shifted).q
             np.testing.assert_allclose(got, want[0], atol=1e-5)
-            np.testing.assert_allclose(runner.step(win, state), want[0], atol=1e-5)
+            np.testing.assert_allclose(runner.step(shifted, state), want[0], atol=1e-5)
             env.step(torch.from_numpy(action))
     finally:
         env.close()

@@ -27,7 +27,7 @@ import numpy as np
 
 from textop.control import holosoma
 from textop.control.memory import split_fields
-from textop.geometry import quat_conj, quat_mul, quat_to_matrix, quat_yaw, yaw_quat
+from textop.geometry import quat_conj, quat_mul, quat_to_matrix, quat_yaw, rotate_z, yaw_quat
 from textop.geometry.rotations import array_namespace
 from textop.robot import ACTION_SCALE, DAMPING, DEFAULT_DOF_POS, JOINT_NAMES, STIFFNESS
 from textop.robot.state import JointCommand, ReferenceWindow, RobotState
@@ -57,6 +57,13 @@ POLICY_DT = 0.02
 # (z, x, y axes); checked against MuJoCo's FK in the tests.
 WAIST = ((JOINT_NAMES.index("waist_yaw_joint"), 3), (JOINT_NAMES.index("waist_roll_joint"), 1),
          (JOINT_NAMES.index("waist_pitch_joint"), 2))  # fmt: skip
+
+# Our addition for fine-tuned runs (``env.obs.wbt_anchor``), appended after the contract's 154 with zero-initialised
+# weights so the run starts as holosoma's policy: the reference pelvis's planar position relative to the robot's, in
+# the robot's heading frame, clipped. Without it the policy cannot know it drifts (it walked 3 m back in a squat).
+# Zero where the base position is not measured (a real robot without a position estimate).
+ANCHOR_TERM = ("anchor_pos_b", 2)
+ANCHOR_CLIP = 0.5  # m
 
 MEMORY_FIELDS = (("last_action", 29), ("command", 58), ("ref_torso", 4), ("yaw_offset", 2))
 MEMORY_DIM = sum(w for _, w in MEMORY_FIELDS)
@@ -136,6 +143,17 @@ def split_memory(memory) -> dict:
     return split_fields(memory, MEMORY_FIELDS)
 
 
+def anchor_error(base_quat, root_pos, ref_root_pos):
+    """(N, 2) reference pelvis minus robot pelvis, planar, in the robot's heading frame, clipped to +-ANCHOR_CLIP."""
+    xp = array_namespace(base_quat)
+    return xp.clip(rotate_z(-quat_yaw(base_quat), ref_root_pos - root_pos)[..., :2], -ANCHOR_CLIP, ANCHOR_CLIP)
+
+
+def with_anchor(obs, anchor):
+    """The actor input: the contract's 154, then the anchor error when the policy reads one."""
+    return obs if anchor is None else array_namespace(obs).concat([obs, anchor], axis=-1)
+
+
 def initial_memory(base_quat, dof_pos, ref_root_quat, ref_dof_pos, ref_dof_vel):
     """(N, MEMORY_DIM) at the start: no last action; the current reference frame as the "previous" one (what
     holosoma feeds on its first call); the yaw of both torsos, removed from then on."""
@@ -158,11 +176,12 @@ def wbt_terms(dof_pos, dof_vel, base_quat, base_ang_vel, command, ref_torso, mem
 
 
 def wbt_step(policy, dof_pos, dof_vel, base_quat, base_ang_vel, ref_root_quat, ref_dof_pos, ref_dof_vel, memory,
-             lag: bool = True, order=None, layout: str = "rows"):  # fmt: skip
+             lag: bool = True, order=None, layout: str = "rows", anchor=None):  # fmt: skip
     """One 50 Hz tick for N robots -> (joint targets (N, 29), clipped action (N, 29), new memory).
 
     ``policy(obs (N, 154)) -> (N, 29)`` is the actor; ``ref_*`` is the reference's current frame (pelvis
-    orientation, joints). With ``lag`` (the contract) the policy sees the previous tick's frame from the memory;
+    orientation, joints); ``anchor`` (N, 2) (``anchor_error``) is appended for a policy that reads it.
+    With ``lag`` (the contract) the policy sees the previous tick's frame from the memory;
     ``lag=False``, ``order`` and ``layout`` exist so the tests can show each part of the contract matters."""
     xp = array_namespace(dof_pos)
     m = split_memory(memory)
@@ -170,7 +189,7 @@ def wbt_step(policy, dof_pos, dof_vel, base_quat, base_ang_vel, ref_root_quat, r
     torso_now = torso_quat(ref_root_quat, ref_dof_pos)
     command, ref_torso = (m["command"], m["ref_torso"]) if lag else (command_now, torso_now)
     terms = wbt_terms(dof_pos, dof_vel, base_quat, base_ang_vel, command, ref_torso, memory, layout)
-    action = xp.clip(policy(wbt_observation(terms, order)), -ACTION_CLIP, ACTION_CLIP)
+    action = xp.clip(policy(with_anchor(wbt_observation(terms, order), anchor)), -ACTION_CLIP, ACTION_CLIP)
     return action_targets(action), action, advance_memory(action, ref_root_quat, ref_dof_pos, ref_dof_vel, memory)
 
 
@@ -183,11 +202,12 @@ def advance_memory(action, ref_root_quat, ref_dof_pos, ref_dof_vel, memory):
     return xp.concat([action, command_now, torso_now, split_memory(memory)["yaw_offset"]], axis=-1)
 
 
-def memory_observation(dof_pos, dof_vel, base_quat, base_ang_vel, memory):
-    """(N, 154) the actor's input of a tick under the contract (the memory's lagged reference): what ``wbt_step``
-    feeds the policy, for the training env, which runs the policy outside the step."""
+def memory_observation(dof_pos, dof_vel, base_quat, base_ang_vel, memory, anchor=None):
+    """(N, 154 [+2]) the actor's input of a tick under the contract (the memory's lagged reference): what
+    ``wbt_step`` feeds the policy, for the training env, which runs the policy outside the step."""
     m = split_memory(memory)
-    return wbt_observation(wbt_terms(dof_pos, dof_vel, base_quat, base_ang_vel, m["command"], m["ref_torso"], memory))
+    terms = wbt_terms(dof_pos, dof_vel, base_quat, base_ang_vel, m["command"], m["ref_torso"], memory)
+    return with_anchor(wbt_observation(terms), anchor)
 
 
 # ---------------------------------------------------------------------------------------------- runners
@@ -276,6 +296,7 @@ class ExportedWbtController:
         csv = lambda key: np.array([float(v) for v in meta[key].split(",")])  # noqa: E731
         self.kp, self.kd = csv("joint_stiffness"), csv("joint_damping")
         self.window = int(meta["window"])
+        self.anchored = "root_pos" in meta.get("inputs", "").split(",")  # a fine-tuned run that reads its drift
         self.memory = np.zeros((1, int(meta["memory_dim"])))
         self.action = np.zeros(29)
         self._reset = True
@@ -290,6 +311,9 @@ class ExportedWbtController:
                  "base_quat": f(state.base_quat)[None], "base_ang_vel": f(state.base_ang_vel)[None],
                  "ref_root_quat": f(quat), "ref_dof_pos": f(dof), "ref_dof_vel": f(vel), "memory": self.memory,
                  "reset": np.array([[float(self._reset)]])}  # fmt: skip
+        if self.anchored:  # no measured position: the robot is where its reference is (zero error)
+            feeds["ref_root_pos"] = f(ref.root_pos[:1])
+            feeds["root_pos"] = feeds["ref_root_pos"] if state.root_pos is None else f(state.root_pos)[None]
         targets, action, self.memory = self.session.run(None, feeds)
         self.action = action[0].astype(np.float64)
         self._reset = False

@@ -27,6 +27,9 @@ class ObsConfig:
     # 154-d input built by textop.control.wbt (one-step reference lag, yaw-aligned torso orientation), for a run
     # fine-tuned from that policy. The critic keeps the privileged tracker terms either way.
     actor: str = "tracker"
+    # With the "wbt" actor: append the planar anchor (pelvis) position error (textop.control.wbt.ANCHOR_TERM) with
+    # zero-initialised weights, so the fine-tuned policy can learn to stop drifting (its export reads the positions).
+    wbt_anchor: bool = False
     noise_anchor_pos: float = 0.25
     noise_anchor_ori: float = 0.05
     noise_gravity: float = 0.05
@@ -301,6 +304,7 @@ def finetune_wbt(cfg: TrackerConfig) -> TrackerConfig:
     starves the fresh critic that shares the optimiser; PPO's ratio clip already bounds each update's move to a
     fraction of the small std); the critic warmed up with the actor frozen; a checkpoint every 3 minutes at most."""
     cfg.env.obs.actor = "wbt"
+    cfg.env.obs.wbt_anchor = True
     cfg.env.base = "none"
     cfg.env.arm_feedforward = cfg.env.body_feedforward = 0.0
     cfg.env.obs.privileged_actor = False

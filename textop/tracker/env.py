@@ -56,23 +56,25 @@ class ObsLayout:
         return sum(d for _, d in self.critic)
 
 
-def obs_layout(future_steps: int = 5, num_key_bodies: int = len(KEY_BODIES),
-               privileged_actor: bool = False, actor: str = "tracker") -> ObsLayout:  # fmt: skip
+def obs_layout(future_steps: int = 5, num_key_bodies: int = len(KEY_BODIES), privileged_actor: bool = False,
+               actor: str = "tracker", wbt_anchor: bool = False) -> ObsLayout:  # fmt: skip
     """Names and sizes from the observation table (textop.control.observations), or, with ``actor="wbt"``, the
-    actor terms of the wbt contract (textop.control.wbt.OBS_TERMS)."""
+    actor terms of the wbt contract (textop.control.wbt.OBS_TERMS, then its anchor error with ``wbt_anchor``)."""
     critic = O.layout(O.CRITIC_TERMS, future_steps, num_key_bodies)
     if actor == "wbt":
-        return ObsLayout(W.OBS_TERMS, critic)
+        return ObsLayout(W.OBS_TERMS + ((W.ANCHOR_TERM,) if wbt_anchor else ()), critic)
     actor_terms = critic if privileged_actor else O.layout(O.ACTOR_TERMS, future_steps, num_key_bodies)
     return ObsLayout(actor_terms, critic)
 
 
 def wbt_noise_scale(obs_config) -> np.ndarray:
-    """(154,) half-width of the training noise on the wbt actor input: the tracker's ranges for the same
-    quantities (gyro, joints, reference orientation); none on the last action and the reference command."""
+    """(154 [+2],) half-width of the training noise on the wbt actor input: the tracker's ranges for the same
+    quantities (gyro, joints, reference orientation); none on the last action, the reference command and the
+    anchor error (a real robot without a position estimate feeds it 0, not a noisy value)."""
     fields = {"base_ang_vel": "noise_ang_vel", "dof_pos": "noise_joint_pos", "dof_vel": "noise_joint_vel",
               "motion_ref_ori_b": "noise_anchor_ori"}  # fmt: skip
-    return np.concatenate([np.full(w, getattr(obs_config, fields[n]) if n in fields else 0.0) for n, w in W.OBS_TERMS])
+    terms = W.OBS_TERMS + ((W.ANCHOR_TERM,) if obs_config.wbt_anchor else ())
+    return np.concatenate([np.full(w, getattr(obs_config, fields[n]) if n in fields else 0.0) for n, w in terms])
 
 
 def feedforward_gain(arm: float, body: float = 0.0) -> np.ndarray:
@@ -112,7 +114,8 @@ class TrackingEnv:
         self.sim = BatchSim(n, cfg.sim)
         self.sampler = AdaptiveSampler(library, cfg.sampling.mode, cfg.sampling.bin_s, cfg.sampling.ema,
                                        cfg.sampling.uniform_ratio)  # fmt: skip
-        self.layout = obs_layout(cfg.obs.future_steps, privileged_actor=cfg.obs.privileged_actor, actor=cfg.obs.actor)
+        self.layout = obs_layout(cfg.obs.future_steps, privileged_actor=cfg.obs.privileged_actor, actor=cfg.obs.actor,
+                                 wbt_anchor=cfg.obs.wbt_anchor)
         self.wbt = cfg.obs.actor == "wbt"
         self.wbt_memory = np.zeros((n, W.MEMORY_DIM))  # per robot: last action, lagged reference, start yaws
         self.key_idx = body_index(KEY_BODIES)
@@ -195,9 +198,14 @@ class TrackingEnv:
                                                 ref["dof_vel"])  # fmt: skip
 
     def wbt_observation(self, s) -> np.ndarray:
-        """(N, 154) the wbt actor input, by the deploy contract's own function (no noise)."""
+        """(N, 154 [+2]) the wbt actor input, by the deploy contract's own functions (no noise); the anchor error is
+        taken against the frame the next action moves toward (the runtime's window frame 0)."""
+        anchor = None
+        if self.cfg.obs.wbt_anchor:
+            ref_pos = self.lib.frame(self.lib.rows(self.clip, self.frame))["body_pos"][:, 0]
+            anchor = W.anchor_error(s.root_quat, s.root_pos, ref_pos)
         return W.memory_observation(s.dof_pos, s.dof_vel, s.root_quat, T.obs_base_ang_vel(s.root_quat, s.root_ang_vel),
-                                    self.wbt_memory)  # fmt: skip
+                                    self.wbt_memory, anchor)  # fmt: skip
 
     def step_targets(self, targets: np.ndarray):
         """Step with joint position targets (N,29) from another controller (evaluation of the hybrid); the

@@ -116,10 +116,11 @@ class WbtDriver:
 
     name = "wbt"
 
-    def __init__(self, policy=None):
+    def __init__(self, policy=None, anchored: bool = False):
         from textop.control.wbt import WbtPolicy
 
         self.policy = policy if policy is not None else WbtPolicy()
+        self.anchored = anchored  # the actor also reads its planar drift (env.obs.wbt_anchor)
         self.memory = None
 
     def _inputs(self, env: TrackingEnv):
@@ -134,10 +135,14 @@ class WbtDriver:
         self.memory = initial_memory(quat, dof, *ref)
 
     def step(self, env: TrackingEnv, obs):
-        from textop.control.wbt import wbt_step
+        from textop.control.wbt import anchor_error, wbt_step
 
         state, ref = self._inputs(env)
-        targets, _, self.memory = wbt_step(self.policy, *state, *ref, self.memory)
+        anchor = None
+        if self.anchored:
+            ref_pos = env.lib.frame(env.lib.rows(env.clip, env.frame))["body_pos"][:, 0]
+            anchor = anchor_error(env.sim.qpos[:, 3:7], env.sim.qpos[:, :3], ref_pos)
+        targets, _, self.memory = wbt_step(self.policy, *state, *ref, self.memory, anchor=anchor)
         return env.step_targets(targets)
 
 
@@ -159,7 +164,7 @@ def actor_driver(actor, cfg):
     """The driver that evaluates a run's actor as it deploys: through the wbt contract (``wbt_step``, as the
     runtime runs it) for a ``--init-from wbt`` run, else in the run's own env kind."""
     if cfg.env.obs.actor == "wbt":
-        return WbtDriver(TorchActorPolicy(actor))
+        return WbtDriver(TorchActorPolicy(actor), anchored=cfg.env.obs.wbt_anchor)
     return ActorDriver(actor, cfg.env.base, cfg.env.obs.future_steps)
 
 

@@ -455,7 +455,8 @@ def load_policy(run_or_ckpt: str | os.PathLike):
 
     from textop.tracker.env import obs_layout
 
-    lay = obs_layout(cfg.env.obs.future_steps, privileged_actor=cfg.env.obs.privileged_actor, actor=cfg.env.obs.actor)
+    o = cfg.env.obs
+    lay = obs_layout(o.future_steps, privileged_actor=o.privileged_actor, actor=o.actor, wbt_anchor=o.wbt_anchor)
     dummy = TensorDict({"actor": torch.zeros(1, lay.actor_dim), "critic": torch.zeros(1, lay.critic_dim)},
                        batch_size=[1])  # fmt: skip
     acfg = rsl_cfg(cfg)["actor"]

@@ -8,7 +8,9 @@ actor, without the embedded dance and ``time_step``:
 
 inputs (float64, one robot): dof_pos, dof_vel (1,29); base_quat (1,4) wxyz; base_ang_vel (1,3) pelvis gyro;
 ref_root_quat (1,4), ref_dof_pos (1,29), ref_dof_vel (1,29): the reference's current frame; memory (1,M) and
-reset (1,1) (1 on the first tick: the memory is then built from this tick's inputs).
+reset (1,1) (1 on the first tick: the memory is then built from this tick's inputs); a fine-tuned run that reads
+its drift (``env.obs.wbt_anchor``) also takes root_pos and ref_root_pos (1,3): the robot's and the reference's
+pelvis positions (equal where the position is not measured).
 outputs: joint_targets (1,29) for PD with the metadata's kp/kd; actions (1,29) clipped raw actions; memory (1,M).
 
 Torch is imported here, never on the deploy path (textop.control.wbt runs the file with onnxruntime).
@@ -30,6 +32,7 @@ from textop.tracker.hybrid_export import float32_inverse_trig
 
 INPUTS = ("dof_pos", "dof_vel", "base_quat", "base_ang_vel", "ref_root_quat", "ref_dof_pos", "ref_dof_vel", "memory",
           "reset")  # fmt: skip
+ANCHOR_INPUTS = ("root_pos", "ref_root_pos")
 OUTPUTS = ("joint_targets", "actions", "memory_out")
 _ACTOR = "_wrapped_actor.actor."
 
@@ -129,31 +132,42 @@ def _torso_index() -> int:
     return BODY_NAMES.index("torso_link")
 
 
+def anchored(actor: WbtActor) -> bool:
+    """Whether the actor reads the anchor error after the contract's 154 inputs."""
+    width = actor.obs_mean.shape[-1]
+    if width not in (W.OBS_DIM, W.OBS_DIM + W.ANCHOR_TERM[1]):
+        raise ValueError(f"a wbt actor reads {W.OBS_DIM} or {W.OBS_DIM + W.ANCHOR_TERM[1]} inputs, this one {width}")
+    return width > W.OBS_DIM
+
+
 class WbtGraph(nn.Module):
     def __init__(self, actor: WbtActor):
         super().__init__()
         self.actor = actor
 
     def forward(self, dof_pos, dof_vel, base_quat, base_ang_vel, ref_root_quat, ref_dof_pos, ref_dof_vel, memory,
-                reset):  # fmt: skip
+                reset, root_pos=None, ref_root_pos=None):  # fmt: skip
         fresh = W.initial_memory(base_quat, dof_pos, ref_root_quat, ref_dof_pos, ref_dof_vel)
         memory = torch.where(reset > 0.5, fresh, memory)
         policy = lambda obs: self.actor(obs).double()  # noqa: E731
+        anchor = None if root_pos is None else W.anchor_error(base_quat, root_pos, ref_root_pos)
         return W.wbt_step(policy, dof_pos, dof_vel, base_quat, base_ang_vel, ref_root_quat, ref_dof_pos, ref_dof_vel,
-                          memory)  # fmt: skip
+                          memory, anchor=anchor)  # fmt: skip
 
 
-def example_inputs() -> tuple:
+def example_inputs(with_anchor: bool = False) -> tuple:
     z = lambda *s: torch.zeros(*s, dtype=torch.float64)  # noqa: E731
     quat = torch.tensor([[1.0, 0.0, 0.0, 0.0]], dtype=torch.float64)
-    return (z(1, 29), z(1, 29), quat, z(1, 3), quat.clone(), z(1, 29), z(1, 29), z(1, W.MEMORY_DIM),
-            torch.ones(1, 1, dtype=torch.float64))  # fmt: skip
+    out = (z(1, 29), z(1, 29), quat, z(1, 3), quat.clone(), z(1, 29), z(1, 29), z(1, W.MEMORY_DIM),
+           torch.ones(1, 1, dtype=torch.float64))  # fmt: skip
+    return out + ((z(1, 3), z(1, 3)) if with_anchor else ())
 
 
-def wbt_metadata() -> dict[str, str]:
+def wbt_metadata(with_anchor: bool = False) -> dict[str, str]:
     csv = lambda v: ",".join(f"{x:.9g}" for x in v)  # noqa: E731
     policy = W.WbtPolicy()
-    layout = " | ".join(f"{name}({width})" for name, width in W.OBS_TERMS)
+    terms = W.OBS_TERMS + ((W.ANCHOR_TERM,) if with_anchor else ())
+    layout = " | ".join(f"{name}({width})" for name, width in terms)
     return {
         "format": W.FORMAT,
         "joint_names": ",".join(JOINT_NAMES),
@@ -165,14 +179,16 @@ def wbt_metadata() -> dict[str, str]:
         "action_rule": "joint_targets = default_joint_pos + clip(actions, +-action_clip) * action_scale; PD only",
         "obs_layout": layout + " (sorted by name, scale 1; dof_pos minus default_joint_pos; base_ang_vel: pelvis "
         "gyro; motion_command: reference joint pos then vel; motion_ref_ori_b: R(q_robot_torso^-1 q_ref_torso)"
-        "[:, :2] row by row, torso_link orientations, each with its own start yaw removed)",
+        "[:, :2] row by row, torso_link orientations, each with its own start yaw removed"
+        + ("; anchor_pos_b: ref_root_pos - root_pos, planar, in the robot's heading frame, clipped to "
+           f"+-{W.ANCHOR_CLIP:g} m)" if with_anchor else ")"),
         "reference_lag": "1 (the actor sees the reference frame of the previous tick; the first tick sees the "
         "current one)",
         "window": "1",
         "memory_dim": str(W.MEMORY_DIM),
         "memory_layout": ",".join(f"{n}({w})" for n, w in W.MEMORY_FIELDS),
         "policy_dt": f"{W.POLICY_DT:g}",
-        "inputs": ",".join(INPUTS),
+        "inputs": ",".join(INPUTS + (ANCHOR_INPUTS if with_anchor else ())),
         "outputs": ",".join(OUTPUTS),
         "embedded_policy": f"{W.SOURCE} from {W.PACKAGE} (actor only; its embedded dance and time_step dropped)",
         "embedded_policy_license": W.LICENSE,
@@ -185,24 +201,33 @@ def export_wbt(out: str | os.PathLike, actor: WbtActor | None = None, metadata: 
     from textop.onnx_io import export_with_metadata
 
     module = WbtGraph(actor if actor is not None else build_wbt_actor()).eval()
-    meta = {**wbt_metadata(), **(metadata or {})}
-    return export_with_metadata(module, example_inputs(), out, INPUTS, OUTPUTS, meta, float32_inverse_trig())
+    extra = anchored(module.actor)
+    meta = {**wbt_metadata(extra), **(metadata or {})}
+    return export_with_metadata(module, example_inputs(extra), out, INPUTS + (ANCHOR_INPUTS if extra else ()), OUTPUTS,
+                                meta, float32_inverse_trig())  # fmt: skip
 
 
 # ---------------------------------------------------------------------------------------------- fine-tuning
 def load_into_model(model, params: dict | None = None) -> None:
     """Make rsl-rl's actor ``model`` (MLPModel, 154 -> 512-256-128 ELU -> 29, with an observation normaliser)
     compute the WBT actor: its MLP weights copied, the normaliser set to the file's mean and divisor and frozen
-    (``freeze_normalizer``; the network was trained on those statistics)."""
+    (``freeze_normalizer``; the network was trained on those statistics). A model that also reads the anchor error
+    (156 inputs) gets zero weights on it (mean 0, divisor 1): it starts exactly as the WBT actor."""
     wbt = WbtActor(params or wbt_actor_params(None))
+    state = wbt.net.state_dict()
+    mean, div = wbt.obs_mean, wbt.obs_div
+    extra = model.mlp[0].in_features - W.OBS_DIM
+    if extra == W.ANCHOR_TERM[1]:
+        state["0.weight"] = torch.cat([state["0.weight"], torch.zeros(state["0.weight"].shape[0], extra)], dim=1)
+        mean, div = torch.cat([mean, torch.zeros(extra)]), torch.cat([div, torch.ones(extra)])
     try:
-        model.mlp.load_state_dict(wbt.net.state_dict())
+        model.mlp.load_state_dict(state)
     except RuntimeError as e:
-        raise ValueError(f"the run's actor is not the WBT network (154 -> 512-256-128 ELU -> 29): {e}") from None
+        raise ValueError(f"the run's actor is not the WBT network (154 [+2] -> 512-256-128 ELU -> 29): {e}") from None
     norm = model.obs_normalizer
     with torch.no_grad():
-        norm._mean.copy_(wbt.obs_mean[None])
-        norm._std.copy_(wbt.obs_div[None] - norm.eps)  # forward divides by _std + eps
+        norm._mean.copy_(mean[None])
+        norm._std.copy_(div[None] - norm.eps)  # forward divides by _std + eps
         norm._var.copy_(norm._std**2)
     freeze_normalizer(model)
 
