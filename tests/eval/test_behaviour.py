@@ -65,6 +65,16 @@ def test_jump_and_bow():
     assert not judge("low", _motion(vx=0.5, z=lambda t: DEFAULT_ROOT_HEIGHT - 0.3 * np.clip(t - 1.0, 0.0, 1.0)))
 
 
+def test_kick_lifts_one_foot_without_walking_off():
+    kicked = DEFAULT_DOF_POS.copy()
+    kicked[JOINT_NAMES.index("right_hip_pitch_joint")] = -1.4  # leg swung forward, straight
+    kicked[JOINT_NAMES.index("right_knee_joint")] = 0.0
+    assert judge("kick", _motion(dof=kicked)) and not judge("kick", _motion())
+    assert not judge("kick", _motion(vx=0.5, dof=kicked))  # kicking while walking 2 m is no kick on the spot
+    hop = _motion(z=lambda t: DEFAULT_ROOT_HEIGHT + 0.3 * (t > 2.0))  # both feet up together: no kick
+    assert not judge("kick", hop)
+
+
 def test_the_checked_in_vocabulary_covers_every_behaviour(tmp_path):
     from pathlib import Path
 

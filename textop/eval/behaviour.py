@@ -30,10 +30,11 @@ class Span:
     pelvis_drop: float  # m: lowest pelvis under its height where the span begins
     lean: float  # rad: largest forward lean of the torso (root pitch + waist pitch)
     wrists: np.ndarray  # (T, 2) left/right wrist height above the pelvis, m
+    foot_lift: float = 0.0  # m: largest height of one ankle above the other (a kick; walking steps lift ~0.1)
 
     @classmethod
     def of(cls, motion: Motion, start: int = 0, end: int | None = None) -> Span:
-        from textop.robot import torso_lean, wrist_heights
+        from textop.robot import limb_heights, torso_lean
 
         m = motion.slice(start, end or motion.num_frames)
         yaw = np.unwrap(quat_to_euler(m.root_quat)[2])
@@ -42,11 +43,12 @@ class Span:
         steps = np.linalg.norm(np.diff(m.root_pos[:, :2], axis=0), axis=1)
         seconds = (m.num_frames - 1) / m.fps
         z = m.root_pos[:, 2]
+        wrists, ankles = limb_heights(m.root_pos, m.root_quat, m.dof_pos)
         return cls(seconds=seconds, forward=float(c * d[0] + s * d[1]), left=float(-s * d[0] + c * d[1]),
                    yaw=float(yaw[-1] - yaw[0]), speed=float(steps.sum() / max(seconds, 1e-9)),
                    pelvis_rise=float(z.max() - np.median(z)), pelvis_drop=float(z[0] - z.min()),
                    lean=float(torso_lean(m.root_quat, m.dof_pos).max()),
-                   wrists=wrist_heights(m.root_pos, m.root_quat, m.dof_pos))  # fmt: skip
+                   wrists=wrists, foot_lift=float(np.abs(ankles[:, 0] - ankles[:, 1]).max()))  # fmt: skip
 
 
 def _hand(span: Span, side: int) -> bool:
@@ -70,6 +72,7 @@ JUDGES: dict[str, Callable[[Span], bool]] = {
     "jump": lambda s: s.pelvis_rise >= 0.08,
     "bow": lambda s: s.lean >= np.radians(30) and np.hypot(s.forward, s.left) < 0.6,
     "low": lambda s: s.pelvis_drop >= 0.15 and np.hypot(s.forward, s.left) < 0.6,
+    "kick": lambda s: s.foot_lift >= 0.25 and np.hypot(s.forward, s.left) < 0.8,
 }
 RULES = {
     "forward": "travels >= 0.8 m forward in 4 s, more forward than sideways, slower than a run",
@@ -86,6 +89,7 @@ RULES = {
     "jump": "pelvis rises >= 8 cm above its median height",
     "bow": "torso leans forward >= 30 deg (root + waist pitch) without walking off",
     "low": "pelvis drops >= 15 cm below its height at the start, without walking off",
+    "kick": "one ankle rises >= 25 cm above the other, without walking off (< 0.8 m)",
 }
 
 

@@ -31,4 +31,4 @@ from textop.robot.g1 import (  # noqa: F401
     load_model,
     mirror_joints,
 )  # fmt: skip
-from textop.robot.kinematics import TorchFK, fk_mujoco, torso_lean, wrist_heights  # noqa: F401
+from textop.robot.kinematics import TorchFK, fk_mujoco, limb_heights, torso_lean, wrist_heights  # noqa: F401

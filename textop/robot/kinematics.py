@@ -32,6 +32,7 @@ def fk_mujoco(root_pos: np.ndarray, root_quat: np.ndarray, dof_pos: np.ndarray):
 
 
 _WRISTS = [BODY_NAMES.index("left_wrist_yaw_link"), BODY_NAMES.index("right_wrist_yaw_link")]
+_ANKLES = [BODY_NAMES.index("left_ankle_roll_link"), BODY_NAMES.index("right_ankle_roll_link")]
 _WAIST_PITCH = JOINT_NAMES.index("waist_pitch_joint")
 
 
@@ -42,8 +43,13 @@ def torso_lean(root_quat: np.ndarray, dof_pos: np.ndarray) -> np.ndarray:
 
 def wrist_heights(root_pos: np.ndarray, root_quat: np.ndarray, dof_pos: np.ndarray) -> np.ndarray:
     """(T, 2): height of the left and right wrist above the pelvis, the measure of which hand is up."""
+    return limb_heights(root_pos, root_quat, dof_pos)[0]
+
+
+def limb_heights(root_pos: np.ndarray, root_quat: np.ndarray, dof_pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(T, 2) left/right wrist height above the pelvis and (T, 2) left/right ankle height (world z), one FK pass."""
     pos, _ = fk_mujoco(root_pos, root_quat, dof_pos)
-    return pos[:, _WRISTS, 2] - np.atleast_2d(root_pos)[:, 2:3]
+    return pos[:, _WRISTS, 2] - np.atleast_2d(root_pos)[:, 2:3], pos[:, _ANKLES, 2]
 
 
 class TorchFK:

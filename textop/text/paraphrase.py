@@ -49,13 +49,16 @@ def _wave(side: str) -> list[str]:
 
 def _turn(side: str) -> list[str]:
     ways = (side, f"to the {side}", f"towards the {side}", f"to your {side}")
-    return _cross(("turn", "rotate", "spin", "turn around", "face"), ways, ("", *_PACE)) + [f"make a {side} turn"]
+    # "go left" on its own: people mean a change of heading ("move/step left" stay sideways).
+    return _cross(("turn", "rotate", "spin", "turn around", "face"), ways, ("", *_PACE)) + [f"make a {side} turn",
+                                                                                            f"go {side}"]
 
 
 GRAMMAR: dict[str, list[str]] = {
     "walk": _cross(("walk", "go", "move", "step", "stroll", "march", "head"),
                    ("forward", "forwards", "ahead", "straight ahead", "to the front"), ("", *_PACE))
     + ["start walking", "keep walking", "take a few steps forward", "take some steps forward", "walk a bit",
+       "step forward a few times", "take a step forward",
        "go for a walk", "walk normally", "advance", "proceed", "keep going", "move along", "walk fast", "walk quickly",
        "walk briskly", "walk at a normal pace"]
     + _cross(("come", "walk", "step"), ("here", "over here", "to me", "towards me", "closer")) + ["approach"],
