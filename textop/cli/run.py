@@ -14,10 +14,11 @@ def _common(p) -> None:
     p.add_argument("--model", default=None, help="generator checkpoint (default: the bundled model)")
     p.add_argument("--policy", default=None, help="tracker ONNX (default: the bundled policy)")
     p.add_argument("--loco-prior", default="ppo", choices=["ppo", "fastsac"], help="the hybrid's walking policy")
-    p.add_argument("--controller", default="auto", choices=["auto", "tracker", "hybrid", "wbt"],
+    p.add_argument("--controller", default="auto", choices=["auto", "tracker", "hybrid", "wbt", "handover"],
                    help="who turns the reference into joint targets: the tracker, the loco-prior hybrid, the "
-                        "pretrained whole-body tracking policy (wbt), or auto (the best-ranked installed one; "
-                        "default)")  # fmt: skip
+                        "pretrained whole-body tracking policy (wbt), handover (the hybrid, and wbt or a --policy "
+                        "fine-tuned from it for squats, bows, kicks and jumps), or auto (the best-ranked installed "
+                        "one; default)")  # fmt: skip
     p.add_argument("--max-speed", type=float, default=None,
                    help="m/s cap on the reference's walking speed in every direction (default: the controller's "
                         "measured envelope, the hybrid's 0.55 forward, 0.30 backward, 0.20 sideways; "

@@ -4,6 +4,8 @@ switch between them (``--controller auto|tracker|hybrid|wbt``).
 - ``tracker``: the paper's universal tracking policy (textop.control.tracker_policy), one ONNX file.
 - ``hybrid``: legs + waist from a pretrained G1 walking policy, arms on the reference (textop.control.hybrid).
 - ``wbt``: a pretrained whole-body tracking policy fed the reference (textop.control.wbt).
+- ``handover``: the hybrid while the reference walks, stands or moves its arms, the whole-body policy (wbt, or a
+  ``--policy`` fine-tuned from it) while it squats, bows, kicks or jumps (textop.control.handover).
 - ``auto``: whichever of the installed ones scored best on the tracking benchmark
   (``textop/assets/controllers/ranking.json``, written by ``textop track eval --controller tracker,hybrid --rank``).
 
@@ -25,7 +27,7 @@ from textop.robot.state import JointCommand, ReferenceWindow, RobotState
 
 log = logging.getLogger(__name__)
 
-CONTROLLERS = ("tracker", "hybrid", "wbt")
+CONTROLLERS = ("tracker", "hybrid", "wbt", "handover")
 RANKING = ASSETS / "controllers" / "ranking.json"
 
 
@@ -69,6 +71,8 @@ def available_controllers(policy: str | Path | None = None) -> list[str]:
         out.append("hybrid")
     if wbt_available():
         out.append("wbt")
+    if prior_available() and (wbt_available() or (policy and file_format(policy) == "textop-wbt-1")):
+        out.append("handover")
     return out
 
 
@@ -102,8 +106,8 @@ def resolve_controller(name: str, policy: str | Path | None = None) -> str:
     if name not in have:
         from textop.runtime.loco import PACKAGE
 
-        why = (f"{'the locomotion prior' if name == 'hybrid' else 'the whole-body tracking policy'} ({PACKAGE}) is "
-               "not installed; run scripts/setup" if name in ("hybrid", "wbt") else
+        why = (f"{'the whole-body tracking policy' if name == 'wbt' else 'the locomotion prior'} ({PACKAGE}) is "
+               "not installed; run scripts/setup" if name in ("hybrid", "wbt", "handover") else
                f"no tracker policy at {policy or bundled_policy_path()}")  # fmt: skip
         raise FileNotFoundError(f"controller {name!r} is not available: {why}")
     return name
@@ -131,6 +135,11 @@ def make_controller(name: str, policy: str | Path | None = None, threads: int = 
         from textop.control.wbt import ExportedWbtController, WbtController
 
         return ExportedWbtController(policy, threads=threads) if policy else WbtController(threads=threads)
+    if name == "handover":
+        from textop.control.handover import HandoverController
+
+        return HandoverController(make_controller("hybrid", threads=threads, loco_prior=loco_prior),
+                                  make_controller("wbt", policy, threads=threads))  # fmt: skip
     raise ValueError(f"unknown controller {name!r}; choose from {CONTROLLERS}")
 
 

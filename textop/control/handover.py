@@ -1,0 +1,122 @@
+"""Two controllers, one robot (``--controller handover``): the walker (the hybrid) drives while the reference walks,
+turns, stands or moves its arms; the whole-body policy (wbt, or a tracker fine-tuned from it) drives while the
+reference does what the walker cannot: the pelvis low (a squat), the torso bent (a bow), one leg swung (a kick), the
+pelvis up (a jump). The hybrid's legs and waist belong to its walking prior, which ignores the reference's leg pose
+(overriding its waist fell 12 of 12 times); the whole-body policy follows any pose but drifts in the plane and walks
+worse. Neither alone executes the whole vocabulary.
+
+A hand-over is decided from the reference window only (its newest frame, so it begins before the pose does) and
+goes back only after the reference has looked like walking for ``hold_s`` with the robot upright. Each hand-over
+restarts the incoming controller from the measured state and blends joint targets and gains linearly over
+``blend_s``; during the blend both controllers run.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from textop.geometry import quat_to_euler
+from textop.robot import DEFAULT_ROOT_HEIGHT, JOINT_NAMES
+from textop.robot.state import JointCommand, ReferenceWindow, RobotState
+
+_HIP_PITCH = [JOINT_NAMES.index("left_hip_pitch_joint"), JOINT_NAMES.index("right_hip_pitch_joint")]
+_WAIST_PITCH = JOINT_NAMES.index("waist_pitch_joint")
+
+
+@dataclass
+class HandoverConfig:
+    # A reference frame is whole-body when any of these holds. Generated walks keep the pelvis within ~0.05 m of
+    # standing height, lean <= ~0.3 rad (pelvis + waist) and swing the hips <= ~0.7 rad apart.
+    height_drop: float = 0.08  # m below the standing pelvis height
+    height_rise: float = 0.08  # m above it (a jump)
+    lean: float = 0.45  # rad of torso lean (pelvis pitch + waist pitch)
+    hip_split: float = 0.9  # rad between the two hip pitches (a leg swung forward or back: a kick)
+    hold_s: float = 0.6  # the walker takes back after the reference has looked like walking this long...
+    upright: float = 0.3  # ...and the robot's pelvis tilts less than this (rad)
+    blend_s: float = 0.25  # joint targets and gains blended over this long at each hand-over
+    dt: float = 0.02
+
+    @classmethod
+    def from_dict(cls, d: dict) -> HandoverConfig:
+        from textop.config import from_dict
+
+        return from_dict(cls, d)
+
+
+def whole_body_frames(cfg: HandoverConfig, root_pos, root_quat, dof_pos) -> np.ndarray:
+    """(n,) bool per reference frame: a pose the walker cannot take (see ``HandoverConfig``)."""
+    roll_pitch = quat_to_euler(np.atleast_2d(root_quat))[1]
+    dof = np.atleast_2d(dof_pos)
+    z = np.atleast_2d(root_pos)[:, 2]
+    lean = roll_pitch + dof[:, _WAIST_PITCH]
+    split = np.abs(dof[:, _HIP_PITCH[0]] - dof[:, _HIP_PITCH[1]])
+    return ((z < DEFAULT_ROOT_HEIGHT - cfg.height_drop) | (z > DEFAULT_ROOT_HEIGHT + cfg.height_rise)
+            | (lean > cfg.lean) | (split > cfg.hip_split))  # fmt: skip
+
+
+class HandoverController:
+    """The runtime Controller over a ``walker`` and a ``whole_body`` controller (both Controllers themselves)."""
+
+    name = "handover"
+
+    def __init__(self, walker, whole_body, config: HandoverConfig | None = None):
+        self.walker, self.whole_body = walker, whole_body
+        self.config = config or HandoverConfig()
+        self.window = max(walker.window, whole_body.window)
+        # The governor paces the reference by the walker, which does the travelling.
+        self.max_speed = getattr(walker, "max_speed", None)
+        self.envelope = getattr(walker, "envelope", None)
+        self.active = walker
+        self.blend = 1.0  # progress of the current hand-over (1: done)
+        self.calm_ticks = 0
+        self.handovers: list[tuple[int, str]] = []  # (reference frame index, controller taking over)
+
+    def reset(self, state: RobotState, ref: ReferenceWindow) -> None:
+        self.active, self.blend, self.calm_ticks = self.walker, 1.0, 0
+        self.walker.reset(state, ref)
+
+    def _switch(self, to, state: RobotState, ref: ReferenceWindow) -> None:
+        self.previous, self.active, self.blend = self.active, to, 0.0
+        to.reset(state, ref)
+        self.handovers.append((ref.index, "walker" if to is self.walker else "whole_body"))
+
+    def act(self, state: RobotState, ref: ReferenceWindow) -> JointCommand:
+        cfg = self.config
+        wants_whole_body = bool(whole_body_frames(cfg, ref.root_pos[-1], ref.root_quat[-1], ref.dof_pos[-1])[0])
+        if wants_whole_body:
+            self.calm_ticks = 0
+            if self.active is self.walker:
+                self._switch(self.whole_body, state, ref)
+        elif self.active is self.whole_body:
+            self.calm_ticks += 1
+            tilt = np.arccos(np.clip(1 - 2 * (state.base_quat[1] ** 2 + state.base_quat[2] ** 2), -1, 1))
+            if self.calm_ticks * cfg.dt >= cfg.hold_s and tilt < cfg.upright:
+                self._switch(self.walker, state, ref)
+        command = self.active.act(state, _window_for(self.active, ref))
+        if self.blend >= 1.0:
+            return command
+        self.blend = min(1.0, self.blend + cfg.dt / cfg.blend_s)
+        before = self.previous.act(state, _window_for(self.previous, ref))
+        return mix(before, command, self.blend)
+
+
+def _window_for(controller, ref: ReferenceWindow) -> ReferenceWindow:
+    """The first ``controller.window`` frames (a controller may read every frame it is given)."""
+    import dataclasses
+
+    k = controller.window
+    if len(ref) <= k:
+        return ref
+    return dataclasses.replace(ref, root_pos=ref.root_pos[:k], root_quat=ref.root_quat[:k], dof_pos=ref.dof_pos[:k],
+                               dof_vel=ref.dof_vel[:k])  # fmt: skip
+
+
+def mix(a: JointCommand, b: JointCommand, w: float) -> JointCommand:
+    """(1 - w) a + w b, field by field (an absent feed-forward counts as zero)."""
+    lerp = lambda x, y: (1.0 - w) * x + w * y  # noqa: E731
+    zero = np.zeros_like(a.q)
+    tau = None if a.tau_ff is None and b.tau_ff is None else lerp(
+        zero if a.tau_ff is None else a.tau_ff, zero if b.tau_ff is None else b.tau_ff)  # fmt: skip
+    return JointCommand(q=lerp(a.q, b.q), kp=lerp(a.kp, b.kp), kd=lerp(a.kd, b.kd), tau_ff=tau)
