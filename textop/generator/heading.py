@@ -20,8 +20,8 @@ its first seconds after a stand and barely later, so its offset turned a minute 
 33 without), and the model's own wander curves a minute of `walk` 156 deg. So the stream also steers every held
 command back onto its course: the heading it began at, turning at its data's mean rate (``data_heading_rates``,
 kept with the offsets), by a proportional correction of the yaw steps (``course_correction``: time constant
-``COURSE_TAU_S``, at most ``COURSE_MAX_RATE``), fed back like the offset. A minute of `run` / `walk` then turns 13 /
-21 deg, and `turn left` turns at its data's 52 deg/s. A spin much faster than the cap (a dance) is slowed or
+``COURSE_TAU_S``, at most ``COURSE_MAX_RATE``), fed back like the offset. A minute of `run` / `walk` then turned 13 /
+21 deg (at a 2-s time constant, since shortened), and `turn left` turns at its data's 52 deg/s. A spin much faster than the cap (a dance) is slowed or
 sped up by 10 deg/s at most.
 
 The same correction of the sideways step (zero in the data of a text that names no side) was tried and left out:
@@ -55,8 +55,11 @@ FIT_SEEDS = range(1000, 1012)  # disjoint from the seeds benchmarks and tests sa
 FIT_SECONDS = 8.0
 SIGNIFICANCE = 2.0  # standard errors a text's mean drift must exceed to be corrected
 # Course hold: the heading a command began at (plus the data's turning rate) is tracked by feedback with this time
-# constant, at most this fast (deg/s), on top of the fitted offsets (which remove the drift of the first seconds)
-COURSE_TAU_S = 2.0
+# constant, at most this fast (deg/s), on top of the fitted offsets (which remove the drift of the first seconds).
+# 0.75 s (was 2 s): a 5-s walk typed after other commands still curved 28-36 deg at 2 s, so robot and reference
+# failed "forward" (bench/robot.py, vocabulary.tsv seeds 0-2: forward 91.7 -> 100 %, sideways 83.3 -> 86.7 %; held-out
+# forward 92.6 -> 100 %, turns unchanged at 100 %).
+COURSE_TAU_S = 0.75
 COURSE_MAX_RATE = 10.0
 # m/s of net travel below which a text is done in place: the data's gestures, bows and poses travel < 0.04, its
 # kicks, hops and turns on the spot 0.05-0.11, walking 0.19 and faster
