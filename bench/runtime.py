@@ -1,5 +1,6 @@
 """Runtime figures: text-encode, generator-step and controller-step latency (mean / p99), and the
-command -> motion onset of every command with buffer underruns over a real-time headless run.
+command -> motion onset of every command with buffer underruns and safety trips over a real-time headless run
+(``--seconds 600``: the 10-minute demo, the page's loop without the page).
 
 Run: .venv/bin/python bench/runtime.py [--seconds 60] [--controller auto|hybrid|tracker|wbt] [--policy P.onnx|none]
          [--gen-backend onnx|torch]
@@ -161,6 +162,9 @@ def main() -> None:
     head = f"{args.seconds:.0f}-s real-time run: {stats_.ticks} ticks, {stats_.overruns} late"
     print(f"{head}, {under}, tick p99 {tick_p99:.2f} ms")
     print(f"generator step in the loop {stats(session.worker.step_ms)}")
+    trips = session.robot.stats.trips
+    falls = ", ".join(f"{t.reason} at {t.time:.1f} s" for t in trips) or "none"
+    print(f"safety trips (falls included): {len(trips)} ({falls}); lowest pelvis {session.min_pelvis:.2f} m")
 
 
 if __name__ == "__main__":

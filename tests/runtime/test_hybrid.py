@@ -345,3 +345,34 @@ def test_a_held_raise_reaches_the_references_wrist_height():
     fixed = wrist_error(HybridConfig())
     plain = wrist_error(dataclasses.replace(HybridConfig(), arm_gravity=False, arm_lean=False))
     assert abs(fixed) < 0.05 and plain < -0.08, (fixed, plain)
+
+
+def test_a_one_handed_raise_with_a_tilted_reference_torso_is_corrected_on_the_shoulder_roll():
+    """The reference tilts its torso 0.12 rad (waist roll) with the right arm raised to the side; the prior keeps its
+    waist upright, so the roll correction turns the shoulder instead and the wrist ends nearer the reference's."""
+    import dataclasses
+
+    from textop.robot import JOINT_NAMES, wrist_heights
+    from textop.runtime.sim import MujocoBackend, MujocoConfig
+    from textop.tracker.config import SimConfig
+    from textop.tracker.sim import build_model
+
+    raised = DEFAULT_DOF_POS.copy()
+    raised[JOINT_NAMES.index("right_shoulder_pitch_joint")] = -0.8
+    raised[JOINT_NAMES.index("right_shoulder_roll_joint")] = -1.1
+    raised[JOINT_NAMES.index("waist_roll_joint")] = -0.12
+
+    def wrist_error(cfg: HybridConfig) -> float:
+        sim = MujocoBackend(MujocoConfig(realtime=False), model=build_model(SimConfig()))
+        sim.start()
+        ctrl, ref = HybridController(cfg), _window(0.0, dof=raised)
+        ctrl.reset(sim.read_state(), ref)
+        for _ in range(150):
+            sim.send(ctrl.act(sim.read_state(), ref))
+            sim.advance(0.02)
+        s = sim.read_state()
+        robot = wrist_heights(s.root_pos[None], s.base_quat[None], s.dof_pos[None])[0, 1]
+        return float(robot - wrist_heights(ref.root_pos[:1], ref.root_quat[:1], raised[None])[0, 1])
+
+    rolled, upright = wrist_error(HybridConfig()), wrist_error(dataclasses.replace(HybridConfig(), arm_roll=False))
+    assert abs(rolled) < 0.05 and abs(upright) > abs(rolled) + 0.012, (rolled, upright)  # measured -0.044, -0.062

@@ -35,7 +35,12 @@ log = logging.getLogger(__name__)
 
 LEG_WAIST = ~ARM_JOINTS  # joints the prior drives
 WAIST_PITCH = JOINT_NAMES.index("waist_pitch_joint")
+WAIST_ROLL = JOINT_NAMES.index("waist_roll_joint")
 SHOULDER_PITCH = np.array(["shoulder_pitch" in n for n in JOINT_NAMES], dtype=np.float64)
+# Left and right shoulder pitch joints, and a (2, 29) matrix that writes a value per arm onto its shoulder roll joint.
+SHOULDER_PITCHES = [JOINT_NAMES.index(f"{side}_shoulder_pitch_joint") for side in ("left", "right")]
+TO_SHOULDER_ROLL = np.zeros((2, len(JOINT_NAMES)))
+TO_SHOULDER_ROLL[[0, 1], [JOINT_NAMES.index(f"{side}_shoulder_roll_joint") for side in ("left", "right")]] = 1.0
 
 
 @dataclass
@@ -76,6 +81,11 @@ class HybridConfig:
     # ...by at most this much (rad): the prior pitches its waist forward when the arms go up, the correction then
     # swings them further back, and the loop ran away to 34 deg before a fall (bench/robot.py, seed 0).
     arm_lean_max: float = 0.25
+    # The same for the torso's roll (pelvis + waist roll) on the shoulder roll joints: raising one hand, the reference
+    # tilts its torso ~0.1 rad away while the prior's waist stays upright, and the raised wrist stayed 0.04-0.05 m low
+    # with the pitch corrected. The roll joint turns about the torso's x axis pitched by the shoulder pitch, so each
+    # arm gets the tilt's projection on it (times cos of its pitch target): an arm held overhead gets none.
+    arm_roll: bool = True
     dt: float = 0.02
 
     @classmethod
@@ -186,6 +196,12 @@ def hybrid_step(cfg: HybridConfig, policy, dof_pos, dof_vel, base_quat, base_ang
         lean = xp.clip(lean, -cfg.arm_lean_max, cfg.arm_lean_max)
         pitch = xp.asarray(SHOULDER_PITCH) if xp is np else xp.as_tensor(SHOULDER_PITCH, dtype=dof_pos.dtype)
         arm_target = arm_target - lean[:, None] * pitch
+    if cfg.arm_roll:
+        robot_roll = quat_to_euler(base_quat)[0] + dof_pos[:, WAIST_ROLL]
+        tilt = robot_roll - (quat_to_euler(ref_root_quat[:, lead])[0] + ref_dof_pos[:, lead, WAIST_ROLL])
+        tilt = xp.clip(tilt, -cfg.arm_lean_max, cfg.arm_lean_max)
+        to_roll = xp.asarray(TO_SHOULDER_ROLL) if xp is np else xp.as_tensor(TO_SHOULDER_ROLL, dtype=dof_pos.dtype)
+        arm_target = arm_target - (tilt[:, None] * xp.cos(arm_target[:, SHOULDER_PITCHES])) @ to_roll
     arm = xp.asarray(ARM_JOINTS) if xp is np else xp.as_tensor(ARM_JOINTS)
     default = xp.asarray(loco.LOCO_DEFAULT_DOF_POS) if xp is np else xp.as_tensor(loco.LOCO_DEFAULT_DOF_POS,
                                                                                   dtype=dof_pos.dtype)  # fmt: skip
