@@ -208,3 +208,14 @@ def test_a_held_command_is_steered_back_onto_its_course(model):
         assert gen._course == ("turn right", False) and gen._course_frames == 8
     finally:
         model.meta.pop(META_KEY)
+
+
+def test_texts_that_name_no_turn_are_held_straight_and_turns_keep_their_rate():
+    from textop.generator.heading import straight_courses
+
+    offsets, rates = straight_courses({"walk sideways to the right": 0.01, "turn right": 0.02},
+                                      {"walk sideways to the right": 0.003, "turn right": -0.018,
+                                       "walk and turn right": -0.008, "dance": 0.001})  # fmt: skip
+    assert rates == {"walk sideways to the right": 0.0, "turn right": -0.018, "walk and turn right": -0.008,
+                     "dance": 0.0}  # fmt: skip
+    assert offsets == pytest.approx({"walk sideways to the right": 0.013, "turn right": 0.02, "dance": 0.001})

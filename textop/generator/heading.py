@@ -39,6 +39,7 @@ slightly where it was removed (bow, 18 seeds: median 37.7 -> 35.7 cm/s), and `bo
 from __future__ import annotations
 
 import logging
+import re
 from collections import defaultdict
 from collections.abc import Iterable
 
@@ -118,6 +119,22 @@ def course_rates(model) -> dict[str, float]:
     """The data's mean yaw step per frame (rad, canonical texts) the calibration stored (``data_heading_rates``):
     the course a held command follows; empty without a fit."""
     return {t: float(v) for t, v in ((model.meta.get(META_KEY) or {}).get("rates") or {}).items()}
+
+
+_TURN_WORDS = re.compile(r"\b(turn\w*|spin\w*|rotat\w*|around|circl\w*|twirl\w*|pivot\w*)\b", re.IGNORECASE)
+
+
+def straight_courses(offsets: dict[str, float], rates: dict[str, float]) -> tuple[dict[str, float], dict[str, float]]:
+    """(offsets, rates) with every text that names no turn held straight: course rate 0 and its data's mean rate
+    added to its offset. The data's mean turning of such a text is the mocap subjects' drift, not what was asked
+    for: `walk sideways to the right` turns 9.2 deg/s in its data, so a 5-s sidestep turned ~50 deg, and robot and
+    reference failed "sideways" (bench/robot.py). Texts that name a turn keep their data's rate."""
+    offsets, rates = dict(offsets), dict(rates)
+    for text, rate in list(rates.items()):
+        if not _TURN_WORDS.search(text):
+            offsets[text] = offsets.get(text, 0.0) + rate
+            rates[text] = 0.0
+    return offsets, rates
 
 
 def course_correction(yaw_error: float, fps: float = 50.0) -> float:

@@ -24,7 +24,7 @@ import numpy as np
 import torch
 
 from textop.generator.compose import compositions
-from textop.generator.heading import course_rates, heading_bias, in_place_texts
+from textop.generator.heading import course_rates, heading_bias, in_place_texts, straight_courses
 from textop.generator.hold import HOLD_AFTER_S, STATIONARY_TEXTS, StationaryHold
 from textop.generator.model import MotionGenerator
 from textop.generator.rest import rest_history  # noqa: F401 (re-exported)
@@ -79,6 +79,7 @@ class StreamingGenerator(StationaryHold, Steering, PrimitiveSampler):
         in_place = in_place_texts(model) if model.representation.name == _OURS else frozenset()
         self.in_place = in_place if calibrated else frozenset()
         self.course_rates = course_rates(model) if calibrated else {}
+        self.heading_bias, self.course_rates = straight_courses(self.heading_bias, self.course_rates)
         self.compositions = compositions(model) if model.representation.name == _OURS else {}
         self.gestures = in_place - STATIONARY_TEXTS
         self._known: dict[str, str | None] = {}
