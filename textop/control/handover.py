@@ -5,8 +5,8 @@ pelvis up (a jump). The hybrid's legs and waist belong to its walking prior, whi
 (overriding its waist fell 12 of 12 times); the whole-body policy follows any pose but drifts in the plane and walks
 worse. Neither alone executes the whole vocabulary.
 
-A hand-over is decided from the reference window only (its newest frame, so it begins before the pose does) and
-goes back only after the reference has looked like walking for ``hold_s`` with the robot upright. Each hand-over
+A hand-over is decided from the reference window only (its newest frame, so it begins before the pose does, while
+the window travels slower than a walk) and goes back only after the reference has looked like walking for ``hold_s`` with the robot upright. Each hand-over
 restarts the incoming controller from the measured state and blends joint targets and gains linearly over
 ``blend_s``; during the blend both controllers run.
 """
@@ -33,6 +33,9 @@ class HandoverConfig:
     height_rise: float = 0.08  # m above it (a jump)
     lean: float = 0.45  # rad of torso lean (pelvis pitch + waist pitch)
     hip_split: float = 0.9  # rad between the two hip pitches (a leg swung forward or back: a kick)
+    # ...and only while the reference travels slower than this (m/s): generated sidesteps and runs lean past the
+    # threshold, and the walker walks them better (handed over, sideways walks fell 3 times in 10).
+    travel_speed: float = 0.3
     hold_s: float = 0.6  # the walker takes back after the reference has looked like walking this long...
     upright: float = 0.3  # ...and the robot's pelvis tilts less than this (rad)
     blend_s: float = 0.25  # joint targets and gains blended over this long at each hand-over
@@ -84,7 +87,10 @@ class HandoverController:
 
     def act(self, state: RobotState, ref: ReferenceWindow) -> JointCommand:
         cfg = self.config
-        wants_whole_body = bool(whole_body_frames(cfg, ref.root_pos[-1], ref.root_quat[-1], ref.dof_pos[-1])[0])
+        span = max(len(ref) - 1, 1) * cfg.dt
+        speed = float(np.hypot(*(ref.root_pos[-1, :2] - ref.root_pos[0, :2]))) / span
+        wants_whole_body = speed < cfg.travel_speed and bool(
+            whole_body_frames(cfg, ref.root_pos[-1], ref.root_quat[-1], ref.dof_pos[-1])[0])  # fmt: skip
         if wants_whole_body:
             self.calm_ticks = 0
             if self.active is self.walker:
