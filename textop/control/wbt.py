@@ -65,6 +65,11 @@ WAIST = ((JOINT_NAMES.index("waist_yaw_joint"), 3), (JOINT_NAMES.index("waist_ro
 ANCHOR_TERM = ("anchor_pos_b", 2)
 ANCHOR_CLIP = 0.5  # m
 
+
+def actor_terms(anchored: bool = False) -> tuple[tuple[str, int], ...]:
+    """The actor input's terms in order: the contract's, then the anchor error for a policy that reads it."""
+    return OBS_TERMS + ((ANCHOR_TERM,) if anchored else ())
+
 MEMORY_FIELDS = (("last_action", 29), ("command", 58), ("ref_torso", 4), ("yaw_offset", 2))
 MEMORY_DIM = sum(w for _, w in MEMORY_FIELDS)
 

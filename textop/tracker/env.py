@@ -62,7 +62,7 @@ def obs_layout(future_steps: int = 5, num_key_bodies: int = len(KEY_BODIES), pri
     actor terms of the wbt contract (textop.control.wbt.OBS_TERMS, then its anchor error with ``wbt_anchor``)."""
     critic = O.layout(O.CRITIC_TERMS, future_steps, num_key_bodies)
     if actor == "wbt":
-        return ObsLayout(W.OBS_TERMS + ((W.ANCHOR_TERM,) if wbt_anchor else ()), critic)
+        return ObsLayout(W.actor_terms(wbt_anchor), critic)
     actor_terms = critic if privileged_actor else O.layout(O.ACTOR_TERMS, future_steps, num_key_bodies)
     return ObsLayout(actor_terms, critic)
 
@@ -73,8 +73,8 @@ def wbt_noise_scale(obs_config) -> np.ndarray:
     anchor error (a real robot without a position estimate feeds it 0, not a noisy value)."""
     fields = {"base_ang_vel": "noise_ang_vel", "dof_pos": "noise_joint_pos", "dof_vel": "noise_joint_vel",
               "motion_ref_ori_b": "noise_anchor_ori"}  # fmt: skip
-    terms = W.OBS_TERMS + ((W.ANCHOR_TERM,) if obs_config.wbt_anchor else ())
-    return np.concatenate([np.full(w, getattr(obs_config, fields[n]) if n in fields else 0.0) for n, w in terms])
+    return np.concatenate([np.full(w, getattr(obs_config, fields[n]) if n in fields else 0.0)
+                           for n, w in W.actor_terms(obs_config.wbt_anchor)])  # fmt: skip
 
 
 def feedforward_gain(arm: float, body: float = 0.0) -> np.ndarray:

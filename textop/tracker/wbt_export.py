@@ -166,8 +166,7 @@ def example_inputs(with_anchor: bool = False) -> tuple:
 def wbt_metadata(with_anchor: bool = False) -> dict[str, str]:
     csv = lambda v: ",".join(f"{x:.9g}" for x in v)  # noqa: E731
     policy = W.WbtPolicy()
-    terms = W.OBS_TERMS + ((W.ANCHOR_TERM,) if with_anchor else ())
-    layout = " | ".join(f"{name}({width})" for name, width in terms)
+    layout = " | ".join(f"{name}({width})" for name, width in W.actor_terms(with_anchor))
     return {
         "format": W.FORMAT,
         "joint_names": ",".join(JOINT_NAMES),
