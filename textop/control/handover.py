@@ -6,9 +6,9 @@ pelvis up (a jump). The hybrid's legs and waist belong to its walking prior, whi
 worse. Neither alone executes the whole vocabulary.
 
 A hand-over is decided from the reference window only (its newest frame, so it begins before the pose does, while
-the window travels slower than a walk) and goes back only after the reference has looked like walking for ``hold_s`` with the robot upright. Each hand-over
-restarts the incoming controller from the measured state and blends joint targets and gains linearly over
-``blend_s``; during the blend both controllers run.
+the window travels slower than a walk) and goes back only after the reference has looked like walking for
+``hold_s`` with the robot upright. Each hand-over restarts the incoming controller from the measured state and
+blends joint targets and gains linearly over ``blend_s``; during the blend both controllers run.
 """
 
 from __future__ import annotations
@@ -27,8 +27,9 @@ _WAIST_PITCH = JOINT_NAMES.index("waist_pitch_joint")
 
 @dataclass
 class HandoverConfig:
-    # A reference frame is whole-body when any of these holds. Generated walks keep the pelvis within ~0.05 m of
-    # standing height, lean <= ~0.3 rad (pelvis + waist) and swing the hips <= ~0.7 rad apart.
+    # A reference frame is whole-body when any of these holds. Generated forward and backward walks keep the pelvis
+    # within ~0.05 m of standing height, lean <= ~0.25 rad (pelvis + waist) and swing the hips <= ~0.7 rad apart;
+    # generated bows lean >= 0.5, squats drop 0.2-0.45 m, side kicks split the hips > 1 rad.
     height_drop: float = 0.08  # m below the standing pelvis height
     height_rise: float = 0.08  # m above it (a jump)
     lean: float = 0.45  # rad of torso lean (pelvis pitch + waist pitch)
@@ -50,10 +51,10 @@ class HandoverConfig:
 
 def whole_body_frames(cfg: HandoverConfig, root_pos, root_quat, dof_pos) -> np.ndarray:
     """(n,) bool per reference frame: a pose the walker cannot take (see ``HandoverConfig``)."""
-    roll_pitch = quat_to_euler(np.atleast_2d(root_quat))[1]
+    pitch = quat_to_euler(np.atleast_2d(root_quat))[1]
     dof = np.atleast_2d(dof_pos)
     z = np.atleast_2d(root_pos)[:, 2]
-    lean = roll_pitch + dof[:, _WAIST_PITCH]
+    lean = pitch + dof[:, _WAIST_PITCH]
     split = np.abs(dof[:, _HIP_PITCH[0]] - dof[:, _HIP_PITCH[1]])
     return ((z < DEFAULT_ROOT_HEIGHT - cfg.height_drop) | (z > DEFAULT_ROOT_HEIGHT + cfg.height_rise)
             | (lean > cfg.lean) | (split > cfg.hip_split))  # fmt: skip
@@ -71,7 +72,7 @@ class HandoverController:
         # The governor paces the reference by the walker, which does the travelling.
         self.max_speed = getattr(walker, "max_speed", None)
         self.envelope = getattr(walker, "envelope", None)
-        self.active = walker
+        self.active = self.previous = walker
         self.blend = 1.0  # progress of the current hand-over (1: done)
         self.calm_ticks = 0
         self.handovers: list[tuple[int, str]] = []  # (reference frame index, controller taking over)
