@@ -131,3 +131,15 @@ def test_vae_reconstructs_real_walking(bundled, lafan_walk):
         rec = bundled.denormalize(bundled.vae.decode(x[:, :2], mu))
     mae = (rec[..., DOF] - win[:, 2:, DOF]).abs().mean().item()
     assert mae < 0.1, mae
+
+
+def test_a_stand_that_crouches_is_held_at_once(bundled):
+    """After a backward walk the bundled model's stand squatted (pelvis 0.53 m for ~2 s, which no stand of the corpus
+    does); the stream holds instead, so no frame of the stand is lower than the standing pose by much more than
+    CROUCH_M."""
+    from textop.generator.hold import CROUCH_M
+
+    for seed in (0, 1):
+        m = _run(bundled, "walk backwards:5, stand:3", seed=seed)
+        stand = m.root_pos[-150:, 2]
+        assert stand.min() > 0.76 - CROUCH_M - 0.04, (seed, stand.min())

@@ -9,6 +9,9 @@ from textop.motion.default_pose import default_pose_motion
 from textop.motion.features import CONTACTS, DDOF, DOF, DPOS, DYAW, HEIGHT, ROLL_PITCH, motion_to_features
 
 HOLD_AFTER_S = 2.0  # a stationary command samples the model this long, then holds (see StreamingGenerator)
+# ...or holds at once when a sampled stand puts the pelvis this far below the standing pose (m): the corpus's 63
+# stand spans keep it at >= 0.72 m (10th percentile), the model's stand after a backward walk squatted to 0.53.
+CROUCH_M = 0.1
 STATIONARY_TEXTS = frozenset({"stand", "stand still", "stand there", "stay still", "stop", "idle", "stay put",
                               "hold still", "don't move", "do not move", "freeze", "wait", "halt"})  # fmt: skip
 
