@@ -174,18 +174,33 @@ def _rng_state(env: TrackingEnv) -> dict:
     return {"torch": torch.get_rng_state(), "numpy_env": env.rng.bit_generator.state}
 
 
-def save_checkpoint(run: RunDir, alg, env: TrackingEnv, it: int, stats: dict, keep: int) -> Path:
+def save_checkpoint(run: RunDir, alg, env: TrackingEnv, it: int, stats: dict, keep: int,
+                    path: Path | None = None) -> Path:  # fmt: skip
+    """``checkpoints/model_IT.pt`` (the last ``keep`` kept), or ``path`` (never rotated: ``checkpoints/best.pt``)."""
     run.ckpt_dir.mkdir(parents=True, exist_ok=True)
     state = {
         **alg.save(), "iter": it, "stats": stats, "sampler": env.sampler.state_dict(), "rng": _rng_state(env),
         "learning_rate": alg.learning_rate, "assist": env.assist, "dr_scale": env.dr_scale,
         "clips": [c.name for c in env.lib.clips],
     }  # fmt: skip
-    path = run.ckpt_dir / f"model_{it}.pt"
+    rotated = path is None
+    path = run.ckpt_dir / f"model_{it}.pt" if rotated else path
     atomic_write(path, lambda tmp: torch.save(state, tmp, pickle_protocol=pickle.HIGHEST_PROTOCOL))
-    for old in run.checkpoints()[:-keep]:
+    for old in run.checkpoints()[:-keep] if rotated else ():
         old.unlink(missing_ok=True)
     return path
+
+
+def eval_score(row: dict) -> float:
+    """Of a metrics row with an evaluation: Succ, ties to the lower MPJPE (what the best checkpoint is kept by)."""
+    return float(row["eval_succ"]) - 1e-4 * float(row["eval_mpjpe"])
+
+
+def best_eval_score(run: RunDir) -> float:
+    """The best evaluation in the run's metrics so far (the zero-shot baseline included); -inf without one."""
+    path = run.path / "metrics.jsonl"
+    rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()] if path.is_file() else []
+    return max((eval_score(r) for r in rows if "eval_succ" in r), default=-np.inf)
 
 
 class _NullWriter:
@@ -415,6 +430,10 @@ def train(motions, out: str | os.PathLike, cfg: TrackerConfig | None = None, res
                 row.update(evaluator(alg, cfg))
                 row["eval_s"] = round(time.perf_counter() - t3, 1)
                 log.info("it %d (%d samples) evaluation: %s", it, row["steps"], _eval_summary(row))
+                if eval_score(row) > best_eval_score(run):  # PPO can lose what it learnt: keep the best policy
+                    best = run.ckpt_dir / "best.pt"
+                    save_checkpoint(run, alg, env, it, stats, cfg.keep_checkpoints, path=best)
+                    log.info("best evaluation so far: %s", best)
             for k, v in row.items():
                 if k != "it":
                     writer.add_scalar(f"train/{k}", v, it)
