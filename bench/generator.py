@@ -124,32 +124,13 @@ def behaviour(model_path, data=None, seeds: int = 3, symmetric: bool = False, cf
               f"{' '.join(f'{t:+.0f}' for t in turns)})")  # fmt: skip
 
 
-def held_out(path) -> bool:
-    """Whether a vocabulary file declares itself held out: its first line begins "# Held out" (written after the
-    changes it could have shaped, used for nothing else). Any other file was run while the paraphrase grammar and
-    the generator's knobs were tuned, so every phrasing in it counts as taught."""
-    first = next((line for line in Path(path).read_text().splitlines() if line.strip()), "")
-    return first.lower().startswith("# held out")
-
-
-def taught_phrasings(path, rows, model_texts) -> tuple[set[str], set[str]]:
-    """(phrasings the paraphrase grammar or the model's training texts contain verbatim, the others any tuning saw:
-    all of a file that is not held out, none of one that is)."""
-    from textop.text.paraphrase import GRAMMAR, paraphrases
-
-    known = set(GRAMMAR) | {p for k in GRAMMAR for p in paraphrases(k)} | set(model_texts)
-    grammar = {p for _, p in rows if p in known}
-    tuned = set() if held_out(path) else {p for _, p in rows} - grammar
-    return grammar, tuned
-
-
 def vocabulary(model_path, path, seeds: int = 3, show_failures: int = 3, symmetric: bool = False,
                cfg: float | None = None, raw_heading: bool = False,
                onset_boost: float = ONSET_BOOST, gesture_temperature: float = GESTURE_TEMPERATURE) -> dict:  # fmt: skip
     """Share of phrasings whose generated motion passes its behaviour's kinematic rule (textop.eval.behaviour),
     per behaviour and overall, each phrase after 1 s of "stand" for 4 s, on seeds 0..N-1; the headline is the
     share of the unseen phrasings (``taught_phrasings``), then the taught ones' apart."""
-    from textop.eval.behaviour import RULES, judge, read_vocabulary
+    from textop.eval.behaviour import RULES, judge, read_vocabulary, taught_phrasings
     from textop.generator.compose import compositions
     from textop.generator.model import MotionGenerator, bundled_model_path
     from textop.generator.schedule import generate_schedule

@@ -103,11 +103,12 @@ def bench(args, rows, controller_name: str) -> dict:
         if failed:
             more = " ..." if len(failed) > args.show_failures else ""
             print(f"  {behaviour} ({RULES[behaviour]}); robot failed: {'; '.join(failed[: args.show_failures])}{more}")
-    from textop.text.paraphrase import GRAMMAR, paraphrases
+    from textop.eval.behaviour import taught_phrasings
 
-    taught = set(GRAMMAR) | {p for k in GRAMMAR for p in paraphrases(k)}
-    for name, keep in (("taught (the paraphrase grammar contains them)", True), ("unseen", False)):
-        rs = [r for r in results if (r.phrase in taught) == keep]
+    grammar, tuned = taught_phrasings(args.vocabulary, rows)
+    for name, keep in (("taught (in the paraphrase grammar, or in a file the knobs were tuned on)", True),
+                       ("unseen", False)):  # fmt: skip
+        rs = [r for r in results if (r.phrase in grammar or r.phrase in tuned) == keep]
         if rs:
             print(f"  {name}: {len(rs) // args.seeds} phrasings, robot {np.mean([r.robot for r in rs]):.1%}, "
                   f"reference {np.mean([r.reference for r in rs]):.1%}")  # fmt: skip

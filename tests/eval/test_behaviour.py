@@ -84,3 +84,16 @@ def test_the_checked_in_vocabulary_covers_every_behaviour(tmp_path):
     bad.write_text("fly\tflap your arms\n")
     with pytest.raises(ValueError, match="bad.tsv:1"):
         read_vocabulary(bad)
+
+
+def test_a_file_counts_as_unseen_only_where_it_declares_itself_held_out(tmp_path):
+    from textop.eval.behaviour import held_out, taught_phrasings
+
+    rows = [("forward", "walk forward"), ("forward", "amble onwards")]
+    tuned = tmp_path / "tuned.tsv"
+    tuned.write_text("# written for tuning\nforward\twalk forward\nforward\tamble onwards\n")
+    fresh = tmp_path / "fresh.tsv"
+    fresh.write_text("# Held out: never tuned on\nforward\twalk forward\nforward\tamble onwards\n")
+    assert not held_out(tuned) and held_out(fresh)
+    assert taught_phrasings(tuned, rows) == ({"walk forward"}, {"amble onwards"})
+    assert taught_phrasings(fresh, rows) == ({"walk forward"}, set())

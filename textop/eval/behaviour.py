@@ -112,3 +112,24 @@ def read_vocabulary(path) -> list[tuple[str, str]]:
             raise ValueError(f"{path}:{n}: expected 'behaviour<TAB>phrase' with a behaviour of {', '.join(JUDGES)}")
         rows.append((parts[0], parts[1].strip()))
     return rows
+
+
+def held_out(path) -> bool:
+    """Whether a vocabulary file declares itself held out: its first line begins "# Held out" (written after the
+    changes it could have shaped, used for nothing else). Any other file was run while the paraphrase grammar and
+    the knobs were tuned, so every phrasing in it counts as taught."""
+    from pathlib import Path
+
+    first = next((line for line in Path(path).read_text().splitlines() if line.strip()), "")
+    return first.lower().startswith("# held out")
+
+
+def taught_phrasings(path, rows, model_texts=()) -> tuple[set[str], set[str]]:
+    """(phrasings the paraphrase grammar or the model's training texts contain verbatim, the others any tuning saw:
+    all of a file that is not held out, none of one that is). The robot and generator benchmarks both split by it."""
+    from textop.text.paraphrase import GRAMMAR, paraphrases
+
+    known = set(GRAMMAR) | {p for k in GRAMMAR for p in paraphrases(k)} | set(model_texts)
+    grammar = {p for _, p in rows if p in known}
+    tuned = set() if held_out(path) else {p for _, p in rows} - grammar
+    return grammar, tuned
