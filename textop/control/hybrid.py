@@ -84,7 +84,7 @@ class HybridConfig:
     # The same for the torso's roll (pelvis + waist roll) on the shoulder roll joints: raising one hand, the reference
     # tilts its torso ~0.1 rad away while the prior's waist stays upright, and the raised wrist stayed 0.04-0.05 m low
     # with the pitch corrected. The roll joint turns about the torso's x axis pitched by the shoulder pitch, so each
-    # arm gets the tilt's projection on it (times cos of its pitch target): an arm held overhead gets none.
+    # arm gets the tilt's projection on it (times cos of its pitch target): an arm held straight forward gets none.
     arm_roll: bool = True
     dt: float = 0.02
 

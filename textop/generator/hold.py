@@ -3,6 +3,8 @@ the stream eases into the G1's standing pose and holds it instead of sampling (t
 
 from __future__ import annotations
 
+from functools import cache
+
 import numpy as np
 
 from textop.motion.default_pose import default_pose_motion
@@ -12,6 +14,12 @@ HOLD_AFTER_S = 2.0  # a stationary command samples the model this long, then hol
 # ...or holds at once when a sampled stand puts the pelvis this far below the standing pose (m): the corpus's 63
 # stand spans keep it at >= 0.72 m (10th percentile), the model's stand after a backward walk squatted to 0.53.
 CROUCH_M = 0.1
+
+
+@cache
+def standing_height() -> float:
+    """The pelvis height feature of the pose a hold eases into (the G1 default pose)."""
+    return float(StationaryHold._hold_target(None)[HEIGHT][0])
 STATIONARY_TEXTS = frozenset({"stand", "stand still", "stand there", "stay still", "stop", "idle", "stay put",
                               "hold still", "don't move", "do not move", "freeze", "wait", "halt"})  # fmt: skip
 

@@ -25,7 +25,7 @@ import torch
 
 from textop.generator.compose import compositions
 from textop.generator.heading import course_rates, heading_bias, in_place_texts, straight_courses
-from textop.generator.hold import CROUCH_M, HOLD_AFTER_S, STATIONARY_TEXTS, StationaryHold
+from textop.generator.hold import CROUCH_M, HOLD_AFTER_S, STATIONARY_TEXTS, StationaryHold, standing_height
 from textop.generator.model import MotionGenerator
 from textop.generator.rest import rest_history  # noqa: F401 (re-exported)
 from textop.generator.sampler import Primitive, PrimitiveSampler, model_vocabulary, sample_future  # noqa: F401
@@ -192,7 +192,7 @@ class StreamingGenerator(StationaryHold, Steering, PrimitiveSampler):
                 fut[:, DYAW] -= self._course_correction(canon, mirrored != flip)
             pinned = canon in self.in_place
             if self.hold_after_s and self.rep.name == _OURS and self.is_stationary(text) and (
-                    float(fut[:, HEIGHT].min()) < float(self._hold_target(fut[0])[HEIGHT][0]) - CROUCH_M):
+                    float(fut[:, HEIGHT].min()) < standing_height() - CROUCH_M):
                 # The model's stand crouches (after a backward or sideways walk, its pelvis went to 0.5-0.6 m for 2 s,
                 # which the corpus's stand spans never do): hold from here instead.
                 fut, holding, pinned = self._hold_features(), True, False
