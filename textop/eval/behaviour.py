@@ -1,5 +1,5 @@
 """Kinematic judges: does a motion do what a command asked? One rule per behaviour, read off the G1's root path,
-heading, pelvis height, wrist heights (forward kinematics) and waist, over the span the command ran.
+heading, pelvis height, wrist and ankle heights (forward kinematics) and waist, over the span the command ran.
 
 Used by the vocabulary benchmark (``bench/generator.py --vocabulary``): "walk forward" must travel forward,
 "raise your left hand" must raise the left wrist above the right, "stand still" must stay put. Thresholds are
