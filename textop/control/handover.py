@@ -31,12 +31,16 @@ class HandoverConfig:
     # within ~0.05 m of standing height, lean <= ~0.25 rad (pelvis + waist) and swing the hips <= ~0.7 rad apart;
     # generated bows lean >= 0.5, squats drop 0.2-0.45 m, side kicks split the hips > 1 rad.
     height_drop: float = 0.08  # m below the standing pelvis height
-    height_rise: float = 0.08  # m above it (a jump)
     lean: float = 0.45  # rad of torso lean (pelvis pitch + waist pitch)
-    hip_split: float = 0.9  # rad between the two hip pitches (a leg swung forward or back: a kick)
-    # ...and only while the reference travels slower than this (m/s): generated sidesteps and runs lean past the
-    # threshold, and the walker walks them better (handed over, sideways walks fell 3 times in 10).
-    travel_speed: float = 0.3
+    # A jump (the pelvis this far above standing, m) and a kick (this many rad between the hip pitches): off (inf)
+    # by default, because the whole-body policies measured so far fell on 9 of 10 kicks and 8 of 8 jumps handed to
+    # them and executed none (bench/robot.py, held-out, session 22); the walker keeps them on its feet. 0.08 and 0.9
+    # are where generated jumps and side kicks start.
+    height_rise: float = float("inf")
+    hip_split: float = float("inf")
+    # ...and only while the reference travels slower than this (m/s): generated sidesteps (paced to 0.2 m/s) and runs
+    # lean past the threshold, and the walker walks them better (handed over at 0.3, sidesteps fell 8 times in 10).
+    travel_speed: float = 0.15
     hold_s: float = 0.6  # the walker takes back after the reference has looked like walking this long...
     upright: float = 0.3  # ...and the robot's pelvis tilts less than this (rad)
     blend_s: float = 0.25  # joint targets and gains blended over this long at each hand-over
