@@ -316,34 +316,37 @@ def test_a_busy_machine_slows_a_real_time_run_but_never_destabilises_it():
     assert "x real time" in summary_text(summary)
 
 
+def _held_wrist_error(cfg: HybridConfig, raised: np.ndarray, side: int) -> float:
+    """Robot minus reference wrist height (``side`` 0 left, 1 right) after 3 s of holding the pose ``raised``."""
+    from textop.robot import wrist_heights
+    from textop.runtime.sim import MujocoBackend, MujocoConfig
+    from textop.tracker.config import SimConfig
+    from textop.tracker.sim import build_model
+
+    sim = MujocoBackend(MujocoConfig(realtime=False), model=build_model(SimConfig()))
+    sim.start()
+    ctrl, ref = HybridController(cfg), _window(0.0, dof=raised)
+    ctrl.reset(sim.read_state(), ref)
+    for _ in range(150):
+        sim.send(ctrl.act(sim.read_state(), ref))
+        sim.advance(0.02)
+    s = sim.read_state()
+    robot = wrist_heights(s.root_pos[None], s.base_quat[None], s.dof_pos[None])[0, side]
+    return float(robot - wrist_heights(ref.root_pos[:1], ref.root_quat[:1], raised[None])[0, side])
+
+
 def test_a_held_raise_reaches_the_references_wrist_height():
     """The left arm held forward and up: the PD alone sags (the shoulder's kp is ~14 N m/rad against ~4 N m of
     gravity); with the gravity feed-forward and the lean correction the wrist is within 0.05 m of the reference's."""
     import dataclasses
 
-    from textop.robot import JOINT_NAMES, wrist_heights
-    from textop.runtime.sim import MujocoBackend, MujocoConfig
-    from textop.tracker.config import SimConfig
-    from textop.tracker.sim import build_model
+    from textop.robot import JOINT_NAMES
 
     raised = DEFAULT_DOF_POS.copy()
     raised[JOINT_NAMES.index("left_shoulder_pitch_joint")] = -1.3
     raised[JOINT_NAMES.index("left_elbow_joint")] = 0.3
-
-    def wrist_error(cfg: HybridConfig) -> float:
-        sim = MujocoBackend(MujocoConfig(realtime=False), model=build_model(SimConfig()))
-        sim.start()
-        ctrl, ref = HybridController(cfg), _window(0.0, dof=raised)
-        ctrl.reset(sim.read_state(), ref)
-        for _ in range(150):
-            sim.send(ctrl.act(sim.read_state(), ref))
-            sim.advance(0.02)
-        s = sim.read_state()
-        robot = wrist_heights(s.root_pos[None], s.base_quat[None], s.dof_pos[None])[0, 0]
-        return float(robot - wrist_heights(ref.root_pos[:1], ref.root_quat[:1], raised[None])[0, 0])
-
-    fixed = wrist_error(HybridConfig())
-    plain = wrist_error(dataclasses.replace(HybridConfig(), arm_gravity=False, arm_lean=False))
+    fixed = _held_wrist_error(HybridConfig(), raised, 0)
+    plain = _held_wrist_error(dataclasses.replace(HybridConfig(), arm_gravity=False, arm_lean=False), raised, 0)
     assert abs(fixed) < 0.05 and plain < -0.08, (fixed, plain)
 
 
@@ -352,27 +355,12 @@ def test_a_one_handed_raise_with_a_tilted_reference_torso_is_corrected_on_the_sh
     waist upright, so the roll correction turns the shoulder instead and the wrist ends nearer the reference's."""
     import dataclasses
 
-    from textop.robot import JOINT_NAMES, wrist_heights
-    from textop.runtime.sim import MujocoBackend, MujocoConfig
-    from textop.tracker.config import SimConfig
-    from textop.tracker.sim import build_model
+    from textop.robot import JOINT_NAMES
 
     raised = DEFAULT_DOF_POS.copy()
     raised[JOINT_NAMES.index("right_shoulder_pitch_joint")] = -0.8
     raised[JOINT_NAMES.index("right_shoulder_roll_joint")] = -1.1
     raised[JOINT_NAMES.index("waist_roll_joint")] = -0.12
-
-    def wrist_error(cfg: HybridConfig) -> float:
-        sim = MujocoBackend(MujocoConfig(realtime=False), model=build_model(SimConfig()))
-        sim.start()
-        ctrl, ref = HybridController(cfg), _window(0.0, dof=raised)
-        ctrl.reset(sim.read_state(), ref)
-        for _ in range(150):
-            sim.send(ctrl.act(sim.read_state(), ref))
-            sim.advance(0.02)
-        s = sim.read_state()
-        robot = wrist_heights(s.root_pos[None], s.base_quat[None], s.dof_pos[None])[0, 1]
-        return float(robot - wrist_heights(ref.root_pos[:1], ref.root_quat[:1], raised[None])[0, 1])
-
-    rolled, upright = wrist_error(HybridConfig()), wrist_error(dataclasses.replace(HybridConfig(), arm_roll=False))
+    rolled = _held_wrist_error(HybridConfig(), raised, 1)
+    upright = _held_wrist_error(dataclasses.replace(HybridConfig(), arm_roll=False), raised, 1)
     assert abs(rolled) < 0.05 and abs(upright) > abs(rolled) + 0.012, (rolled, upright)  # measured -0.044, -0.062
