@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from textop.geometry import quat_to_euler
+from textop.geometry import pelvis_tilt, quat_to_euler
 from textop.robot import DEFAULT_ROOT_HEIGHT, JOINT_NAMES
 from textop.robot.state import JointCommand, ReferenceWindow, RobotState
 
@@ -102,26 +102,14 @@ class HandoverController:
                 self._switch(self.whole_body, state, ref)
         elif self.active is self.whole_body:
             self.calm_ticks += 1
-            tilt = np.arccos(np.clip(1 - 2 * (state.base_quat[1] ** 2 + state.base_quat[2] ** 2), -1, 1))
-            if self.calm_ticks * cfg.dt >= cfg.hold_s and tilt < cfg.upright:
+            if self.calm_ticks * cfg.dt >= cfg.hold_s and pelvis_tilt(state.base_quat) < cfg.upright:
                 self._switch(self.walker, state, ref)
-        command = self.active.act(state, _window_for(self.active, ref))
+        command = self.active.act(state, ref.first(self.active.window))
         if self.blend >= 1.0:
             return command
         self.blend = min(1.0, self.blend + cfg.dt / cfg.blend_s)
-        before = self.previous.act(state, _window_for(self.previous, ref))
+        before = self.previous.act(state, ref.first(self.previous.window))
         return mix(before, command, self.blend)
-
-
-def _window_for(controller, ref: ReferenceWindow) -> ReferenceWindow:
-    """The first ``controller.window`` frames (a controller may read every frame it is given)."""
-    import dataclasses
-
-    k = controller.window
-    if len(ref) <= k:
-        return ref
-    return dataclasses.replace(ref, root_pos=ref.root_pos[:k], root_quat=ref.root_quat[:k], dof_pos=ref.dof_pos[:k],
-                               dof_vel=ref.dof_vel[:k])  # fmt: skip
 
 
 def mix(a: JointCommand, b: JointCommand, w: float) -> JointCommand:

@@ -384,9 +384,7 @@ class ExportedResidualController:
         seen = state if known else dataclasses.replace(state, root_pos=ref.root_pos[0], root_lin_vel=np.zeros(3))
         if seen.root_lin_vel is None:
             seen = dataclasses.replace(seen, root_lin_vel=np.zeros(3))
-        k = self.window
-        window = dataclasses.replace(ref, root_pos=ref.root_pos[:k], root_quat=ref.root_quat[:k],
-                                     dof_pos=ref.dof_pos[:k], dof_vel=ref.dof_vel[:k])  # fmt: skip
+        window = ref.first(self.window)
         obs = actor_observation(window, seen, self.last_action, self.default)
         f = lambda x: np.asarray(x, dtype=np.float64)[None]  # noqa: E731
         feeds = {"dof_pos": f(state.dof_pos), "dof_vel": f(state.dof_vel), "base_quat": f(state.base_quat),

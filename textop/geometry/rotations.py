@@ -201,6 +201,14 @@ def rotate_z(yaw: Array, v: Array) -> Array:
     return _stack(xp, [c * v[..., 0] - s * v[..., 1], s * v[..., 0] + c * v[..., 1], v[..., 2]])
 
 
+def pelvis_tilt(quat_wxyz: np.ndarray) -> float:
+    """Angle (rad) between the pelvis z axis and world up, from the IMU quaternion (one, numpy)."""
+    w, x, y, z = np.asarray(quat_wxyz, dtype=np.float64)
+    n = w * w + x * x + y * y + z * z
+    cos_tilt = 1.0 - 2.0 * (x * x + y * y) / max(n, 1e-12)
+    return float(np.arccos(np.clip(cos_tilt, -1.0, 1.0)))
+
+
 def wrap_angle(angle: Array) -> Array:
     """Angles wrapped to [-pi, pi)."""
     xp = array_namespace(angle)

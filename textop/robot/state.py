@@ -6,6 +6,7 @@ Conventions: joint arrays in ``JOINT_NAMES`` order, quaternions wxyz, SI units, 
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -62,6 +63,13 @@ class ReferenceWindow:
 
     def __len__(self) -> int:
         return len(self.dof_pos)
+
+    def first(self, k: int) -> ReferenceWindow:
+        """The window's first ``k`` frames (itself when it has no more): what a controller that reads k frames sees."""
+        if len(self) <= k:
+            return self
+        return dataclasses.replace(self, root_pos=self.root_pos[:k], root_quat=self.root_quat[:k],
+                                   dof_pos=self.dof_pos[:k], dof_vel=self.dof_vel[:k])  # fmt: skip
 
 
 def window_from_motion(motion, frame: int, steps: int = 5) -> ReferenceWindow:

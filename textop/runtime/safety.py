@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from textop.geometry import pelvis_tilt
 from textop.robot import DAMPING, DEFAULT_DOF_POS, EFFORT_LIMIT, NUM_DOF, STIFFNESS, joint_limits
 from textop.robot.state import JointCommand, RobotState
 from textop.runtime.backend import RobotBackend
@@ -61,14 +62,6 @@ class SafetyStats:
 
 class SafetyTripped(RuntimeError):
     pass
-
-
-def pelvis_tilt(quat_wxyz: np.ndarray) -> float:
-    """Angle (rad) between the pelvis z axis and world up, from the IMU quaternion."""
-    w, x, y, z = np.asarray(quat_wxyz, dtype=np.float64)
-    n = w * w + x * x + y * y + z * z
-    cos_tilt = 1.0 - 2.0 * (x * x + y * y) / max(n, 1e-12)
-    return float(np.arccos(np.clip(cos_tilt, -1.0, 1.0)))
 
 
 class SafetyLayer:
