@@ -158,7 +158,8 @@ class StreamingGenerator(StationaryHold, Steering, PrimitiveSampler):
     def step(self, text: str) -> Primitive:
         t0 = time.perf_counter()
         holding = False
-        if self.hold_after_s and self.rep.name == _OURS and self.is_stationary(text):
+        stationary = bool(self.hold_after_s) and self.rep.name == _OURS and self.is_stationary(text)
+        if stationary:
             holding = self._still_frames >= self.hold_after_s * 50.0
             self._still_frames += self.future_len
         else:
@@ -191,8 +192,7 @@ class StreamingGenerator(StationaryHold, Steering, PrimitiveSampler):
             if self.course_rates:
                 fut[:, DYAW] -= self._course_correction(canon, mirrored != flip)
             pinned = canon in self.in_place
-            if self.hold_after_s and self.rep.name == _OURS and self.is_stationary(text) and (
-                    float(fut[:, HEIGHT].min()) < standing_height() - CROUCH_M):
+            if stationary and float(fut[:, HEIGHT].min()) < standing_height() - CROUCH_M:
                 # The model's stand crouches (after a backward or sideways walk, its pelvis went to 0.5-0.6 m for 2 s,
                 # which the corpus's stand spans never do): hold from here instead.
                 fut, holding, pinned = self._hold_features(), True, False
