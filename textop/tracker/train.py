@@ -367,6 +367,7 @@ def train(motions, out: str | os.PathLike, cfg: TrackerConfig | None = None, res
         metrics.write(json.dumps(row) + "\n")
         metrics.flush()
         log.info("evaluation before training: %s", _eval_summary(row))
+    best_score = best_eval_score(run) if main_rank else -np.inf  # the evaluations so far, a resumed run's included
     alg.train_mode()
     bar = tqdm(range(start_it, total), initial=start_it, total=total, disable=not (progress and main_rank),
                dynamic_ncols=True,
@@ -430,8 +431,8 @@ def train(motions, out: str | os.PathLike, cfg: TrackerConfig | None = None, res
                 row.update(evaluator(alg, cfg))
                 row["eval_s"] = round(time.perf_counter() - t3, 1)
                 log.info("it %d (%d samples) evaluation: %s", it, row["steps"], _eval_summary(row))
-                if eval_score(row) > best_eval_score(run):  # PPO can lose what it learnt: keep the best policy
-                    best = run.ckpt_dir / "best.pt"
+                if eval_score(row) > best_score:  # PPO can lose what it learnt: keep the best policy
+                    best_score, best = eval_score(row), run.ckpt_dir / "best.pt"
                     save_checkpoint(run, alg, env, it, stats, cfg.keep_checkpoints, path=best)
                     log.info("best evaluation so far: %s", best)
             for k, v in row.items():
