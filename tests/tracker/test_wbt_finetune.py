@@ -290,7 +290,8 @@ def test_the_best_evaluation_is_read_back_from_the_runs_metrics(tmp_path):
     run.path.mkdir()
     assert best_eval_score(run) == -np.inf
     rows = [{"it": -1, "eval_succ": 0.167, "eval_mpjpe": 62.9}, {"it": 0, "reward": 0.1},
-            {"it": 39, "eval_succ": 0.417, "eval_mpjpe": 61.7}, {"it": 79, "eval_succ": 0.417, "eval_mpjpe": 60.6}]  # fmt: skip
+            {"it": 39, "eval_succ": 0.417, "eval_mpjpe": 61.7},
+            {"it": 79, "eval_succ": 0.417, "eval_mpjpe": 60.6}]  # fmt: skip
     (run.path / "metrics.jsonl").write_text("\n".join(json.dumps(r) for r in rows) + "\n")
     assert best_eval_score(run) == pytest.approx(eval_score(rows[3]))
     assert eval_score(rows[3]) > eval_score(rows[2]) > eval_score(rows[0])

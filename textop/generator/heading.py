@@ -21,8 +21,8 @@ its first seconds after a stand and barely later, so its offset turned a minute 
 command back onto its course: the heading it began at, turning at its data's mean rate (``data_heading_rates``,
 kept with the offsets), by a proportional correction of the yaw steps (``course_correction``: time constant
 ``COURSE_TAU_S``, at most ``COURSE_MAX_RATE``), fed back like the offset. A minute of `run` / `walk` then turned 13 /
-21 deg (at a 2-s time constant, since shortened), and `turn left` turns at its data's 52 deg/s. A spin much faster than the cap (a dance) is slowed or
-sped up by 10 deg/s at most.
+21 deg (at a 2-s time constant, since shortened), and `turn left` turns at its data's 52 deg/s. A spin much faster
+than the cap (a dance) is slowed or sped up by 10 deg/s at most.
 
 The same correction of the sideways step (zero in the data of a text that names no side) was tried and left out:
 `bow` then travelled less but leant half as far (median lean 28 -> 14 deg on 18 seeds; its judge passed on 1 seed
