@@ -97,8 +97,8 @@ def register(sub) -> None:
     st.add_argument("--out", required=True, help="folder for gen_NNN.npz")
     st.add_argument("--count", type=int, default=80, help="streams to generate")
     st.add_argument("--texts", default="gestures+moves",
-                    help="gestures | gestures+moves (every other stream also walks and turns) | all (the model's "
-                         "training texts) | a ';'-separated list")  # fmt: skip
+                    help="gestures | whole-body | SET+moves (every other stream also walks and turns) | all (the "
+                         "model's training texts) | a ';'-separated list")  # fmt: skip
     st.add_argument("--commands", type=int, default=5, help="commands per stream, 2-5 s each")
     st.add_argument("--seed", type=int, default=4, help="draws the schedules")
     st.add_argument("--seed-base", type=int, default=1000, help="stream i is generated with seed seed-base + i")
@@ -298,10 +298,9 @@ def cmd_streams(args) -> int:
     if model is None:
         return 1
     every_other = None
-    if args.texts == "gestures":
-        texts = TEXT_SETS["gestures"]
-    elif args.texts == "gestures+moves":
-        texts, every_other = TEXT_SETS["gestures"], TEXT_SETS["moves"]
+    name, _, extra = args.texts.partition("+")
+    if name in TEXT_SETS and extra in ("", "moves"):
+        texts, every_other = TEXT_SETS[name], TEXT_SETS["moves"] if extra else None
     elif args.texts == "all":
         texts = model.meta.get("texts") or []
     else:

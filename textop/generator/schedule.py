@@ -71,6 +71,10 @@ TEXT_SETS: dict[str, tuple[str, ...]] = {
     "gestures": ("stand", "wave right hand", "wave left hand", "wave both hands", "bow", "raise up left hand",
                  "raise up right hand", "beckon someone over", "wave goodbye", "guide the way", "stand"),
     "moves": ("walk", "walk forward", "turn left", "turn right", "walk backward"),
+    # what the runtime's whole-body commands sample (the paraphrase grammar maps squats and crouches to the horse
+    # stance): tracker training data for the poses the corpus has few of, deep squats above all
+    "whole-body": ("stand", "bow", "bow proudly", "bow tiredly", "hold a horse stance", "punch from a horse stance",
+                   "kick", "do a side kick", "hop on one foot", "jump forward", "stand"),
 }  # fmt: skip
 
 
