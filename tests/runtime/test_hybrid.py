@@ -316,9 +316,8 @@ def test_a_busy_machine_slows_a_real_time_run_but_never_destabilises_it():
     assert "x real time" in summary_text(summary)
 
 
-def _held_wrist_error(cfg: HybridConfig, raised: np.ndarray, side: int) -> float:
-    """Robot minus reference wrist height (``side`` 0 left, 1 right) after 3 s of holding the pose ``raised``."""
-    from textop.robot import wrist_heights
+def _hold(cfg: HybridConfig, raised: np.ndarray, ticks: int = 150) -> list:
+    """The robot's states while the hybrid holds the pose ``raised`` (from the default stand, at once)."""
     from textop.runtime.sim import MujocoBackend, MujocoConfig
     from textop.tracker.config import SimConfig
     from textop.tracker.sim import build_model
@@ -327,12 +326,21 @@ def _held_wrist_error(cfg: HybridConfig, raised: np.ndarray, side: int) -> float
     sim.start()
     ctrl, ref = HybridController(cfg), _window(0.0, dof=raised)
     ctrl.reset(sim.read_state(), ref)
-    for _ in range(150):
+    states = []
+    for _ in range(ticks):
         sim.send(ctrl.act(sim.read_state(), ref))
         sim.advance(0.02)
-    s = sim.read_state()
+        states.append(sim.read_state())
+    return states
+
+
+def _held_wrist_error(cfg: HybridConfig, raised: np.ndarray, side: int) -> float:
+    """Robot minus reference wrist height (``side`` 0 left, 1 right) after 3 s of holding the pose ``raised``."""
+    from textop.robot import wrist_heights
+
+    s = _hold(cfg, raised)[-1]
     robot = wrist_heights(s.root_pos[None], s.base_quat[None], s.dof_pos[None])[0, side]
-    return float(robot - wrist_heights(ref.root_pos[:1], ref.root_quat[:1], raised[None])[0, side])
+    return float(robot - wrist_heights(_window().root_pos[:1], _window().root_quat[:1], raised[None])[0, side])
 
 
 def test_a_held_raise_reaches_the_references_wrist_height():
@@ -364,3 +372,23 @@ def test_a_one_handed_raise_with_a_tilted_reference_torso_is_corrected_on_the_sh
     rolled = _held_wrist_error(HybridConfig(), raised, 1)
     upright = _held_wrist_error(dataclasses.replace(HybridConfig(), arm_roll=False), raised, 1)
     assert abs(rolled) < 0.05 and abs(upright) > abs(rolled) + 0.012, (rolled, upright)  # measured -0.044, -0.062
+
+
+def test_the_waist_holds_the_upper_body_with_both_arms_overhead():
+    """Both arms snapped overhead: at the G1's waist pitch kp the upper body folds forward to the joint's 30-deg stop
+    under its own weight (the raised wrists then sat 0.06-0.08 m low on bench/robot.py); stiffened 1.5x it holds."""
+    import dataclasses
+
+    from textop.control.hybrid import WAIST_PITCH
+    from textop.robot import JOINT_NAMES
+
+    raised = DEFAULT_DOF_POS.copy()
+    for side in ("left", "right"):
+        raised[JOINT_NAMES.index(f"{side}_shoulder_pitch_joint")] = -1.9
+        raised[JOINT_NAMES.index(f"{side}_elbow_joint")] = 0.2
+    gains = (1.0, HybridConfig().waist_pitch_gain)
+    peak = {g: max(np.degrees(s.dof_pos[WAIST_PITCH])
+                   for s in _hold(dataclasses.replace(HybridConfig(), waist_pitch_gain=g), raised, 250))
+            for g in gains}  # fmt: skip
+    assert peak[HybridConfig().waist_pitch_gain] < 20 and peak[1.0] > 28, peak  # measured 14.4, 36.7
+

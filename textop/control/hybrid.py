@@ -86,6 +86,10 @@ class HybridConfig:
     # with the pitch corrected. The roll joint turns about the torso's x axis pitched by the shoulder pitch, so each
     # arm gets the tilt's projection on it (times cos of its pitch target): an arm held straight forward gets none.
     arm_roll: bool = True
+    # The waist pitch joint's kp times this. At the G1's kp (28.5 N m/rad) the upper body with both arms overhead is
+    # barely held against its own weight: in a standing prior the waist sagged to its 30-deg stop 1 s after the
+    # arms went up and came back ~2 s later, so the raised wrists sat 0.06-0.08 m low. At 1.5x it stays within 1 deg.
+    waist_pitch_gain: float = 1.5
     dt: float = 0.02
 
     @classmethod
@@ -101,6 +105,8 @@ class HybridConfig:
             raise ConfigError(
                 f"arm_observation must be prior_target, reference or measured, got {self.arm_observation!r}"
             )
+        if not self.waist_pitch_gain > 0:
+            raise ConfigError(f"waist_pitch_gain must be > 0, got {self.waist_pitch_gain}")
         if self.prior not in loco.PRIORS:
             raise ConfigError(f"unknown locomotion prior {self.prior!r}; choose from {sorted(loco.PRIORS)}")
 
@@ -238,7 +244,7 @@ class HybridController:
         self.window = cfg.window
         self.max_speed = loco.TOP_SPEED[cfg.prior]  # m/s forward: the runtime limits the reference to it...
         self.envelope = loco.ENVELOPE[cfg.prior]  # ...and to this by direction
-        self.kp, self.kd = STIFFNESS.copy(), DAMPING.copy()
+        self.kp, self.kd = hybrid_gains(cfg)
         self.gravity = GravityFeedForward(ARM_JOINTS) if cfg.arm_gravity else None
         self.memory = None
         self.command = np.zeros(3)
@@ -283,6 +289,13 @@ def _root(state: RobotState) -> tuple[np.ndarray, np.ndarray]:
     """(root_pos (1,3), pos_known (1,1)) of one robot: zeros and 0 where its base position is not measured."""
     known = state.root_pos is not None
     return (np.asarray(state.root_pos if known else np.zeros(3))[None], np.array([[float(known)]]))
+
+
+def hybrid_gains(cfg: HybridConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(kp, kd) per joint: the G1's, with the waist pitch stiffened by ``cfg.waist_pitch_gain``."""
+    kp = STIFFNESS.copy()
+    kp[WAIST_PITCH] *= cfg.waist_pitch_gain
+    return kp, DAMPING.copy()
 
 
 def arm_command(q, kp, kd, gravity: GravityFeedForward | None, state: RobotState) -> JointCommand:

@@ -26,8 +26,8 @@ import torch
 from torch import nn
 
 from textop.control import loco
-from textop.control.hybrid import MEMORY_DIM, HybridConfig, hybrid_step, reset_memory
-from textop.robot import DAMPING, JOINT_NAMES, STIFFNESS
+from textop.control.hybrid import MEMORY_DIM, HybridConfig, hybrid_gains, hybrid_step, reset_memory
+from textop.robot import JOINT_NAMES
 
 INPUTS = ("dof_pos", "dof_vel", "base_quat", "base_ang_vel", "root_pos", "pos_known", "ref_root_pos",
           "ref_root_quat", "ref_dof_pos", "memory", "reset")  # fmt: skip
@@ -113,11 +113,12 @@ def export_hybrid(out: str | os.PathLike, config: HybridConfig | None = None) ->
     cfg = config or HybridConfig()
     module = hybrid_graph(cfg).eval()
     example = example_inputs(cfg)
+    kp, kd = hybrid_gains(cfg)
     metadata = {
         "format": FORMAT,
         "joint_names": ",".join(JOINT_NAMES),
-        "joint_stiffness": ",".join(f"{v:.9g}" for v in STIFFNESS),
-        "joint_damping": ",".join(f"{v:.9g}" for v in DAMPING),
+        "joint_stiffness": ",".join(f"{v:.9g}" for v in kp),
+        "joint_damping": ",".join(f"{v:.9g}" for v in kd),
         **hybrid_metadata(cfg),
         "inputs": ",".join(INPUTS),
         "outputs": ",".join(OUTPUTS),
