@@ -338,9 +338,9 @@ def _held_wrist_error(cfg: HybridConfig, raised: np.ndarray, side: int) -> float
     """Robot minus reference wrist height (``side`` 0 left, 1 right) after 3 s of holding the pose ``raised``."""
     from textop.robot import wrist_heights
 
-    s = _hold(cfg, raised)[-1]
+    s, ref = _hold(cfg, raised)[-1], _window()
     robot = wrist_heights(s.root_pos[None], s.base_quat[None], s.dof_pos[None])[0, side]
-    return float(robot - wrist_heights(_window().root_pos[:1], _window().root_quat[:1], raised[None])[0, side])
+    return float(robot - wrist_heights(ref.root_pos[:1], ref.root_quat[:1], raised[None])[0, side])
 
 
 def test_a_held_raise_reaches_the_references_wrist_height():
@@ -391,4 +391,3 @@ def test_the_waist_holds_the_upper_body_with_both_arms_overhead():
                    for s in _hold(dataclasses.replace(HybridConfig(), waist_pitch_gain=g), raised, 250))
             for g in gains}  # fmt: skip
     assert peak[HybridConfig().waist_pitch_gain] < 20 and peak[1.0] > 28, peak  # measured 14.4, 36.7
-
