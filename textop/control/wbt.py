@@ -64,6 +64,10 @@ WAIST = ((JOINT_NAMES.index("waist_yaw_joint"), 3), (JOINT_NAMES.index("waist_ro
 # Zero where the base position is not measured (a real robot without a position estimate).
 ANCHOR_TERM = ("anchor_pos_b", 2)
 ANCHOR_CLIP = 0.5  # m
+# The anchor error's normaliser divisor (m). At 1 the input was ~100x smaller than the normalised contract terms,
+# and after 9.5e6 samples its first-layer weights had grown to norm 0.02-0.06 against ~1.6 for the other inputs:
+# the policy had not learnt to read it, and walked 3-4 m off its place in 5-s squats.
+ANCHOR_DIV = 0.05
 
 
 def actor_terms(anchored: bool = False) -> tuple[tuple[str, int], ...]:

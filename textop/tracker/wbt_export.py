@@ -211,14 +211,14 @@ def load_into_model(model, params: dict | None = None) -> None:
     """Make rsl-rl's actor ``model`` (MLPModel, 154 -> 512-256-128 ELU -> 29, with an observation normaliser)
     compute the WBT actor: its MLP weights copied, the normaliser set to the file's mean and divisor and frozen
     (``freeze_normalizer``; the network was trained on those statistics). A model that also reads the anchor error
-    (156 inputs) gets zero weights on it (mean 0, divisor 1): it starts exactly as the WBT actor."""
+    (156 inputs) gets zero weights on it (mean 0, divisor ``ANCHOR_DIV``): it starts exactly as the WBT actor."""
     wbt = WbtActor(params or wbt_actor_params(None))
     state = wbt.net.state_dict()
     mean, div = wbt.obs_mean, wbt.obs_div
     extra = model.mlp[0].in_features - W.OBS_DIM
     if extra == W.ANCHOR_TERM[1]:
         state["0.weight"] = torch.cat([state["0.weight"], torch.zeros(state["0.weight"].shape[0], extra)], dim=1)
-        mean, div = torch.cat([mean, torch.zeros(extra)]), torch.cat([div, torch.ones(extra)])
+        mean, div = torch.cat([mean, torch.zeros(extra)]), torch.cat([div, torch.full((extra,), W.ANCHOR_DIV)])
     try:
         model.mlp.load_state_dict(state)
     except RuntimeError as e:
