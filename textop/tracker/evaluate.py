@@ -184,11 +184,12 @@ class ExportedWbtDriver(ResidualDriver):
 
 def make_driver(controller: str = "tracker", policy: str | os.PathLike | None = None, hybrid=None):
     """The env driver of a controller: ``tracker`` (``policy`` ONNX, default bundled), ``hybrid`` (``hybrid``:
-    its HybridConfig, default the runtime's) or ``wbt``."""
+    its HybridConfig, default the runtime's) or ``wbt`` (``policy``: a ``textop-wbt-1`` file, default the shipped
+    policy)."""
     if controller == "hybrid":
         return HybridDriver(hybrid)
-    if controller == "wbt":
-        return WbtDriver()
+    if controller == "wbt":  # the shipped policy, or a wbt-format file (a fine-tuned run's export)
+        return WbtDriver() if policy is None else ExportedWbtDriver(Path(policy))
     if controller != "tracker":
         raise ValueError(f"unknown controller {controller!r}; choose tracker, hybrid or wbt")
     from textop.bundled import bundled_policy_path
