@@ -232,6 +232,7 @@ def test_the_exported_file_equals_the_python_controller(tmp_path, dance):
 
     # `textop track eval --controller wbt --policy FILE` evaluates that file (it had silently run the shipped policy)
     assert isinstance(make_driver("wbt", path), ExportedWbtDriver) and isinstance(make_driver("wbt"), WbtDriver)
+    assert isinstance(make_driver("wbt", __file__), WbtDriver)  # another file is the tracker row's policy
     py = W.WbtController()
     sim = _sim()
     sim.data.qpos[:3], sim.data.qpos[3:7], sim.data.qpos[7:36] = dance.root_pos[0], dance.root_quat[0], dance.dof_pos[0]

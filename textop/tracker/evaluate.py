@@ -184,12 +184,15 @@ class ExportedWbtDriver(ResidualDriver):
 
 def make_driver(controller: str = "tracker", policy: str | os.PathLike | None = None, hybrid=None):
     """The env driver of a controller: ``tracker`` (``policy`` ONNX, default bundled), ``hybrid`` (``hybrid``:
-    its HybridConfig, default the runtime's) or ``wbt`` (``policy``: a ``textop-wbt-1`` file, default the shipped
-    policy)."""
+    its HybridConfig, default the runtime's) or ``wbt`` (``policy`` if it is a ``textop-wbt-1`` file, else the
+    shipped policy)."""
     if controller == "hybrid":
         return HybridDriver(hybrid)
-    if controller == "wbt":  # the shipped policy, or a wbt-format file (a fine-tuned run's export)
-        return WbtDriver() if policy is None else ExportedWbtDriver(Path(policy))
+    if controller == "wbt":  # a wbt-format ``policy`` (a fine-tuned run's export); any other is the tracker row's
+        from textop.onnx_io import file_format
+
+        wbt_file = policy is not None and Path(policy).is_file() and file_format(Path(policy)) == "textop-wbt-1"
+        return ExportedWbtDriver(Path(policy)) if wbt_file else WbtDriver()
     if controller != "tracker":
         raise ValueError(f"unknown controller {controller!r}; choose tracker, hybrid or wbt")
     from textop.bundled import bundled_policy_path
