@@ -145,9 +145,11 @@ def test_a_stand_that_crouches_is_held_at_once(bundled):
         assert stand.min() > 0.76 - CROUCH_M - 0.04, (seed, stand.min())
 
 
-def test_the_whole_body_stream_set_lists_the_bundled_models_own_texts(bundled):
+def test_the_stream_text_sets_list_the_bundled_models_own_texts(bundled):
     """`textop gen streams --texts whole-body+moves` makes tracker training data for what the runtime samples when a
-    user types a bow, squat or kick; a text the model was not trained on would be sampled from its bare embedding."""
+    user types a bow, squat or kick; a text the model was not trained on would be sampled from its bare embedding
+    (the sets once held "walk forward", "walk backward" and "guide the way")."""
     from textop.generator.schedule import TEXT_SETS
 
-    assert set(TEXT_SETS["whole-body"]) <= set(bundled.meta["texts"])
+    missing = {name: sorted(set(texts) - set(bundled.meta["texts"])) for name, texts in TEXT_SETS.items()}
+    assert not any(missing.values()), missing

@@ -66,11 +66,12 @@ def generate_schedule(gen: StreamingGenerator, schedule, initial: Motion | None 
     return motion, float(np.mean(times[1:] if len(times) > 1 else times))
 
 
-# Named text sets for generated training/evaluation streams (`textop gen streams --texts`).
+# Named text sets for generated training/evaluation streams (`textop gen streams --texts`), of the bundled model's
+# own training texts (a text it was not trained on is sampled from its bare embedding, not as the runtime reads it).
 TEXT_SETS: dict[str, tuple[str, ...]] = {
     "gestures": ("stand", "wave right hand", "wave left hand", "wave both hands", "bow", "raise up left hand",
-                 "raise up right hand", "beckon someone over", "wave goodbye", "guide the way", "stand"),
-    "moves": ("walk", "walk forward", "turn left", "turn right", "walk backward"),
+                 "raise up right hand", "beckon someone over", "wave goodbye", "guide the way with an arm", "stand"),
+    "moves": ("walk", "turn left", "turn right", "walk backwards"),
     # what the runtime's whole-body commands sample (the paraphrase grammar maps squats and crouches to the horse
     # stance): tracker training data for the poses the corpus has few of, deep squats above all
     "whole-body": ("stand", "bow", "bow proudly", "bow tiredly", "hold a horse stance", "punch from a horse stance",
