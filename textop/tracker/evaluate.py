@@ -191,7 +191,9 @@ def make_driver(controller: str = "tracker", policy: str | os.PathLike | None = 
     if controller == "wbt":  # a wbt-format ``policy`` (a fine-tuned run's export); any other is the tracker row's
         from textop.onnx_io import file_format
 
-        wbt_file = policy is not None and Path(policy).is_file() and file_format(Path(policy)) == "textop-wbt-1"
+        if policy is not None and not Path(policy).is_file():
+            raise FileNotFoundError(f"no policy file at {policy}")
+        wbt_file = policy is not None and file_format(Path(policy)) == "textop-wbt-1"
         return ExportedWbtDriver(Path(policy)) if wbt_file else WbtDriver()
     if controller != "tracker":
         raise ValueError(f"unknown controller {controller!r}; choose tracker, hybrid or wbt")
