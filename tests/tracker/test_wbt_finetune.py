@@ -282,16 +282,20 @@ def test_finetune_config_round_trip_and_checks():
 
 
 def test_the_best_evaluation_is_read_back_from_the_runs_metrics(tmp_path):
-    """The checkpoint kept as best.pt is the one with the highest Succ (ties: lower MPJPE) over the run's
-    evaluations so far, the zero-shot baseline included; a run with none has no best yet."""
+    """The checkpoint kept as best.pt is the one with the highest Succ, less MPJPE and drift (global MPJPE), over the
+    run's evaluations so far, the zero-shot baseline included; a run with none has no best yet, and rows logged
+    before the drift was do not compete."""
     from textop.tracker.train import RunDir, best_eval_score, eval_score
 
     run = RunDir(tmp_path / "run")
     run.path.mkdir()
     assert best_eval_score(run) == -np.inf
-    rows = [{"it": -1, "eval_succ": 0.167, "eval_mpjpe": 62.9}, {"it": 0, "reward": 0.1},
-            {"it": 39, "eval_succ": 0.417, "eval_mpjpe": 61.7},
-            {"it": 79, "eval_succ": 0.417, "eval_mpjpe": 60.6}]  # fmt: skip
+    rows = [{"it": -1, "eval_succ": 0.167, "eval_mpjpe": 62.9, "eval_g_mpjpe": 760.0}, {"it": 0, "reward": 0.1},
+            {"it": 39, "eval_succ": 0.417, "eval_mpjpe": 61.7, "eval_g_mpjpe": 950.0},
+            {"it": 79, "eval_succ": 0.417, "eval_mpjpe": 60.6, "eval_g_mpjpe": 900.0},
+            {"it": 119, "eval_succ": 0.417, "eval_mpjpe": 59.0, "eval_g_mpjpe": 2900.0},
+            {"it": 159, "eval_succ": 0.5, "eval_mpjpe": 58.9}]  # fmt: skip
     (run.path / "metrics.jsonl").write_text("\n".join(json.dumps(r) for r in rows) + "\n")
     assert best_eval_score(run) == pytest.approx(eval_score(rows[3]))
-    assert eval_score(rows[3]) > eval_score(rows[2]) > eval_score(rows[0])
+    assert eval_score(rows[3]) > eval_score(rows[2]) > eval_score(rows[4]) > eval_score(rows[0])  # 2.9 m of drift
+    assert eval_score(rows[5]) == -np.inf

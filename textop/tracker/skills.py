@@ -87,8 +87,9 @@ def load_clips(run: str | os.PathLike) -> list[tuple[str, str, Motion]]:
 
 class SkillEval:
     """The trainer's evaluator (``train(..., evaluator=)``): every ``every`` iterations, Succ / MPJPE / falls over
-    all clips (``eval_succ``, ``eval_mpjpe``, ``eval_falls``) and per skill (``eval_<skill>_succ``,
-    ``eval_<skill>_mpjpe``), DR on with a fixed seed, the actor driven as it deploys (``actor_driver``)."""
+    all clips (``eval_succ``, ``eval_mpjpe``, ``eval_g_mpjpe``: the drift too, ``eval_falls``) and per skill
+    (``eval_<skill>_succ``, ``eval_<skill>_mpjpe``), DR on with a fixed seed, the actor driven as it deploys
+    (``actor_driver``)."""
 
     baseline = True  # the trainer also evaluates a new run before its first update (it -1: e.g. the zero-shot wbt)
 
@@ -119,7 +120,8 @@ class SkillEval:
         results, _, _ = run_policy(driver, [(n, m) for _, n, m in self.clips], dr=True, seed=self.seed)
         per = [M.clip_metrics(p, r, fell) for _, p, r, fell in results]
         o = M.summarize(per)
-        row = {"eval_succ": float(o["succ"]), "eval_mpjpe": float(o["mpjpe"]), "eval_falls": int(o["falls"])}
+        row = {"eval_succ": float(o["succ"]), "eval_mpjpe": float(o["mpjpe"]), "eval_g_mpjpe": float(o["g_mpjpe"]),
+               "eval_falls": int(o["falls"])}  # fmt: skip
         for skill in dict.fromkeys(s for s, _, _ in self.clips):
             mine = [c for (s, _, _), c in zip(self.clips, per, strict=True) if s == skill]
             so = M.summarize(mine)

@@ -192,8 +192,12 @@ def save_checkpoint(run: RunDir, alg, env: TrackingEnv, it: int, stats: dict, ke
 
 
 def eval_score(row: dict) -> float:
-    """Of a metrics row with an evaluation: Succ, ties to the lower MPJPE (what the best checkpoint is kept by)."""
-    return float(row["eval_succ"]) - 1e-4 * float(row["eval_mpjpe"])
+    """Of a metrics row with an evaluation, what the best checkpoint is kept by: Succ less 1e-4 per mm of MPJPE and
+    of global MPJPE, so 1 m of drift costs about one of 12 clips (the robot bench fails a bow or squat that travels
+    0.6 m, which Succ and the local MPJPE never see). Rows logged before the drift was (session 23) do not compete."""
+    if "eval_g_mpjpe" not in row:
+        return -np.inf
+    return float(row["eval_succ"]) - 1e-4 * (float(row["eval_mpjpe"]) + float(row["eval_g_mpjpe"]))
 
 
 def best_eval_score(run: RunDir) -> float:
