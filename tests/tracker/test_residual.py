@@ -66,6 +66,7 @@ def test_bootstrap_run_starts_at_zero_and_warms_up_the_critic(tmp_path, motion_d
     train(motion_dir, out, cfg, iterations=2, progress=False, evaluator=PeriodicEval([motion_dir], every=2))
     rows = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
     assert "eval_succ" not in rows[0] and 0.0 <= rows[1]["eval_succ"] <= 1.0 and rows[1]["eval_mpjpe"] > 0
+    assert (out / "checkpoints" / "best.pt").is_file()  # its rows compete for best.pt like the skill evaluation's
     state = torch.load(RunDir(out).latest(), weights_only=False)
     actor, critic = state["actor_state_dict"], state["critic_state_dict"]
     assert torch.count_nonzero(actor["mlp.4.weight"]) == 0 and torch.count_nonzero(actor["mlp.4.bias"]) == 0

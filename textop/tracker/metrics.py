@@ -75,3 +75,9 @@ def summarize(per_clip: list[dict]) -> dict:
         ok = np.isfinite(v)
         out[k] = float(np.sum(v[ok] * w[ok]) / max(w[ok].sum(), 1)) if ok.any() else float("nan")
     return out
+
+
+def eval_row(summary: dict) -> dict:
+    """A training run's periodic evaluation, as its metrics row logs it (what ``best.pt`` is chosen by)."""
+    return {"eval_succ": float(summary["succ"]), "eval_mpjpe": float(summary["mpjpe"]),
+            "eval_g_mpjpe": float(summary["g_mpjpe"]), "eval_falls": int(summary["falls"])}  # fmt: skip

@@ -119,9 +119,7 @@ class SkillEval:
 
         results, _, _ = run_policy(driver, [(n, m) for _, n, m in self.clips], dr=True, seed=self.seed)
         per = [M.clip_metrics(p, r, fell) for _, p, r, fell in results]
-        o = M.summarize(per)
-        row = {"eval_succ": float(o["succ"]), "eval_mpjpe": float(o["mpjpe"]), "eval_g_mpjpe": float(o["g_mpjpe"]),
-               "eval_falls": int(o["falls"])}  # fmt: skip
+        row = M.eval_row(M.summarize(per))
         for skill in dict.fromkeys(s for s, _, _ in self.clips):
             mine = [c for (s, _, _), c in zip(self.clips, per, strict=True) if s == skill]
             so = M.summarize(mine)

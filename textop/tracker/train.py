@@ -267,8 +267,7 @@ class PeriodicEval:
 
         driver = actor_driver(alg.actor, cfg)
         results, _, _ = run_policy(driver, self.clips, dr=True, seed=self.seed)
-        o = M.summarize([M.clip_metrics(p, r, fell) for _, p, r, fell in results])
-        return {"eval_succ": float(o["succ"]), "eval_mpjpe": float(o["mpjpe"]), "eval_falls": int(o["falls"])}
+        return M.eval_row(M.summarize([M.clip_metrics(p, r, fell) for _, p, r, fell in results]))
 
 
 def _eval_summary(row: dict) -> str:
