@@ -3,7 +3,8 @@ turns, stands or moves its arms; the whole-body policy (wbt, or a tracker fine-t
 reference does what the walker cannot: the pelvis low (a squat), the torso bent (a bow), one leg swung (a kick), the
 pelvis up (a jump). The hybrid's legs and waist belong to its walking prior, which ignores the reference's leg pose
 (overriding its waist fell 12 of 12 times); the whole-body policy follows any pose but drifts in the plane and walks
-worse. Neither alone executes the whole vocabulary.
+worse. Neither alone executes the whole vocabulary. The whole-body policy is handed a standable projection of the
+reference (textop.control.standable: feet flat, CoM over them), which it can hold without stepping.
 
 A hand-over is decided from the reference window only (its newest frame, so it begins before the pose does, while
 the window travels slower than a walk) and goes back only after the reference has looked like walking for
@@ -31,7 +32,10 @@ class HandoverConfig:
     # within ~0.05 m of standing height, lean <= ~0.25 rad (pelvis + waist) and swing the hips <= ~0.7 rad apart;
     # generated bows lean >= 0.5, squats drop 0.2-0.45 m, side kicks split the hips > 1 rad.
     height_drop: float = 0.08  # m below the standing pelvis height
-    lean: float = 0.45  # rad of torso lean (pelvis pitch + waist pitch)
+    # rad of torso lean (pelvis pitch + waist pitch). 0.25 (was 0.45): handed over at 0.45 the whole-body policy
+    # met a reference already ~25 deg ahead of the upright robot and overshot to ~50 deg; through the standable
+    # projection bows went 71 -> 83 % executed (vocabulary.tsv's 24 bows, seeds 0-1).
+    lean: float = 0.25
     # A jump (the pelvis this far above standing, m) and a kick (this many rad between the hip pitches): off (inf)
     # by default, because the whole-body policies measured so far fell on 9 of 10 kicks and 8 of 8 jumps handed to
     # them and executed none (bench/robot.py, held-out, session 22); the walker keeps them on its feet. 0.08 and 0.9

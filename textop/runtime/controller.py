@@ -137,9 +137,10 @@ def make_controller(name: str, policy: str | Path | None = None, threads: int = 
         return ExportedWbtController(policy, threads=threads) if policy else WbtController(threads=threads)
     if name == "handover":
         from textop.control.handover import HandoverController
+        from textop.control.standable import StandableController
 
         return HandoverController(make_controller("hybrid", threads=threads, loco_prior=loco_prior),
-                                  make_controller("wbt", policy, threads=threads))  # fmt: skip
+                                  StandableController(make_controller("wbt", policy, threads=threads)))  # fmt: skip
     raise ValueError(f"unknown controller {name!r}; choose from {CONTROLLERS}")
 
 
