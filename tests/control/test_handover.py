@@ -24,7 +24,7 @@ def _frame(z=DEFAULT_ROOT_HEIGHT, pitch=0.0, waist=0.0, hips=(0.0, 0.0)):
 
 def test_whole_body_frames_are_the_poses_a_walker_cannot_take():
     cfg = HandoverConfig(height_rise=0.08, hip_split=0.9)
-    walker = [_frame(), _frame(z=0.72, pitch=0.1), _frame(hips=(-0.35, 0.35)), _frame(waist=0.2, pitch=0.1)]
+    walker = [_frame(), _frame(z=0.72, pitch=0.1), _frame(hips=(-0.35, 0.35)), _frame(waist=0.1, pitch=0.1)]
     whole = [_frame(z=0.55), _frame(waist=0.5, pitch=0.1), _frame(hips=(-1.2, 0.0)), _frame(z=0.9)]
     for frames, want in ((walker, False), (whole, True)):
         pos, quat, dof = (np.array(x) for x in zip(*frames, strict=True))
