@@ -24,11 +24,13 @@ def _frame(z=DEFAULT_ROOT_HEIGHT, pitch=0.0, waist=0.0, hips=(0.0, 0.0)):
 
 def test_whole_body_frames_are_the_poses_a_walker_cannot_take():
     cfg = HandoverConfig(height_rise=0.08, hip_split=0.9)
-    walker = [_frame(), _frame(z=0.72, pitch=0.1), _frame(hips=(-0.35, 0.35)), _frame(waist=0.1, pitch=0.1)]
-    whole = [_frame(z=0.55), _frame(waist=0.5, pitch=0.1), _frame(hips=(-1.2, 0.0)), _frame(z=0.9)]
+    walker = [_frame(), _frame(z=0.72, pitch=0.1), _frame(hips=(-0.35, 0.35)), _frame(waist=0.1, pitch=0.1),
+              _frame(z=0.78, waist=0.3, pitch=0.1)]  # the last: a walk starting off, leaning, the pelvis up
+    whole = [_frame(z=0.55), _frame(z=0.7, waist=0.5, pitch=0.1), _frame(hips=(-1.2, 0.0)), _frame(z=0.9),
+             _frame(z=0.72, waist=0.2, pitch=0.1)]
     for frames, want in ((walker, False), (whole, True)):
         pos, quat, dof = (np.array(x) for x in zip(*frames, strict=True))
-        assert list(whole_body_frames(cfg, pos, quat, dof)) == [want] * 4
+        assert list(whole_body_frames(cfg, pos, quat, dof)) == [want] * 5
 
 
 def test_mixing_commands_is_linear_and_counts_a_missing_feed_forward_as_zero():
@@ -54,6 +56,7 @@ def test_a_hand_over_each_way_keeps_the_robot_up_and_its_targets_continuous():
         dof = np.tile(DEFAULT_DOF_POS, (5, 1))
         dof[:, WAIST_PITCH] = 0.45 * bend
         pos = np.tile([0.0, 0.0, DEFAULT_ROOT_HEIGHT], (5, 1))
+        pos[:, 2] -= 0.05 * bend  # a bow lowers the pelvis a little
         quat = quat_from_euler(np.zeros(5), 0.0 * bend, np.zeros(5))
         return ReferenceWindow(pos, quat, dof, np.gradient(dof, 0.02, axis=0), index=i)
 
@@ -77,3 +80,33 @@ def test_a_hand_over_each_way_keeps_the_robot_up_and_its_targets_continuous():
     switch_ticks = [frame for frame, _ in ctrl.handovers]
     around = [steps[k - 1] for f in switch_ticks for k in range(f, f + 3) if 0 < k <= len(steps)]
     assert max(around) < 0.3, around  # blended: no jump to the other controller's pose in one tick
+
+
+class _Stub:
+    window = 5
+
+    def __init__(self):
+        self.resets = 0
+
+    def reset(self, state, ref):
+        self.resets += 1
+
+    def act(self, state, ref):
+        return JointCommand(q=np.zeros(29), kp=np.ones(29), kd=np.ones(29))
+
+
+def test_an_upright_robot_is_not_handed_a_reference_stooped_far_past_it():
+    """The generator's stands after a jump stoop 45-65 deg: the walker keeps such a reference unless the robot
+    already leans within ``lean_gap`` of it."""
+    from textop.robot.state import RobotState
+
+    pos, quat, dof = _frame(z=0.7, pitch=0.5, waist=0.4)  # leans 0.9 rad, the pelvis lowered
+    ref = ReferenceWindow(np.tile(pos, (5, 1)), np.tile(quat, (5, 1)), np.tile(dof, (5, 1)), np.zeros((5, 29)))
+    for robot_lean, handed in ((0.0, False), (0.6, True)):
+        robot_dof = DEFAULT_DOF_POS.copy()
+        robot_dof[WAIST_PITCH] = robot_lean
+        state = RobotState(0.0, robot_dof, np.zeros(29), np.array([1.0, 0.0, 0.0, 0.0]), np.zeros(3))
+        ctrl = HandoverController(_Stub(), _Stub())
+        ctrl.reset(state, ref)
+        ctrl.act(state, ref)
+        assert (ctrl.active is ctrl.whole_body) == handed, robot_lean

@@ -36,6 +36,10 @@ class HandoverConfig:
     # met a reference already ~25 deg ahead of the upright robot and overshot to ~50 deg; through the standable
     # projection bows went 71 -> 83 % executed (vocabulary.tsv's 24 bows, seeds 0-1).
     lean: float = 0.25
+    # ...while the pelvis is also this far below standing (m): at 0.25 rad alone, walks starting off (0.25-0.27 rad,
+    # pelvis 0.77-0.79 m) and stands after jumps (pelvis 0.8-0.95 m) were handed over, and fell; bows reach 0.25 rad
+    # with the pelvis at 0.68-0.70 m.
+    lean_drop: float = 0.03
     # A jump (the pelvis this far above standing, m) and a kick (this many rad between the hip pitches): off (inf)
     # by default, because the whole-body policies measured so far fell on 9 of 10 kicks and 8 of 8 jumps handed to
     # them and executed none (bench/robot.py, held-out, session 22); the walker keeps them on its feet. 0.08 and 0.9
@@ -45,6 +49,10 @@ class HandoverConfig:
     # ...and only while the reference travels slower than this (m/s): generated sidesteps (paced to 0.2 m/s) and runs
     # lean past the threshold, and the walker walks them better (handed over at 0.3, sidesteps fell 8 times in 10).
     travel_speed: float = 0.15
+    # The walker hands over only while the reference's torso leans at most this much more than the robot's (rad):
+    # the stands the generator follows a jump with pass through a 45-65 deg stoop, and an upright robot handed such a
+    # reference fell every time (8 of 12 jumps, vocabulary.tsv, seed 2); a bow is handed over from 0.25 rad.
+    lean_gap: float = 0.5
     hold_s: float = 0.6  # the walker takes back after the reference has looked like walking this long...
     upright: float = 0.3  # ...and the robot's pelvis tilts less than this (rad)
     blend_s: float = 0.25  # joint targets and gains blended over this long at each hand-over
@@ -57,15 +65,19 @@ class HandoverConfig:
         return from_dict(cls, d)
 
 
+def _lean(root_quat, dof_pos) -> np.ndarray:
+    """Torso lean (pelvis pitch + waist pitch, rad) per pose."""
+    return quat_to_euler(np.atleast_2d(root_quat))[1] + np.atleast_2d(dof_pos)[:, _WAIST_PITCH]
+
+
 def whole_body_frames(cfg: HandoverConfig, root_pos, root_quat, dof_pos) -> np.ndarray:
     """(n,) bool per reference frame: a pose the walker cannot take (see ``HandoverConfig``)."""
-    pitch = quat_to_euler(np.atleast_2d(root_quat))[1]
     dof = np.atleast_2d(dof_pos)
     z = np.atleast_2d(root_pos)[:, 2]
-    lean = pitch + dof[:, _WAIST_PITCH]
+    lean = _lean(root_quat, dof)
     split = np.abs(dof[:, _HIP_PITCH[0]] - dof[:, _HIP_PITCH[1]])
     return ((z < DEFAULT_ROOT_HEIGHT - cfg.height_drop) | (z > DEFAULT_ROOT_HEIGHT + cfg.height_rise)
-            | (lean > cfg.lean) | (split > cfg.hip_split))  # fmt: skip
+            | ((lean > cfg.lean) & (z < DEFAULT_ROOT_HEIGHT - cfg.lean_drop)) | (split > cfg.hip_split))  # fmt: skip
 
 
 class HandoverController:
@@ -102,7 +114,8 @@ class HandoverController:
             whole_body_frames(cfg, ref.root_pos[-1], ref.root_quat[-1], ref.dof_pos[-1])[0])  # fmt: skip
         if wants_whole_body:
             self.calm_ticks = 0
-            if self.active is self.walker:
+            gap = float((_lean(ref.root_quat[-1], ref.dof_pos[-1]) - _lean(state.base_quat, state.dof_pos))[0])
+            if self.active is self.walker and gap < cfg.lean_gap:
                 self._switch(self.whole_body, state, ref)
         elif self.active is self.whole_body:
             self.calm_ticks += 1
