@@ -8,5 +8,7 @@ here is what a robot computer needs. The runtime and the tracker's training tool
 - ``hybrid`` / ``loco`` / ``envelope`` / ``gravity``: the locomotion-backed controller, its walking prior's
   contract and MLP, its measured speed envelope, the arms' gravity feed-forward.
 - ``wbt``: holosoma's whole-body tracking policy's contract and runners.
+- ``handover`` / ``standable``: the walker and the whole-body policy on one robot, and the standable projection of the
+  reference the whole-body policy is given (mink IK: numpy + mujoco + a QP solver).
 - ``sim_model``: the simulated G1 (``SimConfig``, ``build_model``) that training and the runtime's sim both run.
 """
