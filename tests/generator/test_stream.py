@@ -254,3 +254,24 @@ def test_a_gesture_draws_its_noise_at_the_gesture_temperature(monkeypatch):
     for bad in (0.0, -1.0, float("nan")):
         with pytest.raises(ValueError, match="gesture_temperature"):
             _gen(model, gesture_temperature=bad)
+
+
+def test_a_sampled_stand_that_crouches_or_stoops_is_caught():
+    """The stream holds a stationary command when its sampled frames crouch or stoop (textop.generator.hold)."""
+    from textop.generator.hold import CROUCH_M, STOOP_RAD, crouches_or_stoops
+    from textop.geometry import quat_from_euler
+    from textop.motion.default_pose import default_pose_motion
+    from textop.motion.features import motion_to_features
+    from textop.robot import DEFAULT_ROOT_HEIGHT, JOINT_NAMES
+
+    def features(drop=0.0, pitch=0.0, waist=0.0):
+        m = default_pose_motion(8)
+        m.root_pos[:, 2] = DEFAULT_ROOT_HEIGHT - drop
+        m.root_quat[:] = quat_from_euler(np.zeros(8), np.full(8, pitch), np.zeros(8))
+        m.dof_pos[:, JOINT_NAMES.index("waist_pitch_joint")] = waist
+        return motion_to_features(m)[0]
+
+    assert not crouches_or_stoops(features())
+    assert not crouches_or_stoops(features(drop=CROUCH_M - 0.02, pitch=0.1, waist=STOOP_RAD - 0.15))
+    assert crouches_or_stoops(features(drop=CROUCH_M + 0.02))
+    assert crouches_or_stoops(features(pitch=0.1, waist=STOOP_RAD - 0.05))

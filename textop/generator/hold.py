@@ -9,11 +9,25 @@ import numpy as np
 
 from textop.motion.default_pose import default_pose_motion
 from textop.motion.features import CONTACTS, DDOF, DOF, DPOS, DYAW, HEIGHT, ROLL_PITCH, motion_to_features
+from textop.robot import JOINT_NAMES
+
+_WAIST_PITCH = JOINT_NAMES.index("waist_pitch_joint")
 
 HOLD_AFTER_S = 2.0  # a stationary command samples the model this long, then holds (see StreamingGenerator)
 # ...or holds at once when a sampled stand puts the pelvis this far below the standing pose (m): the corpus's 63
 # stand spans keep it at >= 0.72 m (10th percentile), the model's stand after a backward walk squatted to 0.53.
-CROUCH_M = 0.1
+# 0.05 (was 0.1): after some histories every stand of a run crouched to 0.66-0.73 m, leaning 0.1-0.5 rad
+# (bench/robot.py, vocabulary.tsv, seed 2), and a whole-body controller followed it down and drifted.
+CROUCH_M = 0.05
+# ...or leans its torso (pelvis pitch + waist pitch) further forward than this (rad): a stand, not a stoop.
+STOOP_RAD = 0.25
+
+
+def crouches_or_stoops(features: np.ndarray) -> bool:
+    """Whether sampled frames (T, FEATURE_DIM) of a stand crouch or stoop (see ``CROUCH_M``, ``STOOP_RAD``)."""
+    pitch = np.arctan2(features[:, ROLL_PITCH][:, 2], features[:, ROLL_PITCH][:, 3] + 1.0)
+    lean = pitch + features[:, DOF][:, _WAIST_PITCH]
+    return bool(features[:, HEIGHT].min() < standing_height() - CROUCH_M or lean.max() > STOOP_RAD)
 
 
 @cache

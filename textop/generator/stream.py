@@ -25,7 +25,7 @@ import torch
 
 from textop.generator.compose import compositions
 from textop.generator.heading import course_rates, heading_bias, in_place_texts, straight_courses
-from textop.generator.hold import CROUCH_M, HOLD_AFTER_S, STATIONARY_TEXTS, StationaryHold, standing_height
+from textop.generator.hold import HOLD_AFTER_S, STATIONARY_TEXTS, StationaryHold, crouches_or_stoops
 from textop.generator.model import MotionGenerator
 from textop.generator.rest import rest_history  # noqa: F401 (re-exported)
 from textop.generator.sampler import Primitive, PrimitiveSampler, model_vocabulary, sample_future  # noqa: F401
@@ -34,7 +34,7 @@ from textop.generator.steering import GESTURE_TEMPERATURE, ONSET_BOOST, ONSET_S,
 from textop.generator.symmetry import latent_mirror
 from textop.geometry import quat_to_euler, rotate_z
 from textop.motion.default_pose import default_pose_motion  # noqa: F401 (re-exported: tests, notes)
-from textop.motion.features import DPOS, DYAW, HEIGHT, decode, mirror_features, motion_to_features
+from textop.motion.features import DPOS, DYAW, decode, mirror_features, motion_to_features
 from textop.motion.mirror import canonical_side, mirror_text
 from textop.motion.motion import Motion, MotionError
 from textop.robot import DEFAULT_DOF_POS, joint_limits
@@ -192,9 +192,9 @@ class StreamingGenerator(StationaryHold, Steering, PrimitiveSampler):
             if self.course_rates:
                 fut[:, DYAW] -= self._course_correction(canon, mirrored != flip)
             pinned = canon in self.in_place
-            if stationary and float(fut[:, HEIGHT].min()) < standing_height() - CROUCH_M:
-                # The model's stand crouches (after a backward or sideways walk, its pelvis went to 0.5-0.6 m for 2 s,
-                # which the corpus's stand spans never do): hold from here instead.
+            if stationary and crouches_or_stoops(fut):
+                # The model's stand crouches or stoops (after a backward or sideways walk, its pelvis went to 0.5-0.6 m
+                # for 2 s, which the corpus's stand spans never do): hold from here instead.
                 fut, holding, pinned = self._hold_features(), True, False
                 self._still_frames = int(self.hold_after_s * 50.0)
                 self._course = self._onset = None
