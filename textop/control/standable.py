@@ -154,13 +154,12 @@ class StandableController:
         self.name, self.window = inner.name, inner.window
         self.kp, self.kd = getattr(inner, "kp", None), getattr(inner, "kd", None)
         self._last_dof = None
-        self.last: tuple[np.ndarray, np.ndarray] | None = None  # the latest projected (pelvis quat, joints)
 
     def _project(self, state: RobotState, ref: ReferenceWindow) -> ReferenceWindow:
         robot_com = self.pose.com_offset(state.base_quat, state.dof_pos)
         quat, dof = self.pose.project(ref.root_pos[0], ref.root_quat[0], ref.dof_pos[0], robot_com)
         vel = ref.dof_vel[0] if self._last_dof is None else (dof - self._last_dof) / self.pose.config.dt
-        self._last_dof, self.last = dof, (quat, dof)
+        self._last_dof = dof
         k = len(ref)
         return dataclasses.replace(ref, root_quat=np.repeat(quat[None], k, 0), dof_pos=np.repeat(dof[None], k, 0),
                                    dof_vel=np.repeat(vel[None], k, 0))  # fmt: skip
