@@ -110,3 +110,21 @@ def test_an_upright_robot_is_not_handed_a_reference_stooped_far_past_it():
         ctrl.reset(state, ref)
         ctrl.act(state, ref)
         assert (ctrl.active is ctrl.whole_body) == handed, robot_lean
+
+
+def test_a_reference_that_sets_off_travelling_goes_back_to_the_walker_at_once():
+    """A run typed after a bow sets off still leaning: the whole-body policy hands back on the first travelling tick
+    (not after ``hold_s``), the robot being upright."""
+    from textop.robot.state import RobotState
+
+    pos, quat, dof = _frame(z=0.6)  # a squat...
+    still = ReferenceWindow(np.tile(pos, (5, 1)), np.tile(quat, (5, 1)), np.tile(dof, (5, 1)), np.zeros((5, 29)))
+    moving = ReferenceWindow(still.root_pos + np.arange(5)[:, None] * [0.01, 0.0, 0.0], still.root_quat,
+                             still.dof_pos, still.dof_vel)  # ...setting off at 0.5 m/s  # fmt: skip
+    state = RobotState(0.0, DEFAULT_DOF_POS.copy(), np.zeros(29), np.array([1.0, 0.0, 0.0, 0.0]), np.zeros(3))
+    ctrl = HandoverController(_Stub(), _Stub())
+    ctrl.reset(state, still)
+    ctrl.act(state, still)
+    assert ctrl.active is ctrl.whole_body
+    ctrl.act(state, moving)
+    assert ctrl.active is ctrl.walker

@@ -119,7 +119,10 @@ class HandoverController:
                 self._switch(self.whole_body, state, ref)
         elif self.active is self.whole_body:
             self.calm_ticks += 1
-            if self.calm_ticks * cfg.dt >= cfg.hold_s and pelvis_tilt(state.base_quat) < cfg.upright:
+            # A reference that travels is the walker's at once: a run typed after a bow set off still leaning 30-50
+            # deg, the whole-body policy followed the lean through the hold and fell forward (2 of 3 seeds).
+            calm = self.calm_ticks * cfg.dt >= cfg.hold_s or speed >= cfg.travel_speed
+            if calm and pelvis_tilt(state.base_quat) < cfg.upright:
                 self._switch(self.walker, state, ref)
         command = self.active.act(state, ref.first(self.active.window))
         if self.blend >= 1.0:
