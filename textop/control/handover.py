@@ -18,12 +18,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from textop.geometry import pelvis_tilt, quat_to_euler
+from textop.geometry import pelvis_tilt
 from textop.robot import DEFAULT_ROOT_HEIGHT, JOINT_NAMES
+from textop.robot.kinematics import torso_lean
 from textop.robot.state import JointCommand, ReferenceWindow, RobotState
 
 _HIP_PITCH = [JOINT_NAMES.index("left_hip_pitch_joint"), JOINT_NAMES.index("right_hip_pitch_joint")]
-_WAIST_PITCH = JOINT_NAMES.index("waist_pitch_joint")
 
 
 @dataclass
@@ -65,16 +65,11 @@ class HandoverConfig:
         return from_dict(cls, d)
 
 
-def _lean(root_quat, dof_pos) -> np.ndarray:
-    """Torso lean (pelvis pitch + waist pitch, rad) per pose."""
-    return quat_to_euler(np.atleast_2d(root_quat))[1] + np.atleast_2d(dof_pos)[:, _WAIST_PITCH]
-
-
 def whole_body_frames(cfg: HandoverConfig, root_pos, root_quat, dof_pos) -> np.ndarray:
     """(n,) bool per reference frame: a pose the walker cannot take (see ``HandoverConfig``)."""
     dof = np.atleast_2d(dof_pos)
     z = np.atleast_2d(root_pos)[:, 2]
-    lean = _lean(root_quat, dof)
+    lean = torso_lean(np.atleast_2d(root_quat), dof)
     split = np.abs(dof[:, _HIP_PITCH[0]] - dof[:, _HIP_PITCH[1]])
     return ((z < DEFAULT_ROOT_HEIGHT - cfg.height_drop) | (z > DEFAULT_ROOT_HEIGHT + cfg.height_rise)
             | ((lean > cfg.lean) & (z < DEFAULT_ROOT_HEIGHT - cfg.lean_drop)) | (split > cfg.hip_split))  # fmt: skip
@@ -114,7 +109,8 @@ class HandoverController:
             whole_body_frames(cfg, ref.root_pos[-1], ref.root_quat[-1], ref.dof_pos[-1])[0])  # fmt: skip
         if wants_whole_body:
             self.calm_ticks = 0
-            gap = float((_lean(ref.root_quat[-1], ref.dof_pos[-1]) - _lean(state.base_quat, state.dof_pos))[0])
+            robot_lean = torso_lean(state.base_quat[None], state.dof_pos)
+            gap = float((torso_lean(ref.root_quat[-1:], ref.dof_pos[-1:]) - robot_lean)[0])
             if self.active is self.walker and gap < cfg.lean_gap:
                 self._switch(self.whole_body, state, ref)
         elif self.active is self.whole_body:
