@@ -152,7 +152,6 @@ class StandableController:
         self.inner = inner
         self.pose = StandablePose(config)
         self.name, self.window = inner.name, inner.window
-        self.kp, self.kd = getattr(inner, "kp", None), getattr(inner, "kd", None)
         self._last_dof = None
 
     def _project(self, state: RobotState, ref: ReferenceWindow) -> ReferenceWindow:
@@ -171,4 +170,3 @@ class StandableController:
 
     def act(self, state: RobotState, ref: ReferenceWindow) -> JointCommand:
         return self.inner.act(state, self._project(state, ref.first(self.window)))
-

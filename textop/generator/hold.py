@@ -8,7 +8,17 @@ from functools import cache
 import numpy as np
 
 from textop.motion.default_pose import default_pose_motion
-from textop.motion.features import CONTACTS, DDOF, DOF, DPOS, DYAW, HEIGHT, ROLL_PITCH, motion_to_features
+from textop.motion.features import (
+    CONTACTS,
+    DDOF,
+    DOF,
+    DPOS,
+    DYAW,
+    HEIGHT,
+    ROLL_PITCH,
+    decode_roll_pitch,
+    motion_to_features,
+)
 from textop.robot import JOINT_NAMES
 
 _WAIST_PITCH = JOINT_NAMES.index("waist_pitch_joint")
@@ -25,7 +35,7 @@ STOOP_RAD = 0.25
 
 def crouches_or_stoops(features: np.ndarray) -> bool:
     """Whether sampled frames (T, FEATURE_DIM) of a stand crouch or stoop (see ``CROUCH_M``, ``STOOP_RAD``)."""
-    pitch = np.arctan2(features[:, ROLL_PITCH][:, 2], features[:, ROLL_PITCH][:, 3] + 1.0)
+    _, pitch = decode_roll_pitch(features[:, ROLL_PITCH])
     lean = pitch + features[:, DOF][:, _WAIST_PITCH]
     return bool(features[:, HEIGHT].min() < standing_height() - CROUCH_M or lean.max() > STOOP_RAD)
 
