@@ -84,7 +84,7 @@ def _observed(cfg, state, ref, memory):
 
 
 def test_the_prior_sees_its_own_arm_target_not_the_measured_arms():
-    cfg = HybridConfig()
+    cfg = HybridConfig(arm_balance=0.0)  # the gravity tilt for the arms' CoM is tested below
     arm_ref = DEFAULT_DOF_POS.copy()
     arm_ref[ARM_JOINTS] += 0.7  # the reference raises the arms
     state = _standing_state()
@@ -102,6 +102,43 @@ def test_the_prior_sees_its_own_arm_target_not_the_measured_arms():
     vel_obs = obs_a[start + 29 : start + 58]
     assert np.all(vel_obs[ARM_JOINTS] == 0)
     np.testing.assert_allclose(targets[ARM_JOINTS], arm_ref[ARM_JOINTS])  # the arms follow the reference
+
+
+def _gravity(obs):
+    start = sum(w for n, w, _ in loco.LOCO_OBS_TERMS if n < "projected_gravity")
+    return obs[start : start + 3]
+
+
+def test_the_prior_is_told_where_the_raised_arms_put_the_com():
+    """Arms measured raised in front (the prior believes them where it aimed them) put the CoM forward: the prior
+    reads its gravity as if the pelvis were pitched forward by ~ arm_balance * shift / BALANCE_HEIGHT, and one
+    arm raised to the left as if it rolled left."""
+    from textop.control.arm_mass import arm_com
+    from textop.control.hybrid import BALANCE_HEIGHT
+    from textop.robot import JOINT_NAMES
+
+    cfg = HybridConfig()
+    state = _standing_state()
+    ref = _window()
+    memory = initial_memory(state.base_quat[None], state.root_pos[None], ref.root_pos[None], ref.root_quat[None])
+    level = _gravity(_observed(cfg, state, ref, memory.copy())[0])
+    np.testing.assert_allclose(level, [0.0, 0.0, -1.0], atol=1e-12)  # arms where the prior believes them
+    forward = DEFAULT_DOF_POS.copy()
+    for side in ("left", "right"):
+        forward[JOINT_NAMES.index(f"{side}_shoulder_pitch_joint")] = -1.5
+    raised = _standing_state(forward)
+    g = _gravity(_observed(cfg, raised, ref, memory.copy())[0])
+    shift = (arm_com(forward[None]) - arm_com(DEFAULT_DOF_POS[None]))[0]
+    assert shift[0] > 0.03  # both arms held in front: the CoM moves forward by centimetres
+    expected = min(cfg.arm_balance * shift[0] / BALANCE_HEIGHT, cfg.arm_balance_max)
+    assert np.arcsin(g[0]) == pytest.approx(expected, rel=1e-6)  # pitched forward: +x in the pelvis frame
+    assert abs(g[1]) < 1e-9
+    off = _gravity(_observed(HybridConfig(arm_balance=0.0), raised, ref, memory.copy())[0])
+    np.testing.assert_allclose(off, level, atol=1e-12)
+    left = DEFAULT_DOF_POS.copy()
+    left[JOINT_NAMES.index("left_shoulder_roll_joint")] = 1.5  # the left arm out to the side
+    g = _gravity(_observed(cfg, _standing_state(left), ref, memory.copy())[0])
+    assert g[1] > 0.005  # rolled to the left: gravity pulls toward +y (the left) in the pelvis frame
 
 
 def test_the_command_follows_the_reference_velocity_with_a_deadband():
@@ -387,7 +424,8 @@ def test_the_waist_holds_the_upper_body_with_both_arms_overhead():
         raised[JOINT_NAMES.index(f"{side}_shoulder_pitch_joint")] = -1.9
         raised[JOINT_NAMES.index(f"{side}_elbow_joint")] = 0.2
     gains = (1.0, HybridConfig().waist_pitch_gain)
+    cfg = HybridConfig(arm_balance=0.0)  # the gain alone (the prior told about the arms' CoM folds less: 25.8 deg)
     peak = {g: max(np.degrees(s.dof_pos[WAIST_PITCH])
-                   for s in _hold(dataclasses.replace(HybridConfig(), waist_pitch_gain=g), raised, 250))
+                   for s in _hold(dataclasses.replace(cfg, waist_pitch_gain=g), raised, 250))
             for g in gains}  # fmt: skip
     assert peak[HybridConfig().waist_pitch_gain] < 20 and peak[1.0] > 28, peak  # measured 14.4, 36.7

@@ -24,9 +24,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from textop.control import loco
+from textop.control.arm_mass import arm_com
 from textop.control.gravity import GravityFeedForward
 from textop.control.memory import split_fields
-from textop.geometry import quat_to_euler, quat_yaw, rotate_z
+from textop.geometry import quat_from_euler, quat_mul, quat_to_euler, quat_yaw, rotate_z
 from textop.geometry.rotations import array_namespace, wrap_angle
 from textop.robot import ARM_JOINTS, DAMPING, JOINT_NAMES, STIFFNESS
 from textop.robot.state import JointCommand, ReferenceWindow, RobotState
@@ -90,6 +91,12 @@ class HybridConfig:
     # barely held against its own weight: in a standing prior the waist sagged to its 30-deg stop 1 s after the
     # arms went up and came back ~2 s later, so the raised wrists sat 0.06-0.08 m low. At 1.5x it stays within 1 deg.
     waist_pitch_gain: float = 1.5
+    # The prior is told where the arms put the CoM: its gravity reading tilted by this gain times the CoM shift
+    # of the measured arms from where it believes them (textop.control.arm_mass), over BALANCE_HEIGHT, capped at
+    # arm_balance_max rad. Raising both hands in front it believed the CoM 5-8 cm further back than it was, the
+    # pelvis pitched 10 deg forward, and a heading correction's steps walked 0.2-0.4 m. 0 turns it off.
+    arm_balance: float = 0.6
+    arm_balance_max: float = 0.15
     dt: float = 0.02
 
     @classmethod
@@ -110,6 +117,8 @@ class HybridConfig:
         if self.prior not in loco.PRIORS:
             raise ConfigError(f"unknown locomotion prior {self.prior!r}; choose from {sorted(loco.PRIORS)}")
 
+
+BALANCE_HEIGHT = 0.7  # m: the standing G1's CoM height, to turn a CoM shift into a tilt
 
 MEMORY_FIELDS = (("last_action", 29), ("phase", 2), ("standing", 1), ("velocity", 3), ("frame", 3))
 MEMORY_DIM = sum(w for _, w in MEMORY_FIELDS)
@@ -219,9 +228,15 @@ def hybrid_step(cfg: HybridConfig, policy, dof_pos, dof_vel, base_quat, base_ang
         seen_arm = dof_pos
     seen_pos = xp.where(arm, seen_arm, dof_pos)
     seen_vel = xp.where(arm, dof_vel * 0.0, dof_vel)
+    seen_quat = base_quat
+    if cfg.arm_balance > 0:  # in the pelvis frame: lean the prior's gravity by the CoM it does not know about
+        both = arm_com(xp.concat([dof_pos, seen_pos], axis=0))  # one pass for the two poses
+        shift = both[: len(dof_pos)] - both[len(dof_pos) :]
+        tilt = xp.clip(cfg.arm_balance * shift[:, :2] / BALANCE_HEIGHT, -cfg.arm_balance_max, cfg.arm_balance_max)
+        seen_quat = quat_mul(base_quat, quat_from_euler(-tilt[:, 1], tilt[:, 0], tilt[:, 0] * 0.0))
     terms = {"actions": m["last_action"], "base_ang_vel": base_ang_vel, "command_ang_vel": command[:, 2:3],
              "command_lin_vel": command[:, :2], "cos_phase": xp.cos(phase), "dof_pos": seen_pos - default,
-             "dof_vel": seen_vel, "projected_gravity": loco.projected_gravity(base_quat),
+             "dof_vel": seen_vel, "projected_gravity": loco.projected_gravity(seen_quat),
              "sin_phase": xp.sin(phase)}  # fmt: skip
     action = xp.clip(policy(loco.loco_observation(terms)), -loco.LOCO_ACTION_CLIP, loco.LOCO_ACTION_CLIP)
     targets = xp.where(arm, arm_target, default + loco.LOCO_ACTION_SCALE * action)
