@@ -110,3 +110,27 @@ def test_the_whole_body_policy_holds_the_projected_squat_where_it_stands():
     assert not fell and DEFAULT_ROOT_HEIGHT - lowest > 0.15 and travel < 0.3, (lowest, travel, fell)
     lowest, travel, fell = _hold_squat(W.WbtController())  # the same reference as given: it steps off or falls
     assert fell or travel > 0.3, (lowest, travel, fell)
+
+
+def test_data_standable_writes_each_motion_projected_frame_by_frame(tmp_path):
+    """`textop data standable`: a squat that lifts a foot becomes one on flat feet, at least min_pelvis_height up,
+    labels kept; the frames are solved in order (warm-started), so the last one is settled."""
+    from textop.cli.main import main
+    from textop.motion.motion import Motion, load_motion, save_motion
+    from textop.robot import BODY_NAMES
+    from textop.robot.kinematics import fk_mujoco
+
+    frames = [_squat(s, pitch=0.3) for s in np.linspace(0.0, 1.0, 40)]
+    motion = Motion(fps=50.0, root_pos=np.array([f[0] for f in frames]), root_quat=np.array([f[1] for f in frames]),
+                    dof_pos=np.array([f[2] for f in frames]), labels=[(0, 40, "squat")])  # fmt: skip
+    save_motion(motion, tmp_path / "squat.npz")
+    assert main(["data", "standable", str(tmp_path / "squat.npz"), "--out", str(tmp_path / "out")]) == 0
+    out = load_motion(tmp_path / "out" / "squat.npz")
+    assert out.num_frames == 40 and [tuple(lb) for lb in out.labels] == [(0, 40, "squat")]
+    cfg = StandableConfig()
+    assert out.root_pos[:, 2].min() >= cfg.min_pelvis_height - 1e-9
+    pos, _ = fk_mujoco(out.root_pos, out.root_quat, out.dof_pos)
+    feet = [BODY_NAMES.index(b) for b in FEET]
+    assert np.abs(pos[-1, feet, 2] - cfg.foot_height).max() < 0.01  # flat on the floor at the bottom of the squat
+    before, _ = fk_mujoco(motion.root_pos[-1:], motion.root_quat[-1:], motion.dof_pos[-1:])
+    assert np.abs(before[0, feet, 2] - cfg.foot_height).max() > 0.02  # as given, one foot was 2.8 cm off

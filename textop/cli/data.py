@@ -39,6 +39,12 @@ def register(sub) -> None:
     st.add_argument("--count", type=int, default=30)
     st.set_defaults(func=cmd_settle)
 
+    sp = dsub.add_parser("standable", help="motions projected to standable poses (feet flat, CoM over them) as the "
+                         "hand-over gives them to the whole-body policy: fine-tuning data")
+    sp.add_argument("motions", nargs="+", help="motion .npz files")
+    sp.add_argument("--out", required=True, help="folder for the projected files (same names)")
+    sp.set_defaults(func=cmd_standable)
+
 
 def cmd_build(args) -> int:
     from textop.data.corpus import BuildConfig, build_corpus
@@ -79,4 +85,21 @@ def cmd_settle(args) -> int:
     for i, clip in enumerate(clips):
         save_motion(clip, Path(args.out) / f"settle_{i:02d}.npz")
     log.info("wrote %d settle clips to %s", len(clips), args.out)
+    return 0
+
+
+def cmd_standable(args) -> int:
+    from pathlib import Path
+
+    from tqdm import tqdm
+
+    from textop.control.standable import project_motion
+    from textop.motion.motion import load_motion, save_motion
+
+    out = Path(args.out)
+    motions = [(Path(p), load_motion(p)) for p in args.motions]  # every file read (and checked) before any is written
+    with tqdm(total=sum(m.num_frames for _, m in motions), unit="frame", desc="standable") as bar:
+        for path, motion in motions:
+            save_motion(project_motion(motion, progress=lambda _: bar.update()), out / path.name)
+    log.info("wrote %d projected motions to %s", len(motions), out)
     return 0

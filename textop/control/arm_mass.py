@@ -62,7 +62,7 @@ def arm_com(dof_pos):
     eye = const(np.eye(3))
     frames = []
     total = dof_pos[:, :3] * 0.0
-    for i, (parent, dof) in enumerate(zip(c["parent"], c["dof"])):
+    for i, (parent, dof) in enumerate(zip(c["parent"], c["dof"], strict=True)):
         p0, r0 = (total * 0.0, eye + total[:, :, None] * 0.0) if parent < 0 else frames[parent]
         q = dof_pos[:, dof][:, None, None]
         r = r0 @ (rot[i] + xp.sin(q) * rot_k[i] + (1.0 - xp.cos(q)) * rot_k2[i])

@@ -144,6 +144,24 @@ class StandablePose:
         return out[3:7] / np.linalg.norm(out[3:7]), out[self._qadr].copy()
 
 
+def project_motion(motion, config: StandableConfig | None = None, progress=None):
+    """``motion`` (a Motion) with every frame replaced by its standable projection, solved in order (warm-started),
+    without the robot's CoM feedback: training data shaped like what the hand-over gives the whole-body policy.
+    The pelvis keeps the reference's planar position and height (clamped at ``min_pelvis_height``)."""
+    from textop.motion.motion import Motion
+
+    pose = StandablePose(config)
+    quat, dof = np.empty_like(motion.root_quat), np.empty_like(motion.dof_pos)
+    for t in range(motion.num_frames):
+        quat[t], dof[t] = pose.project(motion.root_pos[t], motion.root_quat[t], motion.dof_pos[t])
+        if progress is not None:
+            progress(t)
+    root = motion.root_pos.copy()
+    root[:, 2] = np.maximum(root[:, 2], pose.config.min_pelvis_height)
+    return Motion(fps=motion.fps, root_pos=root, root_quat=quat, dof_pos=dof, labels=list(motion.labels),
+                  source=f"standable({motion.source})")  # fmt: skip
+
+
 class StandableController:
     """A Controller that hands ``inner`` (a whole-body policy reading one reference frame) the standable projection
     of each frame; its joint velocities are the projection's finite differences."""
