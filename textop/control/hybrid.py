@@ -94,9 +94,9 @@ class HybridConfig:
     # The prior is told where the arms put the CoM: its gravity reading tilted by this gain times the CoM shift
     # of the measured arms from where it believes them (textop.control.arm_mass), over BALANCE_HEIGHT, capped at
     # arm_balance_max rad. Raising both hands in front it believed the CoM 5-8 cm further back than it was, the
-    # pelvis pitched 10 deg forward, and a heading correction's steps walked 0.2-0.4 m. 0 turns it off; 0.4 (not
-    # 0.6): the same travel, and the 30-s gesture script's path error stays at 0.033-0.040 m (0.030-0.053 at 0.6).
-    arm_balance: float = 0.4
+    # pelvis pitched 10 deg forward, and a heading correction's steps walked 0.2-0.4 m. 0 turns it off. 0.6, not
+    # 0.4 or 0.5: those fell 1 and 2 of bench/hybrid.py's 12 kicked runs, 0.6 none (see HYBRID_CARD.md).
+    arm_balance: float = 0.6
     arm_balance_max: float = 0.15
     dt: float = 0.02
 
