@@ -299,3 +299,22 @@ def test_the_best_evaluation_is_read_back_from_the_runs_metrics(tmp_path):
     assert best_eval_score(run) == pytest.approx(eval_score(rows[3]))
     assert eval_score(rows[3]) > eval_score(rows[2]) > eval_score(rows[4]) > eval_score(rows[0])  # 2.9 m of drift
     assert eval_score(rows[5]) == -np.inf
+
+
+@pytest.mark.slow
+def test_anchor_lr_scale_moves_only_the_anchor_columns_faster(tmp_path, motion_dir):
+    """The same first update with ppo.anchor_lr_scale 1 and 4: the anchor input's first-layer weights (zero at the
+    start) move 4 times as far, every other weight the same."""
+    from textop.tracker.train import RunDir, train
+
+    weights = {}
+    for scale in (1.0, 4.0):
+        cfg = _tiny_cfg()
+        cfg.ppo.anchor_lr_scale = scale
+        train(motion_dir, tmp_path / str(scale), cfg, iterations=1, progress=False)
+        last = torch.load(RunDir(tmp_path / str(scale)).latest(), weights_only=False)
+        weights[scale] = last["actor_state_dict"]["mlp.0.weight"]
+    one, four = weights[1.0], weights[4.0]
+    assert one[:, W.OBS_DIM :].abs().max() > 0  # the update reached the anchor columns
+    torch.testing.assert_close(four[:, W.OBS_DIM :], 4.0 * one[:, W.OBS_DIM :])
+    torch.testing.assert_close(four[:, : W.OBS_DIM], one[:, : W.OBS_DIM])

@@ -222,6 +222,10 @@ class PPOConfig:
     # normaliser, textop.tracker.wbt_export); "": random weights.
     actor_init: str = ""
     zero_init_actor: bool = False  # output layer at zero: a residual starts at exactly its base controller
+    # A wbt actor's appended anchor input (env.obs.wbt_anchor): its first-layer weights start at zero and each
+    # update moves them this many times as far as Adam would. At the fine-tuning's small learning rate they reached
+    # only ~1 in input units after 2.5e7 samples (docs/wbt_finetune.md), while the pretrained weights need no more.
+    anchor_lr_scale: float = 1.0
 
 
 @dataclass

@@ -275,6 +275,19 @@ def _eval_summary(row: dict) -> str:
     return "  ".join(f"{k[5:]} {row[k]:.3g}" for k in keys)
 
 
+def anchor_columns(actor, cfg: TrackerConfig) -> slice | None:
+    """The first-layer columns of a wbt actor's appended anchor input, where ``ppo.anchor_lr_scale`` applies."""
+    from textop.control import wbt as W
+
+    if cfg.ppo.anchor_lr_scale == 1.0 or not cfg.env.obs.wbt_anchor or cfg.env.obs.actor != "wbt":
+        return None
+    width = actor.mlp[0].weight.shape[1]
+    if width != W.OBS_DIM + W.ANCHOR_TERM[1]:
+        raise ValueError(f"ppo.anchor_lr_scale: a wbt actor with the anchor input reads "
+                         f"{W.OBS_DIM + W.ANCHOR_TERM[1]} inputs, this one {width}")  # fmt: skip
+    return slice(W.OBS_DIM, width)
+
+
 def train(motions, out: str | os.PathLike, cfg: TrackerConfig | None = None, resume: bool = False,
           iterations: int | None = None, progress: bool = True,
           init: str | os.PathLike | None = None, evaluator: PeriodicEval | None = None) -> Path:  # fmt: skip
@@ -405,9 +418,15 @@ def train(motions, out: str | os.PathLike, cfg: TrackerConfig | None = None, res
             t1 = time.perf_counter()
             warming = it < cfg.ppo.critic_warmup
             kept_actor = {k: v.clone() for k, v in alg.actor.state_dict().items()} if warming else None
+            anchor = anchor_columns(alg.actor, cfg)
+            before = alg.actor.mlp[0].weight[:, anchor].detach().clone() if anchor is not None else None
             losses = alg.update()
             if kept_actor is not None:  # critic warm-up: only the value function moved
                 alg.actor.load_state_dict(kept_actor)
+            elif before is not None:
+                with torch.no_grad():
+                    w = alg.actor.mlp[0].weight
+                    w[:, anchor] = before + cfg.ppo.anchor_lr_scale * (w[:, anchor] - before)
             update_normalizers(alg, seen)
             if multi:
                 _sync_normalizers(alg)
