@@ -8,7 +8,7 @@ import pytest
 from textop.control import wbt as W
 from textop.control.standable import FEET, StandableConfig, StandableController, StandablePose
 from textop.geometry import quat_from_euler, quat_mul, quat_yaw, rotate_z
-from textop.robot import DEFAULT_DOF_POS, DEFAULT_ROOT_HEIGHT, JOINT_NAMES
+from textop.robot import BODY_NAMES, DEFAULT_DOF_POS, DEFAULT_ROOT_HEIGHT, JOINT_NAMES
 from textop.robot.state import ReferenceWindow
 
 J = JOINT_NAMES.index
@@ -33,7 +33,7 @@ def _squat(s: float, pitch: float = 0.0, yaw: float = 0.0):
 def _solved(pose: StandablePose, ticks: int = 8, **kw):
     ref = _squat(1.0, pitch=0.35, yaw=0.4)
     for _ in range(ticks):
-        quat, dof = pose.project(*ref, **kw)
+        _, quat, dof = pose.project(*ref, **kw)
     d = mujoco.MjData(pose.model)
     d.qpos[:] = pose.configuration.q
     mujoco.mj_kinematics(pose.model, d)
@@ -58,6 +58,24 @@ def test_the_projection_puts_both_feet_flat_on_the_floor_and_the_com_over_them()
     torso, want_torso = W.torso_quat(quat[None], dof[None]), W.torso_quat(ref[1][None], ref[2][None])
     assert abs(abs(float(torso[0] @ want_torso[0])) - 1.0) < 1e-3  # the torso's orientation (the bow's lean) kept
     assert np.abs(dof - ref[2]).max() > 0.05  # it did have to move the joints
+
+
+def test_the_projected_pelvis_is_the_one_that_goes_with_the_feet_left_where_the_reference_has_them():
+    """The pelvis position returned is the solved one: with it, the projected pose puts the feet where the
+    reference's own feet are (a policy reading its planar drift is not asked to step), and for this squat that is
+    centimetres from the reference's pelvis."""
+    from textop.robot.kinematics import fk_mujoco
+
+    pose = StandablePose()
+    ref = _squat(1.0, pitch=0.35, yaw=0.4)
+    for _ in range(8):
+        pos, quat, dof = pose.project(*ref)
+    feet = [BODY_NAMES.index(b) for b in FEET]
+    given, _ = fk_mujoco(ref[0][None], ref[1][None], ref[2][None])
+    solved, _ = fk_mujoco(pos[None], quat[None], dof[None])
+    np.testing.assert_allclose(solved[0, feet, :2], given[0, feet, :2], atol=0.01)
+    np.testing.assert_allclose(solved[0, feet, 2], pose.config.foot_height, atol=0.005)
+    assert np.linalg.norm(pos[:2] - ref[0][:2]) > 0.02, pos - ref[0]
 
 
 def test_a_robot_com_ahead_of_its_feet_moves_the_target_back_by_at_most_the_cap():
@@ -117,7 +135,6 @@ def test_data_standable_writes_each_motion_projected_frame_by_frame(tmp_path):
     labels kept; the frames are solved in order (warm-started), so the last one is settled."""
     from textop.cli.main import main
     from textop.motion.motion import Motion, load_motion, save_motion
-    from textop.robot import BODY_NAMES
     from textop.robot.kinematics import fk_mujoco
 
     frames = [_squat(s, pitch=0.3) for s in np.linspace(0.0, 1.0, 40)]

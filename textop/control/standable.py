@@ -66,7 +66,10 @@ class StandableConfig:
 
 
 class StandablePose:
-    """``project(root_pos, root_quat, dof_pos, robot_com)`` -> (pelvis quat, joints) of the closest standable pose."""
+    """``project(root_pos, root_quat, dof_pos, robot_com)`` -> (pelvis position, pelvis quat, joints) of the closest
+    standable pose. The position is the solved one: with the feet kept where the reference has them and the CoM
+    over them, the pelvis of a bow sits back of the reference's, and a policy that reads its planar drift must be
+    given the pelvis that goes with the pose, or it steps to put its feet where the reference's pelvis implies."""
 
     def __init__(self, config: StandableConfig | None = None):
         import mink
@@ -110,7 +113,7 @@ class StandablePose:
         mid = d.xpos[self._feet].mean(axis=0)
         return rotate_z(-quat_yaw(np.asarray(base_quat)[None]), (d.subtree_com[1] - mid)[None])[0]
 
-    def project(self, root_pos, root_quat, dof_pos, robot_com=None) -> tuple[np.ndarray, np.ndarray]:
+    def project(self, root_pos, root_quat, dof_pos, robot_com=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         cfg, mink, d = self.config, self.mink, self.data
         q = self._qpos(root_pos, root_quat, dof_pos)
         d.qpos[:] = q
@@ -141,23 +144,21 @@ class StandablePose:
             self.configuration.integrate_inplace(v, cfg.dt)
         self.fresh = False
         out = self.configuration.q
-        return out[3:7] / np.linalg.norm(out[3:7]), out[self._qadr].copy()
+        return out[:3].copy(), out[3:7] / np.linalg.norm(out[3:7]), out[self._qadr].copy()
 
 
 def project_motion(motion, config: StandableConfig | None = None, progress=None):
     """``motion`` (a Motion) with every frame replaced by its standable projection, solved in order (warm-started),
-    without the robot's CoM feedback: training data shaped like what the hand-over gives the whole-body policy.
-    The pelvis keeps the reference's planar position and height (clamped at ``min_pelvis_height``)."""
+    without the robot's CoM feedback: training data shaped like what the hand-over gives the whole-body policy,
+    the pelvis where the solved pose puts it."""
     from textop.motion.motion import Motion
 
     pose = StandablePose(config)
-    quat, dof = np.empty_like(motion.root_quat), np.empty_like(motion.dof_pos)
+    root, quat, dof = np.empty_like(motion.root_pos), np.empty_like(motion.root_quat), np.empty_like(motion.dof_pos)
     for t in range(motion.num_frames):
-        quat[t], dof[t] = pose.project(motion.root_pos[t], motion.root_quat[t], motion.dof_pos[t])
+        root[t], quat[t], dof[t] = pose.project(motion.root_pos[t], motion.root_quat[t], motion.dof_pos[t])
         if progress is not None:
             progress(t)
-    root = motion.root_pos.copy()
-    root[:, 2] = np.maximum(root[:, 2], pose.config.min_pelvis_height)
     return Motion(fps=motion.fps, root_pos=root, root_quat=quat, dof_pos=dof, labels=list(motion.labels),
                   source=f"standable({motion.source})")  # fmt: skip
 
@@ -174,11 +175,12 @@ class StandableController:
 
     def _project(self, state: RobotState, ref: ReferenceWindow) -> ReferenceWindow:
         robot_com = self.pose.com_offset(state.base_quat, state.dof_pos)
-        quat, dof = self.pose.project(ref.root_pos[0], ref.root_quat[0], ref.dof_pos[0], robot_com)
+        pos, quat, dof = self.pose.project(ref.root_pos[0], ref.root_quat[0], ref.dof_pos[0], robot_com)
         vel = ref.dof_vel[0] if self._last_dof is None else (dof - self._last_dof) / self.pose.config.dt
         self._last_dof = dof
         k = len(ref)
-        return dataclasses.replace(ref, root_quat=np.repeat(quat[None], k, 0), dof_pos=np.repeat(dof[None], k, 0),
+        return dataclasses.replace(ref, root_pos=ref.root_pos + (pos - ref.root_pos[0]),
+                                   root_quat=np.repeat(quat[None], k, 0), dof_pos=np.repeat(dof[None], k, 0),
                                    dof_vel=np.repeat(vel[None], k, 0))  # fmt: skip
 
     def reset(self, state: RobotState, ref: ReferenceWindow) -> None:
