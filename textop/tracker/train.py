@@ -393,6 +393,7 @@ def train(motions, out: str | os.PathLike, cfg: TrackerConfig | None = None, res
     last = None
     last_save = time.perf_counter()
     stop = _StopFlag()
+    anchor = anchor_columns(alg.actor, cfg)  # checked once, before the first rollout
     try:
         for it in bar:
             t0 = time.perf_counter()
@@ -418,8 +419,8 @@ def train(motions, out: str | os.PathLike, cfg: TrackerConfig | None = None, res
             t1 = time.perf_counter()
             warming = it < cfg.ppo.critic_warmup
             kept_actor = {k: v.clone() for k, v in alg.actor.state_dict().items()} if warming else None
-            anchor = anchor_columns(alg.actor, cfg)
-            before = alg.actor.mlp[0].weight[:, anchor].detach().clone() if anchor is not None else None
+            moved = anchor is not None and not warming  # the anchor columns' update, to be scaled below
+            before = alg.actor.mlp[0].weight[:, anchor].detach().clone() if moved else None
             losses = alg.update()
             if kept_actor is not None:  # critic warm-up: only the value function moved
                 alg.actor.load_state_dict(kept_actor)
